@@ -1,0 +1,1 @@
+"""Warp kernels of warpsph, one module per stage; installed as `warpsph.kernels`."""

@@ -1,0 +1,233 @@
+"""Shared building blocks of every kernel module: types and SPH smoothing kernels.
+
+Every kernel in warpsph is specialised at compile time for the spatial dimension (1, 2, 3), the
+floating point type (float32, float64) and the smoothing kernel. The factories below are cached,
+so each combination is built (and compiled by Warp) once per process; Warp's own kernel cache keeps
+the compiled binaries between processes.
+
+Smoothing kernels are written as W(r, h) = sigma_d / h^d f(q), q = r / h, with support q < 2 for
+all of them, so that h has the same meaning (about 1.2 particle spacings) whichever kernel is used.
+"""
+import functools
+import math
+from types import SimpleNamespace
+
+import warp as wp
+
+SUPPORT = 2.0  # kernel support radius in units of h, for every kernel below
+KERNEL_NAMES = ("cubic", "wendland2", "wendland4")
+DTYPES = {"float32": wp.float32, "float64": wp.float64}
+
+
+def vec_t(dim, dtype):
+    return wp.types.vector(dim, dtype)
+
+
+def mat_t(dim, dtype):
+    return wp.types.matrix((dim, dim), dtype)
+
+
+def dtype_of(precision):
+    try:
+        return DTYPES[precision]
+    except KeyError:
+        raise ValueError(f"precision must be one of {sorted(DTYPES)}, got {precision!r}") from None
+
+
+def sigma(name, dim):
+    """Normalisation constant of kernel `name` in `dim` dimensions (support 2h)."""
+    table = {
+        "cubic": {1: 2.0 / 3.0, 2: 10.0 / (7.0 * math.pi), 3: 1.0 / math.pi},
+        # Wendland functions in the q in [0, 2) convention; the 1D forms differ (Wendland 1995).
+        "wendland2": {1: 5.0 / 8.0, 2: 7.0 / (4.0 * math.pi), 3: 21.0 / (16.0 * math.pi)},
+        "wendland4": {1: 3.0 / 4.0, 2: 9.0 / (4.0 * math.pi), 3: 495.0 / (256.0 * math.pi)},
+    }
+    if name not in table:
+        raise ValueError(f"unknown smoothing kernel {name!r}; choose one of {KERNEL_NAMES}")
+    return table[name][dim]
+
+
+def inflection_q(name, dim):
+    """q at which the kernel's second derivative vanishes (used by particle shifting)."""
+    if name == "cubic":
+        return 2.0 / 3.0
+    # numerical search on the shape function
+    f, df = _py_shape(name, dim)
+    lo, hi, n = 1e-4, 2.0 - 1e-4, 4000
+    prev = None
+    for k in range(n + 1):
+        q = lo + (hi - lo) * k / n
+        d2 = (df(q + 1e-5) - df(q - 1e-5)) / 2e-5
+        if prev is not None and prev < 0.0 <= d2:
+            return q
+        prev = d2
+    return 1.0
+
+
+def _py_shape(name, dim):
+    """Pure Python versions of the shape function and its derivative (tests, set-up)."""
+    if name == "cubic":
+        def f(q):
+            if q < 1.0:
+                return 1.0 - 1.5 * q * q + 0.75 * q ** 3
+            if q < 2.0:
+                return 0.25 * (2.0 - q) ** 3
+            return 0.0
+
+        def df(q):
+            if q < 1.0:
+                return -3.0 * q + 2.25 * q * q
+            if q < 2.0:
+                return -0.75 * (2.0 - q) ** 2
+            return 0.0
+    elif name == "wendland2":
+        if dim == 1:
+            def f(q):
+                return (1 - q / 2) ** 3 * (1.5 * q + 1) if q < 2 else 0.0
+
+            def df(q):
+                return -3.0 * q * (1 - q / 2) ** 2 if q < 2 else 0.0
+        else:
+            def f(q):
+                return (1 - q / 2) ** 4 * (2 * q + 1) if q < 2 else 0.0
+
+            def df(q):
+                return -5.0 * q * (1 - q / 2) ** 3 if q < 2 else 0.0
+    elif name == "wendland4":
+        if dim == 1:
+            def f(q):
+                return (1 - q / 2) ** 5 * (2 * q * q + 2.5 * q + 1) if q < 2 else 0.0
+
+            def df(q):
+                return -3.5 * q * (1 - q / 2) ** 4 * (2.0 * q + 1.0) if q < 2 else 0.0
+        else:
+            def f(q):
+                return (1 - q / 2) ** 6 * (35.0 / 12.0 * q * q + 3 * q + 1) if q < 2 else 0.0
+
+            def df(q):
+                return -(56.0 / 12.0) * q * (1 - q / 2) ** 5 * (2.5 * q + 1.0) if q < 2 else 0.0
+    else:
+        raise ValueError(f"unknown smoothing kernel {name!r}; choose one of {KERNEL_NAMES}")
+    return f, df
+
+
+def py_kernel(name, dim):
+    """W(r, h) in plain Python: the reference the tests compare the Warp functions against."""
+    f, df = _py_shape(name, dim)
+    s = sigma(name, dim)
+
+    def W(r, h):
+        return s / h ** dim * f(r / h)
+
+    def dWdr(r, h):
+        return s / h ** (dim + 1) * df(r / h)
+
+    return W, dWdr
+
+
+@functools.lru_cache(maxsize=None)
+def sph_kernel(name, dim, dtype):
+    """Warp functions W(r, h), dW/dr(r, h) and dW/dh(r, h) for one kernel, dimension and dtype."""
+    s = sigma(name, dim)
+    D = dim
+    if name == "cubic":
+        @wp.func
+        def f(q: dtype):
+            if q < dtype(1.0):
+                return dtype(1.0) - dtype(1.5) * q * q + dtype(0.75) * q * q * q
+            if q < dtype(2.0):
+                t = dtype(2.0) - q
+                return dtype(0.25) * t * t * t
+            return dtype(0.0)
+
+        @wp.func
+        def df(q: dtype):
+            if q < dtype(1.0):
+                return dtype(-3.0) * q + dtype(2.25) * q * q
+            if q < dtype(2.0):
+                t = dtype(2.0) - q
+                return dtype(-0.75) * t * t
+            return dtype(0.0)
+    elif name == "wendland2":
+        @wp.func
+        def f(q: dtype):
+            if q >= dtype(2.0):
+                return dtype(0.0)
+            t = dtype(1.0) - dtype(0.5) * q
+            if wp.static(D == 1):
+                return t * t * t * (dtype(1.5) * q + dtype(1.0))
+            else:
+                return t * t * t * t * (dtype(2.0) * q + dtype(1.0))
+
+        @wp.func
+        def df(q: dtype):
+            if q >= dtype(2.0):
+                return dtype(0.0)
+            t = dtype(1.0) - dtype(0.5) * q
+            if wp.static(D == 1):
+                return dtype(-3.0) * q * t * t
+            else:
+                return dtype(-5.0) * q * t * t * t
+    elif name == "wendland4":
+        @wp.func
+        def f(q: dtype):
+            if q >= dtype(2.0):
+                return dtype(0.0)
+            t = dtype(1.0) - dtype(0.5) * q
+            t2 = t * t
+            if wp.static(D == 1):
+                return t2 * t2 * t * (dtype(2.0) * q * q + dtype(2.5) * q + dtype(1.0))
+            else:
+                return t2 * t2 * t2 * (dtype(35.0 / 12.0) * q * q + dtype(3.0) * q + dtype(1.0))
+
+        @wp.func
+        def df(q: dtype):
+            if q >= dtype(2.0):
+                return dtype(0.0)
+            t = dtype(1.0) - dtype(0.5) * q
+            t2 = t * t
+            if wp.static(D == 1):
+                return dtype(-3.5) * q * t2 * t2 * (dtype(2.0) * q + dtype(1.0))
+            else:
+                return dtype(-56.0 / 12.0) * q * t2 * t2 * t * (dtype(2.5) * q + dtype(1.0))
+    else:
+        raise ValueError(f"unknown smoothing kernel {name!r}; choose one of {KERNEL_NAMES}")
+
+    @wp.func
+    def hpow(h: dtype):
+        r = h
+        for _k in range(wp.static(D - 1)):
+            r = r * h
+        return r
+
+    @wp.func
+    def W(r: dtype, h: dtype):
+        return dtype(s) * f(r / h) / hpow(h)
+
+    @wp.func
+    def dWdr(r: dtype, h: dtype):
+        return dtype(s) * df(r / h) / (hpow(h) * h)
+
+    @wp.func
+    def dWdh(r: dtype, h: dtype):
+        q = r / h
+        return -dtype(s) * (dtype(D) * f(q) + q * df(q)) / (hpow(h) * h)
+
+    return SimpleNamespace(W=W, dWdr=dWdr, dWdh=dWdh, hpow=hpow, support=SUPPORT, name=name)
+
+
+@functools.lru_cache(maxsize=None)
+def geometry(dim, dtype):
+    """Minimum-image separation for boxes periodic on some axes (period 0 = not periodic)."""
+    vec = vec_t(dim, dtype)
+
+    @wp.func
+    def separation(xa: vec, xb: vec, period: vec):
+        d = xa - xb
+        for k in range(wp.static(dim)):
+            L = period[k]
+            if L > dtype(0.0):
+                d[k] = d[k] - L * wp.round(d[k] / L)
+        return d
+
+    return SimpleNamespace(separation=separation)

@@ -1,0 +1,81 @@
+"""Smoothing length from number density (Hopkins 2013) and summation density.
+
+Each pass evaluates, for every particle not yet converged, the number density
+n_a = sum_b W(x_ab, h_a) (self included), its derivative dn/dh and rho_a = sum_b m_b W(x_ab, h_a)
+at the current h_a, then takes one Newton step on F(h) = n(h) (h / eta)^d - 1 = 0, limited to a
+factor [0.8, 1.25] per step and to the range covered by the neighbour list. A particle whose step
+is below tol * h keeps its h and is flagged converged; rho is always the value at the h it keeps.
+On the final pass h is left alone and particles still not converged are counted.
+"""
+import functools
+from types import SimpleNamespace
+
+import warp as wp
+
+from .common import SUPPORT, geometry, sph_kernel, vec_t
+
+
+@functools.lru_cache(maxsize=None)
+def density_kernels(dim, dtype, kernel):
+    K = sph_kernel(kernel, dim, dtype)
+    sep = geometry(dim, dtype).separation
+    vec = vec_t(dim, dtype)
+    mod = f"warpsph_density_{dim}d_{dtype.__name__}_{kernel}"
+
+    @wp.kernel(module=mod)
+    def newton(x: wp.array(dtype=vec), m: wp.array(dtype=dtype), nbr: wp.array2d(dtype=wp.int32),
+               count: wp.array(dtype=wp.int32), period: vec, eta: dtype, hlim: wp.array(dtype=dtype),
+               skin: dtype, tol: dtype, final: int, clock: wp.array(dtype=wp.float64),
+               h: wp.array(dtype=dtype), rho: wp.array(dtype=dtype), numden: wp.array(dtype=dtype),
+               conv: wp.array(dtype=wp.int32), nfail: wp.array(dtype=wp.int32)):
+        a = wp.tid()
+        if conv[a] != 0:
+            return
+        xa = x[a]
+        ha = h[a]
+        R = dtype(SUPPORT) * ha
+        w0 = K.W(dtype(0.0), ha)
+        n = w0
+        dn = K.dWdh(dtype(0.0), ha)
+        r = m[a] * w0
+        for k in range(count[a]):
+            b = nbr[k, a]
+            dx = sep(xa, x[b], period)
+            r2 = wp.dot(dx, dx)
+            if r2 < R * R:
+                rr = wp.sqrt(r2)
+                w = K.W(rr, ha)
+                n += w
+                dn += K.dWdh(rr, ha)
+                r += m[b] * w
+        rho[a] = r
+        numden[a] = n
+        hd = K.hpow(ha / eta)
+        F = n * hd - dtype(1.0)
+        Fp = dn * hd + dtype(dim) * n * hd / ha
+        hn = ha
+        if Fp > dtype(0.0):
+            hn = ha - F / Fp
+        elif F < dtype(0.0):
+            hn = ha * dtype(1.25)
+        else:
+            hn = ha * dtype(0.8)
+        hn = wp.clamp(hn, dtype(0.8) * ha, dtype(1.25) * ha)
+        hn = wp.min(hn, hlim[a] * skin)
+        if wp.abs(hn - ha) <= tol * ha:
+            conv[a] = 1
+        elif clock[0] >= clock[2]:
+            # the run sits on its output time (a no-op step of a chunk): change nothing
+            conv[a] = 1
+        elif final != 0:
+            wp.atomic_add(nfail, 0, 1)
+        else:
+            h[a] = hn
+
+    @wp.kernel(module=mod)
+    def copy_h(h: wp.array(dtype=dtype), hlim: wp.array(dtype=dtype), conv: wp.array(dtype=wp.int32)):
+        i = wp.tid()
+        hlim[i] = h[i]
+        conv[i] = 0
+
+    return SimpleNamespace(newton=newton, copy_h=copy_h)

@@ -1,0 +1,136 @@
+"""MI1 momentum and energy equations with MAGMA2's reconstructed artificial dissipation.
+
+Per pair, with G_a = -C_a x_ab W_a and G_b = -C_b x_ab W_b:
+  dv_a/dt = -sum_b m_b [ (P_a+Q_a)/rho_a^2 G_a + (P_b+Q_b)/rho_b^2 G_b ]
+  de_a/dt =  sum_b m_b (P_a+Q_a)/rho_a^2 v_ab . G_a
+           - alpha_u sum_b m_b v_sig,u e^_ab |G_ab| / rho_ab     (conductivity)
+The viscous pressure Q uses velocities reconstructed from both sides to the pair midpoint
+(first and second order terms, reconstruction 0/1/2), scaled by the van Leer-type limiter
+phi = max(0, min(1, 4A/(1+A)^2)), A = (x_ab . dv_a x_ab)/(x_ab . dv_b x_ab), set to zero when A
+is undefined (0/0) and damped for close pairs by exp(-((eta_ab - eta_crit)/eta_fold)^2):
+  mu_a = min(0, v^_ab . eta_a / (eta_a^2 + eps^2)), eta_a = x_ab / h_a,
+  Q_a = rho_a mu_a (-alpha_a c_a + beta mu_a).
+The same limiter and reconstruction give e^_ab for the conductivity; v_sig,u = sqrt(|P_a-P_b|/rho_ab),
+G_ab = (G_a + G_b)/2. Both sums are antisymmetric in (a, b): momentum and total energy are
+conserved to round-off on symmetric neighbour lists.
+The same pass finds each particle's time-step limit from the signal speed
+c_a + c_b - 3 min(0, v_ab . x_ab / r) and from the acceleration, reduced with an atomic min.
+"""
+import functools
+from types import SimpleNamespace
+
+import warp as wp
+
+from .common import SUPPORT, geometry, mat_t, sph_kernel, vec_t
+
+
+@functools.lru_cache(maxsize=None)
+def force_kernels(dim, dtype, kernel, order):
+    K = sph_kernel(kernel, dim, dtype)
+    sep = geometry(dim, dtype).separation
+    vec = vec_t(dim, dtype)
+    mat = mat_t(dim, dtype)
+    mod = f"warpsph_forces_{dim}d_{dtype.__name__}_{kernel}_o{order}"
+
+    @wp.func
+    def quad(M: mat, d: vec):
+        return wp.dot(d, M * d)
+
+    @wp.kernel(module=mod)
+    def mi1(x: wp.array(dtype=vec), v: wp.array(dtype=vec), e: wp.array(dtype=dtype),
+            m: wp.array(dtype=dtype), rho: wp.array(dtype=dtype), h: wp.array(dtype=dtype),
+            p: wp.array(dtype=dtype), cs: wp.array(dtype=dtype), alpha: wp.array(dtype=dtype),
+            C: wp.array(dtype=mat), dv: wp.array(dtype=mat), de: wp.array(dtype=vec),
+            ddv: wp.array2d(dtype=mat), dde: wp.array(dtype=mat),
+            nbr: wp.array2d(dtype=wp.int32), count: wp.array(dtype=wp.int32), period: vec,
+            beta: dtype, alpha_u: dtype, eps: dtype, eta_crit: dtype, eta_fold: dtype,
+            cfl: dtype, want_dt: int,
+            acc: wp.array(dtype=vec), dedt: wp.array(dtype=dtype), dt_min: wp.array(dtype=dtype)):
+        a = wp.tid()
+        xa = x[a]
+        va = v[a]
+        ea = e[a]
+        ha = h[a]
+        ra = rho[a]
+        pa = p[a]
+        ca = cs[a]
+        ala = alpha[a]
+        Ca = C[a]
+        ga = dv[a]
+        gea = de[a]
+        Ra = dtype(SUPPORT) * ha
+        eps2 = eps * eps
+        av = vec()
+        ae = dtype(0.0)
+        vsmax = ca
+        for k in range(count[a]):
+            b = nbr[k, a]
+            hb = h[b]
+            Rb = dtype(SUPPORT) * hb
+            R = wp.max(Ra, Rb)
+            dx = sep(xa, x[b], period)
+            r2 = wp.dot(dx, dx)
+            if r2 >= R * R or r2 == dtype(0.0):
+                continue
+            r = wp.sqrt(r2)
+            wa = K.W(r, ha)
+            wb = K.W(r, hb)
+            Ga = -(Ca * dx) * wa
+            Gb = -(C[b] * dx) * wb
+            vab = va - v[b]
+            rb = rho[b]
+            pb = p[b]
+            cb = cs[b]
+            # limiter and reconstruction to the midpoint
+            phi = dtype(0.0)
+            vh = vab
+            eh = ea - e[b]
+            if wp.static(order > 0):
+                gb = dv[b]
+                num = quad(ga, dx)
+                den = quad(gb, dx)
+                if den != dtype(0.0):
+                    A = num / den
+                    phi = wp.clamp(dtype(4.0) * A / ((dtype(1.0) + A) * (dtype(1.0) + A)), dtype(0.0),
+                                   dtype(1.0))
+                eta2 = wp.min(r2 / (ha * ha), r2 / (hb * hb))
+                etab = wp.sqrt(eta2)
+                if etab < eta_crit:
+                    z = (etab - eta_crit) / eta_fold
+                    phi = phi * wp.exp(-z * z)
+                half = dtype(0.5) * dx
+                vh = vab - phi * ((ga + gb) * half)
+                eh = eh - phi * wp.dot(gea + de[b], half)
+                if wp.static(order > 1):
+                    corr = vec()
+                    for i in range(wp.static(dim)):
+                        corr[i] = quad(ddv[a, i] - ddv[b, i], half)
+                    vh = vh + (dtype(0.5) * phi) * corr
+                    eh = eh + dtype(0.5) * phi * quad(dde[a] - dde[b], half)
+            # artificial viscosity (MAGMA2)
+            mua = wp.min(dtype(0.0), wp.dot(vh, dx) / ha / (r2 / (ha * ha) + eps2))
+            mub = wp.min(dtype(0.0), wp.dot(vh, dx) / hb / (r2 / (hb * hb) + eps2))
+            Qa = ra * mua * (-ala * ca + beta * mua)
+            Qb = rb * mub * (-alpha[b] * cb + beta * mub)
+            mb = m[b]
+            Pa = (pa + Qa) / (ra * ra)
+            Pb = (pb + Qb) / (rb * rb)
+            av -= mb * (Pa * Ga + Pb * Gb)
+            ae += mb * Pa * wp.dot(vab, Ga)
+            # artificial conductivity
+            rab = dtype(0.5) * (ra + rb)
+            vsu = wp.sqrt(wp.abs(pa - pb) / rab)
+            ae -= alpha_u * mb * vsu * eh * wp.length(dtype(0.5) * (Ga + Gb)) / rab
+            # signal speed
+            vs = ca + cb - dtype(3.0) * wp.min(dtype(0.0), wp.dot(vab, dx) / r)
+            vsmax = wp.max(vsmax, vs)
+        acc[a] = av
+        dedt[a] = ae
+        if want_dt != 0:
+            dta = cfl * ha / vsmax
+            amag = wp.length(av)
+            if amag > dtype(0.0):
+                dta = wp.min(dta, dtype(0.25) * wp.sqrt(ha / amag))
+            wp.atomic_min(dt_min, 0, dta)
+
+    return SimpleNamespace(mi1=mi1)

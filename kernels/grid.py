@@ -1,0 +1,173 @@
+"""Neighbour search: a cell-sorted, modular hash grid and fixed-stride neighbour lists.
+
+Cells of width w (at least the largest search radius) are hashed into a table of
+D_x * D_y * D_z buckets by wrapping the integer cell coordinates modulo D on each axis. On a
+periodic axis D divides the period exactly, so wrapping *is* the periodic image; on an open axis
+it folds far-away cells onto the same bucket, which only adds candidates that the distance test
+rejects. Particles are sorted by bucket with a radix sort, so every bucket is one contiguous range
+and the particle data can be reordered into that order for coherent memory access.
+
+The cell width and the periodic D are computed on the device from the largest smoothing length,
+so the grid follows a changing h without a round trip to the host.
+
+A pair (a, b) is listed when |x_ab| < skin * max(R_a, R_b), R = SUPPORT * h: the relation is
+symmetric, so a gather over the list from either side sees the same pairs (needed for exact
+conservation), and the skin leaves room for h to grow inside the Newton iteration.
+Lists are stored column-major, nbr[k, a], so that neighbouring threads read neighbouring words.
+"""
+import functools
+from types import SimpleNamespace
+
+import warp as wp
+
+from .common import SUPPORT, geometry, vec_t
+
+# status flags written by the grid kernels (bit field in status[0])
+STATUS_PERIOD_TOO_SMALL = 1
+
+
+@functools.lru_cache(maxsize=None)
+def grid_kernels(dim, dtype):
+    vec = vec_t(dim, dtype)
+    sep = geometry(dim, dtype).separation
+    mod = f"warpsph_grid_{dim}d_{dtype.__name__}"
+
+    @wp.kernel(module=mod)
+    def max_h(h: wp.array(dtype=dtype), out: wp.array(dtype=dtype)):
+        i = wp.tid()
+        wp.atomic_max(out, 0, h[i])
+
+    @wp.kernel(module=mod)
+    def setup(hmax: wp.array(dtype=dtype), skin: dtype, period: vec, dalloc: wp.vec3i,
+              width: wp.array(dtype=vec), dims: wp.array(dtype=wp.vec3i), status: wp.array(dtype=wp.int32)):
+        R = dtype(SUPPORT) * hmax[0] * skin
+        w = vec()
+        d = wp.vec3i(1, 1, 1)
+        for k in range(wp.static(dim)):
+            L = period[k]
+            if L > dtype(0.0):
+                if dtype(2.0) * R > L:
+                    wp.atomic_or(status, 0, STATUS_PERIOD_TOO_SMALL)
+                nd = wp.clamp(int(wp.floor(L / R)), 1, dalloc[k])
+                d[k] = nd
+                w[k] = L / dtype(nd)
+            else:
+                d[k] = dalloc[k]
+                w[k] = R
+        width[0] = w
+        dims[0] = d
+
+    @wp.func
+    def cell_coords(x: vec, origin: vec, w: vec, d: wp.vec3i):
+        c = wp.vec3i(0, 0, 0)
+        for k in range(wp.static(dim)):
+            ck = int(wp.floor((x[k] - origin[k]) / w[k]))
+            m = ck % d[k]
+            if m < 0:
+                m = m + d[k]
+            c[k] = m
+        return c
+
+    @wp.func
+    def flat(c: wp.vec3i, d: wp.vec3i):
+        return c[0] + d[0] * (c[1] + d[1] * c[2])
+
+    @wp.kernel(module=mod)
+    def assign(x: wp.array(dtype=vec), origin: vec, width: wp.array(dtype=vec), dims: wp.array(dtype=wp.vec3i),
+               keys: wp.array(dtype=wp.int32), idx: wp.array(dtype=wp.int32)):
+        i = wp.tid()
+        d = dims[0]
+        keys[i] = flat(cell_coords(x[i], origin, width[0], d), d)
+        idx[i] = i
+
+    @wp.kernel(module=mod)
+    def ranges(keys: wp.array(dtype=wp.int32), n: int, start: wp.array(dtype=wp.int32),
+               end: wp.array(dtype=wp.int32)):
+        s = wp.tid()
+        k = keys[s]
+        if s == 0:
+            start[k] = s
+        elif keys[s - 1] != k:
+            start[k] = s
+        if s == n - 1:
+            end[k] = s + 1
+        elif keys[s + 1] != k:
+            end[k] = s + 1
+
+    @wp.kernel(module=mod)
+    def identity_index(idx: wp.array(dtype=wp.int32)):
+        s = wp.tid()
+        idx[s] = s
+
+    @wp.kernel(module=mod)
+    def build(x: wp.array(dtype=vec), h: wp.array(dtype=dtype), skin: dtype, period: vec, origin: vec,
+              width: wp.array(dtype=vec), dims: wp.array(dtype=wp.vec3i),
+              start: wp.array(dtype=wp.int32), end: wp.array(dtype=wp.int32), idx: wp.array(dtype=wp.int32),
+              kmax: int, nbr: wp.array2d(dtype=wp.int32), count: wp.array(dtype=wp.int32),
+              maxcount: wp.array(dtype=wp.int32)):
+        a = wp.tid()
+        xa = x[a]
+        d = dims[0]
+        ca = cell_coords(xa, origin, width[0], d)
+        Ra = dtype(SUPPORT) * h[a] * skin
+        # per axis: 3 neighbouring cells, or every cell when the axis has fewer than 3
+        n0 = wp.min(3, d[0])
+        n1 = wp.min(3, d[1])
+        n2 = wp.min(3, d[2])
+        cnt = int(0)
+        for o2 in range(n2):
+            c2 = o2
+            if d[2] >= 3:
+                c2 = (ca[2] + o2 - 1 + d[2]) % d[2]
+            for o1 in range(n1):
+                c1 = o1
+                if d[1] >= 3:
+                    c1 = (ca[1] + o1 - 1 + d[1]) % d[1]
+                for o0 in range(n0):
+                    c0 = o0
+                    if d[0] >= 3:
+                        c0 = (ca[0] + o0 - 1 + d[0]) % d[0]
+                    cell = flat(wp.vec3i(c0, c1, c2), d)
+                    for s in range(start[cell], end[cell]):
+                        b = idx[s]
+                        if b != a:
+                            dx = sep(xa, x[b], period)
+                            R = wp.max(Ra, dtype(SUPPORT) * h[b] * skin)
+                            if wp.dot(dx, dx) < R * R:
+                                if cnt < kmax:
+                                    nbr[cnt, a] = b
+                                cnt += 1
+        count[a] = wp.min(cnt, kmax)
+        wp.atomic_max(maxcount, 0, cnt)
+
+    @wp.kernel(module=mod)
+    def brute_force_count(x: wp.array(dtype=vec), h: wp.array(dtype=dtype), skin: dtype, period: vec, n: int,
+                          count: wp.array(dtype=wp.int32)):
+        # O(N^2) reference, used only by the tests
+        a = wp.tid()
+        xa = x[a]
+        Ra = dtype(SUPPORT) * h[a] * skin
+        cnt = int(0)
+        for b in range(n):
+            if b != a:
+                dx = sep(xa, x[b], period)
+                R = wp.max(Ra, dtype(SUPPORT) * h[b] * skin)
+                if wp.dot(dx, dx) < R * R:
+                    cnt += 1
+        count[a] = cnt
+
+    return SimpleNamespace(max_h=max_h, setup=setup, assign=assign, ranges=ranges, build=build,
+                           identity_index=identity_index, brute_force_count=brute_force_count)
+
+
+@functools.lru_cache(maxsize=None)
+def permute_kernel():
+    """Gather dst[s] = src[idx[s]] for any array dtype (reordering particle data by cell)."""
+    from typing import Any
+
+    @wp.kernel(module="warpsph_permute")
+    def permute(src: wp.array(dtype=Any), idx: wp.array(dtype=wp.int32), dst: wp.array(dtype=Any)):
+        s = wp.tid()
+        dst[s] = src[idx[s]]
+
+    return permute

@@ -1,0 +1,146 @@
+"""TVD Runge-Kutta 2 (Shu & Osher) stage updates, time step bookkeeping and health checks.
+
+  u*      = u^n + dt f(u^n)
+  u^{n+1} = (u^n + u* + dt f(u*)) / 2
+The time, step counter and dt live on the device (float64), so a chunk of steps runs without a
+host round trip; dt is clamped so that the run lands exactly on the next output time, after
+which further steps of the chunk have dt = 0 and change nothing.
+"""
+import functools
+from types import SimpleNamespace
+
+import warp as wp
+
+from .common import vec_t
+
+# clock layout (float64): t, dt, t_target, dt_prev, dt_floor, dt_max, dt of the switch update
+T, DT, T_TARGET, DT_PREV, DT_FLOOR, DT_MAX, DT_SWITCH = range(7)
+# fail record (int32): flag, step, particle index, reason
+FAIL_NONE, FAIL_RHO, FAIL_E, FAIL_NAN, FAIL_DT = 0, 1, 2, 3, 4
+
+
+@functools.lru_cache(maxsize=None)
+def integrate_kernels(dim, dtype):
+    vec = vec_t(dim, dtype)
+    mod = f"warpsph_integrate_{dim}d_{dtype.__name__}"
+
+    @wp.func
+    def wrap(xi: vec, lo: vec, period: vec):
+        for k in range(wp.static(dim)):
+            L = period[k]
+            if L > dtype(0.0):
+                xi[k] = xi[k] - L * wp.floor((xi[k] - lo[k]) / L)
+        return xi
+
+    @wp.kernel(module=mod)
+    def save(x: wp.array(dtype=vec), v: wp.array(dtype=vec), e: wp.array(dtype=dtype),
+             x0: wp.array(dtype=vec), v0: wp.array(dtype=vec), e0: wp.array(dtype=dtype)):
+        i = wp.tid()
+        x0[i] = x[i]
+        v0[i] = v[i]
+        e0[i] = e[i]
+
+    @wp.kernel(module=mod)
+    def stage1(clock: wp.array(dtype=wp.float64), lo: vec, period: vec, fluid_only: int,
+               tag: wp.array(dtype=wp.int32), acc: wp.array(dtype=vec), dedt: wp.array(dtype=dtype),
+               x: wp.array(dtype=vec), v: wp.array(dtype=vec), e: wp.array(dtype=dtype)):
+        i = wp.tid()
+        dt = dtype(clock[DT])
+        if dt == dtype(0.0):
+            return
+        if fluid_only != 0 and tag[i] != 0:
+            return
+        x[i] = wrap(x[i] + dt * v[i], lo, period)
+        v[i] = v[i] + dt * acc[i]
+        e[i] = e[i] + dt * dedt[i]
+
+    @wp.kernel(module=mod)
+    def stage2(clock: wp.array(dtype=wp.float64), lo: vec, period: vec, fluid_only: int,
+               tag: wp.array(dtype=wp.int32), acc: wp.array(dtype=vec), dedt: wp.array(dtype=dtype),
+               x0: wp.array(dtype=vec), v0: wp.array(dtype=vec), e0: wp.array(dtype=dtype),
+               x: wp.array(dtype=vec), v: wp.array(dtype=vec), e: wp.array(dtype=dtype)):
+        i = wp.tid()
+        dt = dtype(clock[DT])
+        if dt == dtype(0.0):
+            return
+        if fluid_only != 0 and tag[i] != 0:
+            return
+        half = dtype(0.5)
+        # x* may have been wrapped across a period: rebuild it next to x0 before averaging
+        xs = x[i]
+        xo = x0[i]
+        for k in range(wp.static(dim)):
+            L = period[k]
+            if L > dtype(0.0):
+                xs[k] = xs[k] - L * wp.round((xs[k] - xo[k]) / L)
+        x[i] = wrap(half * (xo + xs + dt * v[i]), lo, period)
+        v[i] = half * (v0[i] + v[i] + dt * acc[i])
+        e[i] = half * (e0[i] + e[i] + dt * dedt[i])
+
+    @wp.kernel(module=mod)
+    def reset_dt(dt_min: wp.array(dtype=dtype)):
+        dt_min[0] = dtype(1.0e30)
+
+    @wp.kernel(module=mod)
+    def choose_dt(dt_min: wp.array(dtype=dtype), clock: wp.array(dtype=wp.float64),
+                  fail: wp.array(dtype=wp.int32), step: wp.array(dtype=wp.int64)):
+        # the dissipation switch of this step measures the change over the last real step, once
+        clock[DT_SWITCH] = clock[DT_PREV]
+        clock[DT_PREV] = wp.float64(0.0)
+        dt = wp.float64(dt_min[0])
+        dt = wp.min(dt, clock[DT_MAX])
+        remaining = clock[T_TARGET] - clock[T]
+        if remaining <= wp.float64(0.0) or fail[0] != 0:
+            clock[DT] = wp.float64(0.0)
+            return
+        if dt < clock[DT_FLOOR] and dt < remaining:
+            fail[0] = 1
+            fail[1] = int(step[0])
+            fail[2] = -1
+            fail[3] = FAIL_DT
+            clock[DT] = wp.float64(0.0)
+            return
+        # land on the target exactly; avoid a sliver of a last step
+        if dt >= remaining:
+            dt = remaining
+        elif dt > wp.float64(0.5) * remaining:
+            dt = wp.float64(0.5) * remaining
+        clock[DT] = dt
+
+    @wp.kernel(module=mod)
+    def advance_clock(clock: wp.array(dtype=wp.float64), step: wp.array(dtype=wp.int64)):
+        dt = clock[DT]
+        if dt > wp.float64(0.0):
+            rem = clock[T_TARGET] - clock[T]
+            if dt >= rem:
+                clock[T] = clock[T_TARGET]
+            else:
+                clock[T] = clock[T] + dt
+            clock[DT_PREV] = dt
+            step[0] = step[0] + wp.int64(1)
+
+    @wp.kernel(module=mod)
+    def health(x: wp.array(dtype=vec), v: wp.array(dtype=vec), e: wp.array(dtype=dtype),
+               rho: wp.array(dtype=dtype), tag: wp.array(dtype=wp.int32), step: wp.array(dtype=wp.int64),
+               fail: wp.array(dtype=wp.int32)):
+        i = wp.tid()
+        if tag[i] != 0:
+            return
+        reason = int(0)
+        ok = wp.isfinite(e[i]) and wp.isfinite(rho[i])
+        for k in range(wp.static(dim)):
+            ok = ok and wp.isfinite(x[i][k]) and wp.isfinite(v[i][k])
+        if not ok:
+            reason = FAIL_NAN
+        elif not (rho[i] > dtype(0.0)):
+            reason = FAIL_RHO
+        elif not (e[i] > dtype(0.0)):
+            reason = FAIL_E
+        if reason != 0:
+            if wp.atomic_add(fail, 0, 1) == 0:
+                fail[1] = int(step[0])
+                fail[2] = i
+                fail[3] = reason
+
+    return SimpleNamespace(save=save, stage1=stage1, stage2=stage2, reset_dt=reset_dt, choose_dt=choose_dt,
+                           advance_clock=advance_clock, health=health)

@@ -1,0 +1,108 @@
+"""Shock tube: a Riemann problem between two uniform states, compared with the exact solution.
+
+Particles sit on regular lattices at cell centres on each side of x0 (x = x0 - dx/2, x0 - 3dx/2, ...
+and x0 + dx_R/2, ...), all with the same mass: nx particles per unit length on the left, the right
+spacing follows from the density ratio. The lattices run on past [0, 1] far enough that nothing
+from the free ends can reach [0, 1] by t_end, so inside [0, 1] the tube behaves as an infinite one
+and the exact Riemann solution applies. In 2D and 3D the tube is periodic across, `layers`
+left-state particles wide (the right state gets the row count that keeps masses equal).
+"""
+import math
+
+import numpy as np
+
+from warpsph.errors import WarpsphError
+from warpsph.exact.riemann import exact_riemann
+from warpsph.scene import Scene, SolverOptions
+
+
+def _state(name, s):
+    try:
+        r, u, p = (float(v) for v in s)
+    except (TypeError, ValueError):
+        raise WarpsphError(f"{name} must be three numbers rho,u,p; got {s!r}") from None
+    if not (r > 0 and p > 0):
+        raise WarpsphError(f"{name} state needs positive density and pressure; got rho = {r}, p = {p}")
+    return r, u, p
+
+
+def max_signal_speed(left, right, gamma, t):
+    """Largest |u| + c and wave speed in the exact solution (sizes the lattice extension)."""
+    sol = exact_riemann(left, right, gamma)
+    s = np.linspace(-200.0, 200.0, 40001)
+    rho, u, p = sol.sample(0.5 + s * t, t, 0.5)
+    ok = rho > 0
+    c = np.sqrt(gamma * p[ok] / rho[ok])
+    return float(np.max(np.abs(u[ok]) + c))
+
+
+def scene(left=(1.0, 0.0, 1.0), right=(0.125, 0.0, 0.1), x0=0.5, gamma=1.4, nx=400, t_end=0.2, dim=1,
+          layers=16, output_dt=0.0, kernel="cubic", eta=1.2, reconstruction=2):
+    left, right = _state("left", left), _state("right", right)
+    nx, dim, layers = int(nx), int(dim), int(layers)
+    if nx < 4:
+        raise WarpsphError(f"nx = {nx} is too small; use at least 4 particles per unit length")
+    if dim not in (1, 2, 3):
+        raise WarpsphError(f"dim must be 1, 2 or 3, got {dim}")
+    if gamma <= 1:
+        raise WarpsphError(f"gamma must be > 1, got {gamma}")
+    rl, ul, pl = left
+    rr, ur, pr = right
+    sL = 1.0 / nx
+    if dim == 1:
+        Ly, nyR = 0.0, 1
+        m = rl * sL
+        sxR = m / rr
+        syR = 0.0
+    else:
+        Ly = layers * sL
+        nyR = max(1, int(round(Ly / (sL * (rl / rr) ** (1.0 / dim)))))
+        syR = Ly / nyR
+        m = rl * sL ** dim
+        sxR = m / (rr * syR ** (dim - 1))
+    smax = max_signal_speed(left, right, gamma, t_end)
+    ext = 1.2 * t_end * smax + 8.0 * eta * max(sL, sxR) * 2.0
+    nL = int(math.ceil((x0 + ext) / sL))
+    nR = int(math.ceil((1.0 - x0 + ext) / sxR))
+    xl = x0 - (np.arange(nL) + 0.5) * sL
+    xr = x0 + (np.arange(nR) + 0.5) * sxR
+
+    def cross(xs, n_side, s_side):
+        if dim == 1:
+            return xs[:, None]
+        ys = (np.arange(n_side) + 0.5) * s_side
+        if dim == 2:
+            X, Y = np.meshgrid(xs, ys, indexing="ij")
+            return np.column_stack([X.ravel(), Y.ravel()])
+        X, Y, Z = np.meshgrid(xs, ys, ys, indexing="ij")
+        return np.column_stack([X.ravel(), Y.ravel(), Z.ravel()])
+
+    nyL = layers if dim > 1 else 1
+    XL = cross(xl, nyL, sL)
+    XR = cross(xr, nyR, syR)
+    x = np.vstack([XL, XR])
+    n_l, n_r = len(XL), len(XR)
+    rho = np.concatenate([np.full(n_l, rl), np.full(n_r, rr)])
+    u = np.concatenate([np.full(n_l, ul), np.full(n_r, ur)])
+    p = np.concatenate([np.full(n_l, pl), np.full(n_r, pr)])
+    v = np.zeros((len(x), dim))
+    v[:, 0] = u
+    e = p / ((gamma - 1.0) * rho)
+    pad = 2.0 * max(sL, sxR)
+    domain = [(float(x[:, 0].min() - pad), float(x[:, 0].max() + pad))]
+    periodic = [False]
+    for _ in range(dim - 1):
+        domain.append((0.0, Ly))
+        periodic.append(True)
+    sol = exact_riemann(left, right, gamma)
+
+    def exact(xs, t):
+        r_, u_, p_ = sol.sample(np.asarray(xs)[..., 0] if np.ndim(xs) > 1 else xs, t, x0)
+        return {"rho": r_, "u": u_, "p": p_}
+
+    opts = SolverOptions(kernel=kernel, eta=float(eta), reconstruction=int(reconstruction))
+    return Scene(name="shock_tube", dim=dim, domain=tuple(domain), periodic=tuple(periodic), gamma=float(gamma),
+                 t_end=float(t_end), output_dt=float(output_dt) if output_dt else None,
+                 particles={"x": x, "v": v, "m": np.full(len(x), m), "rho": rho, "e": e},
+                 options=opts, exact=exact,
+                 notes=f"{n_l} left and {n_r} right particles; lattice extended by {ext:.3g} past [0, 1]")

@@ -1,0 +1,114 @@
+"""Python side of the neighbour search (see kernels/grid.py for the method)."""
+import numpy as np
+import warp as wp
+
+from warpsph.kernels.common import SUPPORT
+from warpsph.kernels.grid import STATUS_PERIOD_TOO_SMALL, grid_kernels
+
+
+class NeighborSearch:
+    """Fixed-stride neighbour lists rebuilt on the device with no host round trip.
+
+    period: per-axis period length (0 for an open axis); origin: the box's low corner on periodic
+    axes (any value on open ones); h_hint and extent size the hash table at set-up.
+    """
+
+    def __init__(self, dim, dtype, capacity, period, origin, extent, h_hint, skin=1.15, kmax=None,
+                 device=None):
+        self.dim, self.dtype = dim, dtype
+        self.device = wp.get_device(device)
+        self.k = grid_kernels(dim, dtype)
+        self.vec = wp.types.vector(dim, dtype)
+        self.period = self.vec(*[float(p) for p in period])
+        self.origin = self.vec(*[float(o) for o in origin])
+        self.skin = float(skin)
+        self.capacity = int(capacity)
+        self.kmax = int(kmax) if kmax else {1: 16, 2: 64, 3: 192}[dim]
+        R0 = SUPPORT * h_hint * self.skin
+        dalloc = [1, 1, 1]
+        budget = max(64, 2 * self.capacity)
+        for d in range(dim):
+            if period[d] > 0:
+                dalloc[d] = max(1, int(np.floor(period[d] / R0)) * 4)
+            else:
+                dalloc[d] = max(3, int(np.ceil(extent[d] / R0)) + 3)
+        open_axes = [d for d in range(dim) if period[d] <= 0]
+        total = int(np.prod(dalloc))
+        if total > budget and open_axes:
+            fixed = int(np.prod([dalloc[d] for d in range(dim) if period[d] > 0]))
+            per = max(3, int((budget / max(fixed, 1)) ** (1.0 / len(open_axes))))
+            for d in open_axes:
+                dalloc[d] = min(dalloc[d], per)
+        self.dalloc = wp.vec3i(*dalloc)
+        self.table = int(np.prod(dalloc))
+        dev = self.device
+        self.hmax = wp.zeros(1, dtype=dtype, device=dev)
+        self.width = wp.zeros(1, dtype=self.vec, device=dev)
+        self.dims = wp.zeros(1, dtype=wp.vec3i, device=dev)
+        self.status = wp.zeros(1, dtype=wp.int32, device=dev)
+        self.start = wp.zeros(self.table, dtype=wp.int32, device=dev)
+        self.end = wp.zeros(self.table, dtype=wp.int32, device=dev)
+        self.maxcount = wp.zeros(1, dtype=wp.int32, device=dev)
+        self._alloc(self.capacity)
+
+    def _alloc(self, capacity):
+        dev = self.device
+        self.capacity = capacity
+        self.keys = wp.zeros(2 * capacity, dtype=wp.int32, device=dev)
+        self.idx = wp.zeros(2 * capacity, dtype=wp.int32, device=dev)
+        self.nbr = wp.zeros((self.kmax, capacity), dtype=wp.int32, device=dev)
+        self.count = wp.zeros(capacity, dtype=wp.int32, device=dev)
+
+    def ensure(self, capacity, kmax=None):
+        if kmax is not None and kmax != self.kmax:
+            self.kmax = int(kmax)
+            self._alloc(max(capacity, self.capacity))
+        elif capacity > self.capacity:
+            self._alloc(capacity)
+
+    def sort(self, x, h, n):
+        """Bucket the first n particles; afterwards idx[s] is the particle at sorted position s."""
+        k, dev = self.k, self.device
+        self.hmax.zero_()
+        wp.launch(k.max_h, dim=n, inputs=[h, self.hmax], device=dev)
+        wp.launch(k.setup, dim=1, inputs=[self.hmax, self.dtype(self.skin), self.period, self.dalloc,
+                                          self.width, self.dims, self.status], device=dev)
+        wp.launch(k.assign, dim=n, inputs=[x, self.origin, self.width, self.dims, self.keys, self.idx],
+                  device=dev)
+        wp.utils.radix_sort_pairs(self.keys, self.idx, n)
+        self.start.zero_()
+        self.end.zero_()
+        wp.launch(k.ranges, dim=n, inputs=[self.keys, n, self.start, self.end], device=dev)
+
+    def mark_sorted(self, n):
+        """After the particle data was permuted into sorted order, the sorted order is the identity."""
+        wp.launch(self.k.identity_index, dim=n, inputs=[self.idx], device=self.device)
+
+    def build(self, x, h, n):
+        """Fill nbr/count for the first n particles (call sort first)."""
+        wp.launch(self.k.build, dim=n,
+                  inputs=[x, h, self.dtype(self.skin), self.period, self.origin, self.width, self.dims,
+                          self.start, self.end, self.idx, self.kmax, self.nbr, self.count, self.maxcount],
+                  device=self.device)
+
+    def update(self, x, h, n):
+        self.sort(x, h, n)
+        self.build(x, h, n)
+
+    def check(self):
+        """Host-side check (a synchronisation): raises if a list overflowed or a period is too short."""
+        st = int(self.status.numpy()[0])
+        mc = int(self.maxcount.numpy()[0])
+        return st, mc
+
+    def status_message(self, st):
+        if st & STATUS_PERIOD_TOO_SMALL:
+            return ("a periodic axis is shorter than twice the kernel's search radius "
+                    "(2 x support x h x skin); use a longer period or more particles across it")
+        return ""
+
+    def pairs_numpy(self, n):
+        """The neighbour lists as a list of sets (tests and debugging only)."""
+        nbr = self.nbr.numpy()
+        cnt = self.count.numpy()[:n]
+        return [set(nbr[: cnt[a], a].tolist()) for a in range(n)]

@@ -1,0 +1,154 @@
+"""Scene: everything a run needs (domain, gas, initial particles, times, solver options)."""
+import math
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from warpsph.errors import WarpsphError
+from warpsph.kernels.common import KERNEL_NAMES
+
+
+@dataclass
+class SolverOptions:
+    """Numerical parameters; defaults are MAGMA2's (Rosswog 2020) where MAGMA2 has one."""
+    kernel: str = "cubic"          # cubic | wendland2 | wendland4 (support 2h for all)
+    eta: float = 1.2               # h = eta * (number density)^(-1/d)
+    h_tol: float = 1.0e-5          # Newton tolerance on |dh|/h
+    h_iterations: int = 4          # Newton passes per force evaluation (converged particles skip)
+    cfl: float = 0.3
+    dt_max: float = math.inf
+    dt_floor: float = 1.0e-12      # a time step below this stops the run
+    alpha_min: float = 0.1
+    alpha_max: float = 1.0
+    beta: float = 2.0
+    alpha_u: float = 0.05          # artificial conductivity
+    eps: float = 0.01
+    eta_crit: float = 0.3
+    eta_fold: float = 0.2
+    switch: bool = True            # entropy-based dissipation switch; False: alpha = alpha_max
+    l0: float = math.log(1.0e-4)
+    l1: float = math.log(5.0e-2)
+    decay: float = 30.0            # alpha decays to alpha_min on decay * h / c
+    reconstruction: int = 2        # 0: none, 1: linear, 2: quadratic (MAGMA2)
+    skin: float = 1.15             # neighbour-list radius factor over max(R_a, R_b)
+    kmax: int = 0                  # neighbours per particle stored (0: chosen from dim)
+    reorder_every: int = 10        # steps between reordering particle data by cell
+    precision: str = "float64"
+
+    def update(self, **kw):
+        names = {f.name for f in fields(self)}
+        for k, v in kw.items():
+            if k not in names:
+                raise WarpsphError(f"unknown solver option {k!r}; options are {sorted(names)}")
+            setattr(self, k, type(getattr(self, k))(v) if not isinstance(getattr(self, k), bool) else bool(v))
+        self.validate()
+        return self
+
+    def validate(self):
+        if self.kernel not in KERNEL_NAMES:
+            raise WarpsphError(f"solver option kernel={self.kernel!r} is not one of {KERNEL_NAMES}")
+        if self.precision not in ("float32", "float64"):
+            raise WarpsphError(f"precision={self.precision!r}: use float32 or float64")
+        for name in ("eta", "cfl", "h_tol", "skin", "beta", "decay"):
+            if not getattr(self, name) > 0:
+                raise WarpsphError(f"solver option {name}={getattr(self, name)!r} must be positive")
+        if self.reconstruction not in (0, 1, 2):
+            raise WarpsphError(f"reconstruction={self.reconstruction!r} must be 0, 1 or 2")
+        if self.h_iterations < 1:
+            raise WarpsphError(f"h_iterations={self.h_iterations!r} must be at least 1")
+        if not (0 <= self.alpha_min <= self.alpha_max):
+            raise WarpsphError(f"need 0 <= alpha_min ({self.alpha_min}) <= alpha_max ({self.alpha_max})")
+
+
+@dataclass
+class Scene:
+    """A simulation set-up.
+
+    particles: dict of numpy arrays; required x (N x dim), v (N x dim), m, e, and either h (initial
+    guess) or nothing (h is guessed from the mean spacing); optional id, tag.
+    domain: ((lo_0, hi_0), ...) per axis. periodic: per axis. Particles must lie inside the domain
+    on non-periodic axes (the domain bounds where particles may be at t = 0).
+    """
+    name: str
+    dim: int
+    particles: dict
+    domain: tuple
+    periodic: tuple = None
+    gamma: float = 1.4
+    t_end: float = 1.0
+    output_dt: float = None
+    options: SolverOptions = field(default_factory=SolverOptions)
+    params: dict = field(default_factory=dict)
+    exact: object = None          # optional callable(x_np, t) -> dict(rho=, u=, p=) for analysis
+    notes: str = ""
+
+    def __post_init__(self):
+        if self.periodic is None:
+            self.periodic = (False,) * self.dim
+        self.periodic = tuple(bool(p) for p in self.periodic)
+
+    def output_times(self):
+        if self.output_dt is None or self.output_dt <= 0:
+            return [self.t_end]
+        n = int(math.floor(self.t_end / self.output_dt + 1e-9))
+        times = [self.output_dt * (k + 1) for k in range(n)]
+        if not times or times[-1] < self.t_end * (1 - 1e-12):
+            times.append(self.t_end)
+        return times
+
+    @property
+    def period(self):
+        return tuple((hi - lo) if per else 0.0 for (lo, hi), per in zip(self.domain, self.periodic))
+
+    def validate(self):
+        if self.dim not in (1, 2, 3):
+            raise WarpsphError(f"dim must be 1, 2 or 3, got {self.dim!r}")
+        if not (isinstance(self.gamma, (int, float)) and self.gamma > 1.0):
+            raise WarpsphError(f"gamma must be > 1 for an ideal gas, got gamma = {self.gamma!r}")
+        if not self.t_end > 0:
+            raise WarpsphError(f"t_end must be positive, got {self.t_end!r}")
+        if len(self.domain) != self.dim or len(self.periodic) != self.dim:
+            raise WarpsphError(f"domain and periodic need {self.dim} entries (dim = {self.dim})")
+        for k, (lo, hi) in enumerate(self.domain):
+            if not hi > lo:
+                raise WarpsphError(f"domain axis {k}: upper bound {hi} must exceed lower bound {lo}")
+        P = self.particles
+        for key in ("x", "v", "m", "e"):
+            if key not in P:
+                raise WarpsphError(f"scene {self.name!r}: initial particles lack field {key!r}")
+        x = np.asarray(P["x"], dtype=np.float64).reshape(len(P["m"]), -1)
+        n = x.shape[0]
+        if n == 0:
+            raise WarpsphError(f"scene {self.name!r} has no particles")
+        if x.shape[1] != self.dim:
+            raise WarpsphError(f"x has {x.shape[1]} components but dim = {self.dim}")
+        _positive(P["m"], "mass m", P)
+        _positive(P["e"], "internal energy e (so pressure p)", P)
+        if "rho" in P:
+            _positive(P["rho"], "density rho", P)
+        if "p" in P:
+            _positive(P["p"], "pressure p", P)
+        if "h" in P:
+            _positive(P["h"], "smoothing length h", P)
+        for name in ("x", "v", "m", "e"):
+            if not np.all(np.isfinite(np.asarray(P[name], dtype=np.float64))):
+                raise WarpsphError(f"initial field {name!r} holds NaN or infinite values")
+        for k, ((lo, hi), per) in enumerate(zip(self.domain, self.periodic)):
+            if per:
+                continue
+            bad = np.nonzero((x[:, k] < lo) | (x[:, k] > hi))[0]
+            if bad.size:
+                i = bad[0]
+                raise WarpsphError(
+                    f"{bad.size} particle(s) lie outside the non-periodic domain on axis {k} "
+                    f"[{lo}, {hi}]; first: index {i} at x[{k}] = {x[i, k]!r}")
+        self.options.validate()
+
+
+def _positive(arr, label, P):
+    a = np.asarray(arr, dtype=np.float64)
+    bad = np.nonzero(~(a > 0))[0]
+    if bad.size:
+        i = bad[0]
+        raise WarpsphError(f"initial {label} must be positive: {bad.size} particle(s) fail, "
+                           f"first index {i} with value {a.flat[i]!r}")

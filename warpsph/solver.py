@@ -1,0 +1,360 @@
+"""Solver: builds the stage list a scene needs and advances it with TVD-RK2 on the device.
+
+One step (every stage below is a Warp launch; nothing is copied to the host):
+  choose_dt -> save -> [evaluate] -> rk2_stage1 -> [evaluate] -> rk2_stage2 -> clock -> health
+  evaluate = neighbours (cell sort + lists) -> density (Newton for h, summation density)
+             -> gradients (MI1 C, dv, de; EOS; dissipation switch) -> hessian (if reconstruction
+             is quadratic) -> forces (MI1 momentum/energy, dissipation, time-step limit)
+Steps run in chunks; the host reads the clock and the health flags once per chunk.
+"""
+import math
+import sys
+import time as _time
+
+import numpy as np
+import warp as wp
+
+from warpsph.errors import SimulationFailure, WarpsphError
+from warpsph.kernels.common import SUPPORT, mat_t, vec_t
+from warpsph.kernels.density import density_kernels
+from warpsph.kernels.forces import force_kernels
+from warpsph.kernels.gradients import gradient_kernels
+from warpsph.kernels.integrate import (DT, DT_FLOOR, DT_MAX, DT_PREV, FAIL_DT, FAIL_E, FAIL_NAN, FAIL_RHO, T,
+                                       T_TARGET, integrate_kernels)
+from warpsph.neighbors import NeighborSearch
+from warpsph.particles import Particles
+
+FAIL_TEXT = {FAIL_RHO: "non-positive density", FAIL_E: "non-positive internal energy (pressure)",
+             FAIL_NAN: "NaN or infinite value", FAIL_DT: "time step below the floor"}
+MAX_CHUNK = 32
+
+
+def resolve_device(device):
+    try:
+        wp.init()
+        if device in (None, "", "auto"):
+            return wp.get_device("cuda" if wp.is_cuda_available() else "cpu")
+        return wp.get_device(device)
+    except Exception as exc:  # Warp raises RuntimeError/ValueError for unknown devices
+        names = [str(d) for d in wp.get_devices()]
+        raise WarpsphError(f"unknown or unavailable device {device!r}; available: {', '.join(names)}") from exc
+
+
+class Solver:
+    def __init__(self, scene, device=None, precision=None, quiet=False):
+        scene.validate()
+        self.scene = scene
+        self.opts = opts = scene.options
+        if precision is not None:
+            opts.precision = precision
+            opts.validate()
+        self.device = resolve_device(device)
+        self.quiet = quiet
+        self.dim = dim = scene.dim
+        P = scene.particles
+        n = len(np.asarray(P["m"]))
+        cap = int(n * 1.25) + 32
+        fields = {k: P[k] for k in ("x", "v", "m", "e", "id", "tag", "alpha", "ds") if k in P}
+        fields["x"] = np.asarray(P["x"], dtype=np.float64).reshape(n, dim)
+        fields["v"] = np.asarray(P["v"], dtype=np.float64).reshape(n, dim)
+        if "h" in P:
+            fields["h"] = P["h"]
+        elif "rho" in P:
+            fields["h"] = opts.eta * (np.asarray(P["m"]) / np.asarray(P["rho"])) ** (1.0 / dim)
+        else:
+            raise WarpsphError("initial particles need either h or rho to start the smoothing-length solve")
+        if "rho" in P:
+            fields["rho"] = P["rho"]
+        if "alpha" not in fields:
+            fields["alpha"] = opts.alpha_min if opts.switch else opts.alpha_max
+        self.particles = Particles.from_numpy(dim, opts.precision, self.device, capacity=cap, **fields)
+        self.dtype = self.particles.dtype
+        self.vec = vec_t(dim, self.dtype)
+        self.mat = mat_t(dim, self.dtype)
+        self.period = self.vec(*scene.period)
+        self.lo = self.vec(*[lo for lo, _ in scene.domain])
+        extent = [hi - lo for lo, hi in scene.domain]
+        h0 = float(np.median(np.asarray(fields["h"], dtype=np.float64)))
+        self.nb = NeighborSearch(dim, self.dtype, cap, scene.period, [lo for lo, _ in scene.domain], extent,
+                                 h0, skin=opts.skin, kmax=opts.kmax or None, device=self.device)
+        self._alloc_work(cap)
+        self.kd = density_kernels(dim, self.dtype, opts.kernel)
+        self.kg = gradient_kernels(dim, self.dtype, opts.kernel)
+        self.kf = force_kernels(dim, self.dtype, opts.kernel, opts.reconstruction)
+        self.ki = integrate_kernels(dim, self.dtype)
+        self.clock = wp.zeros(7, dtype=wp.float64, device=self.device)
+        self.step_dev = wp.zeros(1, dtype=wp.int64, device=self.device)
+        self.fail = wp.zeros(4, dtype=wp.int32, device=self.device)
+        self.nsing = wp.zeros(1, dtype=wp.int32, device=self.device)
+        self.nfail = wp.zeros(1, dtype=wp.int32, device=self.device)
+        self.dt_min = wp.zeros(1, dtype=self.dtype, device=self.device)
+        c = np.zeros(7)
+        c[DT_FLOOR] = opts.dt_floor
+        c[DT_MAX] = opts.dt_max if math.isfinite(opts.dt_max) else 1e300
+        self.clock.assign(c)
+        self.time = 0.0
+        self.step_count = 0
+        self.last_reorder = -10 ** 9
+        self.dt_last = 0.0
+        self.stats = {"nsing": 0, "h_unconverged": 0}
+        self._initialised = False
+
+    # ------------------------------------------------------------------ set-up
+    def _alloc_work(self, cap):
+        dev, d, dt = self.device, self.dim, self.dtype
+        self.C = wp.zeros(cap, dtype=self.mat, device=dev)
+        self.dv = wp.zeros(cap, dtype=self.mat, device=dev)
+        self.de = wp.zeros(cap, dtype=self.vec, device=dev)
+        order2 = self.opts.reconstruction > 1
+        self.ddv = wp.zeros((cap, d) if order2 else (1, d), dtype=self.mat, device=dev)
+        self.dde = wp.zeros(cap if order2 else 1, dtype=self.mat, device=dev)
+        self.acc = wp.zeros(cap, dtype=self.vec, device=dev)
+        self.dedt = wp.zeros(cap, dtype=dt, device=dev)
+        self.x0 = wp.zeros(cap, dtype=self.vec, device=dev)
+        self.v0 = wp.zeros(cap, dtype=self.vec, device=dev)
+        self.e0 = wp.zeros(cap, dtype=dt, device=dev)
+        self.numden = wp.zeros(cap, dtype=dt, device=dev)
+        self.hlim = wp.zeros(cap, dtype=dt, device=dev)
+        self.conv = wp.zeros(cap, dtype=wp.int32, device=dev)
+        self.s_prev = wp.zeros(cap, dtype=dt, device=dev)
+
+    def stage_names(self):
+        ev = ["neighbours", "density", "gradients"]
+        if self.opts.reconstruction > 1:
+            ev.append("hessian")
+        ev.append("forces")
+        return ["choose_dt", "save"] + ev + ["rk2_stage1"] + ev + ["rk2_stage2", "clock", "health"]
+
+    def describe(self):
+        s = self.scene
+        lines = [f"scene      {s.name}", f"dim        {s.dim}", f"particles  {self.particles.n}",
+                 f"device     {self.device}", f"precision  {self.opts.precision}",
+                 f"kernel     {self.opts.kernel} (eta = {self.opts.eta})",
+                 f"gamma      {s.gamma}", f"t_end      {s.t_end}",
+                 f"outputs    {len(s.output_times())} ({', '.join(f'{t:g}' for t in s.output_times()[:6])}"
+                 f"{', ...' if len(s.output_times()) > 6 else ''})",
+                 "stages     " + " -> ".join(self.stage_names())]
+        return "\n".join(lines)
+
+    def initialise(self, max_outer=40):
+        """Converge h and density on the initial particles, evaluate EOS, derivatives and dt."""
+        p = self.particles
+        for _outer in range(max_outer):
+            self.nb.update(p.x, p.h, p.n)
+            self.nfail.zero_()
+            self._density(final_all=False)
+            if int(self.nfail.numpy()[0]) == 0:
+                break
+        else:
+            raise WarpsphError(f"smoothing length did not converge on the initial particles "
+                               f"({int(self.nfail.numpy()[0])} particles left): check spacing and masses")
+        self._check_lists()
+        self._evaluate(want_dt=True, switch=False, rebuild=False, init_switch=True)
+        self.nfail.zero_()
+        self._initialised = True
+
+    def _check_lists(self):
+        st, mc = self.nb.check()
+        if st:
+            raise WarpsphError(self.nb.status_message(st))
+        if mc > self.nb.kmax:
+            # grow the lists and rebuild; this is rare (set-up or strong compression)
+            self.nb.ensure(self.particles.capacity, kmax=int(mc * 1.3) + 4)
+            self.nb.update(self.particles.x, self.particles.h, self.particles.n)
+            return True
+        return False
+
+    # ------------------------------------------------------------------ stages
+    def _density(self, final_all=True):
+        p, o, dev = self.particles, self.opts, self.device
+        wp.launch(self.kd.copy_h, dim=p.n, inputs=[p.h, self.hlim, self.conv], device=dev)
+        iters = o.h_iterations
+        for it in range(iters):
+            final = 1 if (it == iters - 1) else 0
+            wp.launch(self.kd.newton, dim=p.n,
+                      inputs=[p.x, p.m, self.nb.nbr, self.nb.count, self.period, self.dtype(o.eta), self.hlim,
+                              self.dtype(o.skin), self.dtype(o.h_tol), final, self.clock,
+                              p.h, p.rho, self.numden, self.conv, self.nfail], device=dev)
+
+    def _gradients(self, switch, init_switch=False):
+        p, o = self.particles, self.opts
+        do_sw = 1 if ((switch and o.switch) or init_switch) else 0
+        wp.launch(self.kg.first, dim=p.n,
+                  inputs=[p.x, p.v, p.e, p.m, p.rho, p.h, self.nb.nbr, self.nb.count, self.period,
+                          self.dtype(self.scene.gamma), self.C, self.dv, self.de, p.div_v, p.p, p.cs, self.nsing,
+                          do_sw, self.clock, self.s_prev, p.alpha, self.dtype(o.alpha_min),
+                          self.dtype(o.alpha_max), self.dtype(o.l0), self.dtype(o.l1), self.dtype(o.decay)],
+                  device=self.device)
+        if o.reconstruction > 1:
+            wp.launch(self.kg.second, dim=p.n,
+                      inputs=[p.x, p.m, p.rho, p.h, self.nb.nbr, self.nb.count, self.period, self.C, self.dv,
+                              self.de, self.ddv, self.dde], device=self.device)
+
+    def _forces(self, want_dt):
+        p, o = self.particles, self.opts
+        if want_dt:
+            wp.launch(self.ki.reset_dt, dim=1, inputs=[self.dt_min], device=self.device)
+        wp.launch(self.kf.mi1, dim=p.n,
+                  inputs=[p.x, p.v, p.e, p.m, p.rho, p.h, p.p, p.cs, p.alpha, self.C, self.dv, self.de,
+                          self.ddv, self.dde, self.nb.nbr, self.nb.count, self.period,
+                          self.dtype(o.beta), self.dtype(o.alpha_u), self.dtype(o.eps), self.dtype(o.eta_crit),
+                          self.dtype(o.eta_fold), self.dtype(o.cfl), 1 if want_dt else 0,
+                          self.acc, self.dedt, self.dt_min], device=self.device)
+
+    def _evaluate(self, want_dt, switch, rebuild=True, init_switch=False):
+        p = self.particles
+        if rebuild:
+            self.nb.update(p.x, p.h, p.n)
+        self._density()
+        self._gradients(switch, init_switch)
+        self._forces(want_dt)
+
+    def _reorder(self):
+        p = self.particles
+        self.nb.sort(p.x, p.h, p.n)
+        p.permute(self.nb.idx, extra=[(self, "s_prev")])
+        self.nb.mark_sorted(p.n)
+
+    def _step(self):
+        p, k, dev = self.particles, self.ki, self.device
+        wp.launch(k.choose_dt, dim=1, inputs=[self.dt_min, self.clock, self.fail, self.step_dev], device=dev)
+        wp.launch(k.save, dim=p.n, inputs=[p.x, p.v, p.e, self.x0, self.v0, self.e0], device=dev)
+        self._evaluate(want_dt=False, switch=True)
+        wp.launch(k.stage1, dim=p.n, inputs=[self.clock, self.lo, self.period, 0, p.tag, self.acc, self.dedt,
+                                             p.x, p.v, p.e], device=dev)
+        self._evaluate(want_dt=True, switch=False)
+        wp.launch(k.stage2, dim=p.n, inputs=[self.clock, self.lo, self.period, 0, p.tag, self.acc, self.dedt,
+                                             self.x0, self.v0, self.e0, p.x, p.v, p.e], device=dev)
+        wp.launch(k.advance_clock, dim=1, inputs=[self.clock, self.step_dev], device=dev)
+        wp.launch(k.health, dim=p.n, inputs=[p.x, p.v, p.e, p.rho, p.tag, self.step_dev, self.fail], device=dev)
+
+    # ------------------------------------------------------------------ running
+    def advance_to(self, t_target, progress=None):
+        """Advance until time t_target (exactly), in chunks of device-resident steps."""
+        if not self._initialised:
+            self.initialise()
+        c = self.clock.numpy()
+        c[T_TARGET] = t_target
+        self.clock.assign(c)
+        while self.time < t_target:
+            if self.step_count - self.last_reorder >= self.opts.reorder_every:
+                self._reorder()
+                self.last_reorder = self.step_count
+            if self.dt_last > 0:
+                est = (t_target - self.time) / self.dt_last
+                chunk = int(max(1, min(MAX_CHUNK, math.floor(0.9 * est))))
+            else:
+                chunk = 1
+            for _ in range(chunk):
+                self._step()
+            self._sync(progress)
+
+    def _sync(self, progress):
+        c = self.clock.numpy()
+        self.time = float(c[T])
+        step = int(self.step_dev.numpy()[0])
+        if step > self.step_count:
+            self.dt_last = float(c[DT])
+        self.step_count = step
+        fail = self.fail.numpy()
+        self.stats["nsing"] = int(self.nsing.numpy()[0])
+        nf = int(self.nfail.numpy()[0])
+        if nf:
+            self.stats["h_unconverged"] += nf
+            self.nfail.zero_()
+        grew = self._check_lists()
+        if fail[0]:
+            raise self._failure(fail)
+        if grew:
+            pass
+        if progress is not None:
+            progress(self)
+
+    def _failure(self, fail):
+        step, idx, reason = int(fail[1]), int(fail[2]), int(fail[3])
+        p = self.particles
+        msg = [f"simulation failed at step {step}, t = {self.time:.6g}: {FAIL_TEXT.get(reason, 'unknown')}"]
+        if reason == FAIL_DT:
+            msg.append(f"time step fell below dt_floor = {self.opts.dt_floor:g}")
+        if idx >= 0:
+            d = p.to_numpy(("x", "v", "rho", "e", "p", "h", "id"))
+            msg.append(f"particle id {int(d['id'][idx])} at x = {d['x'][idx].tolist()}: rho = {d['rho'][idx]!r}, "
+                       f"e = {d['e'][idx]!r}, p = {d['p'][idx]!r}, v = {d['v'][idx].tolist()}, h = {d['h'][idx]!r}")
+            bad = np.nonzero(~((d["rho"] > 0) & (d["e"] > 0) & np.isfinite(d["e"]) &
+                               np.all(np.isfinite(d["x"]), axis=1) & np.all(np.isfinite(d["v"]), axis=1)))[0]
+            if bad.size:
+                msg.append(f"{bad.size} particle(s) bad; ids {[int(i) for i in d['id'][bad[:10]]]}")
+        return SimulationFailure("; ".join(msg))
+
+    # ------------------------------------------------------------------ state
+    def state_numpy(self):
+        p = self.particles
+        d = p.to_numpy()
+        d["entropy_prev"] = self.s_prev.numpy()[: p.n].copy()
+        return d
+
+    def restore(self, data, time, step, dt_last, dt_prev, last_reorder):
+        """Restore a state written by warpsph.io (restart)."""
+        p = self.particles
+        n = len(data["m"])
+        if n > p.capacity:
+            p.grow(int(n * 1.25) + 32)
+        fields = {k: data[k] for k in ("x", "v", "m", "rho", "h", "e", "p", "cs", "alpha", "id", "tag",
+                                         "div_v", "ds", "shock") if k in data}
+        p.set_numpy(n, **fields)
+        cap = p.capacity
+        self.nb.ensure(cap)
+        if self.C.shape[0] < cap:
+            self._alloc_work(cap)
+        if "entropy_prev" in data:
+            sp = self.s_prev.numpy()
+            sp[:n] = data["entropy_prev"]
+            self.s_prev.assign(sp)
+        c = self.clock.numpy()
+        c[T] = time
+        c[DT_PREV] = dt_prev
+        self.clock.assign(c)
+        self.step_dev.assign(np.array([step], dtype=np.int64))
+        self.time, self.step_count, self.dt_last, self.last_reorder = float(time), int(step), float(dt_last), \
+            int(last_reorder)
+        # recompute everything derived (h kept: it is converged already), and the next dt
+        self.nb.update(p.x, p.h, p.n)
+        self._check_lists()
+        self._evaluate(want_dt=True, switch=False, rebuild=False)
+        self.nfail.zero_()
+        self._initialised = True
+
+    def clock_state(self):
+        c = self.clock.numpy()
+        return {"time": float(c[T]), "step": self.step_count, "dt": self.dt_last, "dt_prev": float(c[DT_PREV]),
+                "last_reorder": self.last_reorder}
+
+    def totals(self):
+        """Mass, momentum and total energy of the fluid particles (float64 sums on the host)."""
+        d = self.particles.to_numpy(("m", "v", "e", "tag"))
+        f = d["tag"] == 0
+        m = d["m"][f].astype(np.float64)
+        v = d["v"][f].astype(np.float64)
+        e = d["e"][f].astype(np.float64)
+        return {"mass": m.sum(), "momentum": (m[:, None] * v).sum(axis=0),
+                "energy": float((m * (e + 0.5 * (v * v).sum(axis=1))).sum())}
+
+
+def progress_printer(stream=sys.stderr, every=2.0):
+    """A progress callback: one line at most every `every` seconds of wall time."""
+    state = {"t0": _time.time(), "last": 0.0}
+
+    def cb(solver, force=False):
+        now = _time.time()
+        if not force and now - state["last"] < every:
+            return
+        state["last"] = now
+        wall = now - state["t0"]
+        t, tend = solver.time, solver.scene.t_end
+        frac = t / tend if tend > 0 else 1.0
+        eta = wall * (1 - frac) / frac if frac > 0 else float("nan")
+        stream.write(f"t = {t:.5g} / {tend:g}  step {solver.step_count}  dt {solver.dt_last:.3e}  "
+                     f"N {solver.particles.n}  wall {wall:.1f} s  ETA {eta:.1f} s\n")
+        stream.flush()
+
+    return cb
