@@ -60,9 +60,11 @@ def density_kernels(dim, dtype, kernel):
             hn = ha * dtype(1.25)
         else:
             hn = ha * dtype(0.8)
+        # converged only on an unclamped Newton step below tolerance
+        done = wp.abs(hn - ha) <= tol * ha
         hn = wp.clamp(hn, dtype(0.8) * ha, dtype(1.25) * ha)
         hn = wp.min(hn, hlim[a] * skin)
-        if wp.abs(hn - ha) <= tol * ha:
+        if done:
             conv[a] = 1
         elif clock[0] >= clock[2]:
             # the run sits on its output time (a no-op step of a chunk): change nothing
@@ -73,9 +75,11 @@ def density_kernels(dim, dtype, kernel):
             h[a] = hn
 
     @wp.kernel(module=mod)
-    def copy_h(h: wp.array(dtype=dtype), hlim: wp.array(dtype=dtype), conv: wp.array(dtype=wp.int32)):
+    def copy_h(h: wp.array(dtype=dtype), tag: wp.array(dtype=wp.int32), hlim: wp.array(dtype=dtype),
+               conv: wp.array(dtype=wp.int32)):
+        # only fluid particles solve for h and rho; others (buffers, ghosts) keep what they have
         i = wp.tid()
         hlim[i] = h[i]
-        conv[i] = 0
+        conv[i] = wp.where(tag[i] == 0, 0, 1)
 
     return SimpleNamespace(newton=newton, copy_h=copy_h)

@@ -13,6 +13,7 @@ is undefined (0/0) and damped for close pairs by exp(-((eta_ab - eta_crit)/eta_f
 The same limiter and reconstruction give e^_ab for the conductivity; v_sig,u = sqrt(|P_a-P_b|/rho_ab),
 G_ab = (G_a + G_b)/2. Both sums are antisymmetric in (a, b): momentum and total energy are
 conserved to round-off on symmetric neighbour lists.
+With total != 0 the pass returns dE/dt = de/dt + v . dv/dt for the total specific energy.
 The same pass finds each particle's time-step limit from the signal speed
 c_a + c_b - 3 min(0, v_ab . x_ab / r) and from the acceleration, reduced with an atomic min.
 """
@@ -44,7 +45,7 @@ def force_kernels(dim, dtype, kernel, order):
             ddv: wp.array2d(dtype=mat), dde: wp.array(dtype=mat),
             nbr: wp.array2d(dtype=wp.int32), count: wp.array(dtype=wp.int32), period: vec,
             beta: dtype, alpha_u: dtype, eps: dtype, eta_crit: dtype, eta_fold: dtype,
-            cfl: dtype, want_dt: int,
+            cfl: dtype, want_dt: int, total: int,
             acc: wp.array(dtype=vec), dedt: wp.array(dtype=dtype), dt_min: wp.array(dtype=dtype)):
         a = wp.tid()
         xa = x[a]
@@ -125,7 +126,10 @@ def force_kernels(dim, dtype, kernel, order):
             vs = ca + cb - dtype(3.0) * wp.min(dtype(0.0), wp.dot(vab, dx) / r)
             vsmax = wp.max(vsmax, vs)
         acc[a] = av
-        dedt[a] = ae
+        if total != 0:
+            dedt[a] = ae + wp.dot(va, av)  # dE/dt for E = e + v^2/2
+        else:
+            dedt[a] = ae
         if want_dt != 0:
             dta = cfl * ha / vsmax
             amag = wp.length(av)

@@ -17,6 +17,7 @@ from .common import vec_t
 T, DT, T_TARGET, DT_PREV, DT_FLOOR, DT_MAX, DT_SWITCH = range(7)
 # fail record (int32): flag, step, particle index, reason
 FAIL_NONE, FAIL_RHO, FAIL_E, FAIL_NAN, FAIL_DT = 0, 1, 2, 3, 4
+TAG_BUFFER = 3  # same value as warpsph.particles.TAG_BUFFER
 
 
 @functools.lru_cache(maxsize=None)
@@ -33,37 +34,50 @@ def integrate_kernels(dim, dtype):
         return xi
 
     @wp.kernel(module=mod)
-    def save(x: wp.array(dtype=vec), v: wp.array(dtype=vec), e: wp.array(dtype=dtype),
+    def save(x: wp.array(dtype=vec), v: wp.array(dtype=vec), e: wp.array(dtype=dtype), total: int,
              x0: wp.array(dtype=vec), v0: wp.array(dtype=vec), e0: wp.array(dtype=dtype)):
+        # total != 0: the energy variable integrated is E = e + v^2/2 (exactly conservative)
         i = wp.tid()
         x0[i] = x[i]
         v0[i] = v[i]
-        e0[i] = e[i]
+        if total != 0:
+            e0[i] = e[i] + dtype(0.5) * wp.dot(v[i], v[i])
+        else:
+            e0[i] = e[i]
 
     @wp.kernel(module=mod)
-    def stage1(clock: wp.array(dtype=wp.float64), lo: vec, period: vec, fluid_only: int,
-               tag: wp.array(dtype=wp.int32), acc: wp.array(dtype=vec), dedt: wp.array(dtype=dtype),
+    def stage1(clock: wp.array(dtype=wp.float64), lo: vec, period: vec,
+               tag: wp.array(dtype=wp.int32), acc: wp.array(dtype=vec), dedt: wp.array(dtype=dtype), total: int,
                x: wp.array(dtype=vec), v: wp.array(dtype=vec), e: wp.array(dtype=dtype)):
         i = wp.tid()
         dt = dtype(clock[DT])
         if dt == dtype(0.0):
             return
-        if fluid_only != 0 and tag[i] != 0:
+        t = tag[i]
+        if t == TAG_BUFFER:
+            x[i] = wrap(x[i] + dt * v[i], lo, period)
+            return
+        if t != 0:
             return
         x[i] = wrap(x[i] + dt * v[i], lo, period)
-        v[i] = v[i] + dt * acc[i]
-        e[i] = e[i] + dt * dedt[i]
+        vn = v[i] + dt * acc[i]
+        if total != 0:
+            e[i] = e[i] + dtype(0.5) * wp.dot(v[i], v[i]) + dt * dedt[i] - dtype(0.5) * wp.dot(vn, vn)
+        else:
+            e[i] = e[i] + dt * dedt[i]
+        v[i] = vn
 
     @wp.kernel(module=mod)
-    def stage2(clock: wp.array(dtype=wp.float64), lo: vec, period: vec, fluid_only: int,
-               tag: wp.array(dtype=wp.int32), acc: wp.array(dtype=vec), dedt: wp.array(dtype=dtype),
+    def stage2(clock: wp.array(dtype=wp.float64), lo: vec, period: vec,
+               tag: wp.array(dtype=wp.int32), acc: wp.array(dtype=vec), dedt: wp.array(dtype=dtype), total: int,
                x0: wp.array(dtype=vec), v0: wp.array(dtype=vec), e0: wp.array(dtype=dtype),
                x: wp.array(dtype=vec), v: wp.array(dtype=vec), e: wp.array(dtype=dtype)):
         i = wp.tid()
         dt = dtype(clock[DT])
         if dt == dtype(0.0):
             return
-        if fluid_only != 0 and tag[i] != 0:
+        t = tag[i]
+        if t != 0 and t != TAG_BUFFER:
             return
         half = dtype(0.5)
         # x* may have been wrapped across a period: rebuild it next to x0 before averaging
@@ -74,8 +88,16 @@ def integrate_kernels(dim, dtype):
             if L > dtype(0.0):
                 xs[k] = xs[k] - L * wp.round((xs[k] - xo[k]) / L)
         x[i] = wrap(half * (xo + xs + dt * v[i]), lo, period)
-        v[i] = half * (v0[i] + v[i] + dt * acc[i])
-        e[i] = half * (e0[i] + e[i] + dt * dedt[i])
+        if t == TAG_BUFFER:
+            return
+        vs = v[i]
+        vn = half * (v0[i] + vs + dt * acc[i])
+        if total != 0:
+            En = half * (e0[i] + e[i] + half * wp.dot(vs, vs) + dt * dedt[i])
+            e[i] = En - half * wp.dot(vn, vn)
+        else:
+            e[i] = half * (e0[i] + e[i] + dt * dedt[i])
+        v[i] = vn
 
     @wp.kernel(module=mod)
     def reset_dt(dt_min: wp.array(dtype=dtype)):

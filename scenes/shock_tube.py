@@ -26,6 +26,28 @@ def _state(name, s):
     return r, u, p
 
 
+def _march(x0, direction, length, rho_of, line_mass, s_far, w):
+    """Particle centres on one side of x0 holding equal mass per line: x = x0 -+ s/2, -+ 3s/2, ... in
+    a uniform state, the cumulative-mass inverse inside the smoothed jump."""
+    n = int(math.ceil(length / s_far)) + 2
+    if w <= 0:
+        return x0 + direction * (np.arange(n) + 0.5) * s_far
+    span = min(length, 40.0 * w + 4 * s_far)
+    grid = x0 + direction * np.linspace(0.0, span, 200001)
+    rho = rho_of(grid)
+    cum = np.concatenate([[0.0], np.cumsum(0.5 * (rho[1:] + rho[:-1]) * np.abs(np.diff(grid)))])
+    targets = (np.arange(n) + 0.5) * line_mass
+    inside = targets <= cum[-1]
+    xs = np.empty(n)
+    xs[inside] = np.interp(targets[inside], cum, grid if direction > 0 else grid)
+    # beyond the smoothing zone the state is uniform: continue the lattice at the far spacing
+    k_out = np.nonzero(~inside)[0]
+    if k_out.size:
+        last = xs[k_out[0] - 1]
+        xs[k_out] = last + direction * (np.arange(1, k_out.size + 1)) * s_far
+    return xs
+
+
 def max_signal_speed(left, right, gamma, t):
     """Largest |u| + c and wave speed in the exact solution (sizes the lattice extension)."""
     sol = exact_riemann(left, right, gamma)
@@ -37,7 +59,7 @@ def max_signal_speed(left, right, gamma, t):
 
 
 def scene(left=(1.0, 0.0, 1.0), right=(0.125, 0.0, 0.1), x0=0.5, gamma=1.4, nx=400, t_end=0.2, dim=1,
-          layers=16, output_dt=0.0, kernel="cubic", eta=1.2, reconstruction=2):
+          layers=16, output_dt=0.0, kernel="cubic", eta=1.2, reconstruction=2, smooth=0.0):
     left, right = _state("left", left), _state("right", right)
     nx, dim, layers = int(nx), int(dim), int(layers)
     if nx < 4:
@@ -61,11 +83,27 @@ def scene(left=(1.0, 0.0, 1.0), right=(0.125, 0.0, 0.1), x0=0.5, gamma=1.4, nx=4
         m = rl * sL ** dim
         sxR = m / (rr * syR ** (dim - 1))
     smax = max_signal_speed(left, right, gamma, t_end)
-    ext = 1.2 * t_end * smax + 8.0 * eta * max(sL, sxR) * 2.0
-    nL = int(math.ceil((x0 + ext) / sL))
-    nR = int(math.ceil((1.0 - x0 + ext) / sxR))
-    xl = x0 - (np.arange(nL) + 0.5) * sL
-    xr = x0 + (np.arange(nR) + 0.5) * sxR
+    # fluid lattice beyond [0, 1]: farther than any wave travels by t_end; then a frozen buffer
+    # (tag 3) at least 2.5 kernel supports wide stands for the rest of the infinite tube
+    hmax = eta * max(sL, sxR)
+    ext = 1.2 * t_end * smax + 4.0 * hmax
+    buf = 5.0 * hmax
+    ext_fluid = ext
+    ext = ext_fluid + buf
+    w = float(smooth) * sL  # width of the tanh smoothing of the initial jump (0: sharp)
+
+    def S(xs):
+        if w <= 0:
+            return np.where(xs < x0, 0.0, 1.0)
+        return 0.5 * (1.0 + np.tanh((xs - x0) / w))
+
+    def rho_of(xs):
+        return rl + (rr - rl) * S(xs)
+
+    # left block marches left from x0, right block right; each particle holds mass m (in 1D) or
+    # m / s_y^(d-1) per unit length (in 2D/3D), so centres follow from the cumulative mass
+    xl = _march(x0, -1, x0 + ext, rho_of, m / (sL ** (dim - 1)), sL, w)
+    xr = _march(x0, +1, 1.0 - x0 + ext, rho_of, m / (syR ** (dim - 1) if dim > 1 else 1.0), sxR, w)
 
     def cross(xs, n_side, s_side):
         if dim == 1:
@@ -82,9 +120,11 @@ def scene(left=(1.0, 0.0, 1.0), right=(0.125, 0.0, 0.1), x0=0.5, gamma=1.4, nx=4
     XR = cross(xr, nyR, syR)
     x = np.vstack([XL, XR])
     n_l, n_r = len(XL), len(XR)
-    rho = np.concatenate([np.full(n_l, rl), np.full(n_r, rr)])
-    u = np.concatenate([np.full(n_l, ul), np.full(n_r, ur)])
-    p = np.concatenate([np.full(n_l, pl), np.full(n_r, pr)])
+    Sx = S(x[:, 0])
+    rho = rl + (rr - rl) * Sx
+    u = ul + (ur - ul) * Sx
+    p = pl + (pr - pl) * Sx
+    tag = np.where((x[:, 0] < -ext_fluid) | (x[:, 0] > 1.0 + ext_fluid), 3, 0).astype(np.int32)
     v = np.zeros((len(x), dim))
     v[:, 0] = u
     e = p / ((gamma - 1.0) * rho)
@@ -103,6 +143,7 @@ def scene(left=(1.0, 0.0, 1.0), right=(0.125, 0.0, 0.1), x0=0.5, gamma=1.4, nx=4
     opts = SolverOptions(kernel=kernel, eta=float(eta), reconstruction=int(reconstruction))
     return Scene(name="shock_tube", dim=dim, domain=tuple(domain), periodic=tuple(periodic), gamma=float(gamma),
                  t_end=float(t_end), output_dt=float(output_dt) if output_dt else None,
-                 particles={"x": x, "v": v, "m": np.full(len(x), m), "rho": rho, "e": e},
-                 options=opts, exact=exact,
-                 notes=f"{n_l} left and {n_r} right particles; lattice extended by {ext:.3g} past [0, 1]")
+                 particles={"x": x, "v": v, "m": np.full(len(x), m), "rho": rho, "e": e, "p": p, "tag": tag},
+                 options=opts, exact=exact, pressure_from_initial_density=True,
+                 notes=f"{n_l} left and {n_r} right particles; fluid extended by {ext_fluid:.3g} past [0, 1], "
+                       f"then a frozen buffer {buf:.3g} wide")

@@ -8,6 +8,7 @@ from warpsph.kernels.grid import permute_kernel
 TAG_FLUID = 0
 TAG_GHOST = 1
 TAG_WALL = 2
+TAG_BUFFER = 3  # moves with its constant velocity, state frozen (infinite-medium ends)
 
 # name -> kind; "f" scalar float, "v" dim-vector, "i" int32, "l" int64
 FIELDS = {

@@ -30,6 +30,7 @@ class SolverOptions:
     l1: float = math.log(5.0e-2)
     decay: float = 30.0            # alpha decays to alpha_min on decay * h / c
     reconstruction: int = 2        # 0: none, 1: linear, 2: quadratic (MAGMA2)
+    energy: str = "total"          # integrate E = e + v^2/2 ("total", exactly conservative) or e ("internal")
     skin: float = 1.15             # neighbour-list radius factor over max(R_a, R_b)
     kmax: int = 0                  # neighbours per particle stored (0: chosen from dim)
     reorder_every: int = 10        # steps between reordering particle data by cell
@@ -52,6 +53,8 @@ class SolverOptions:
         for name in ("eta", "cfl", "h_tol", "skin", "beta", "decay"):
             if not getattr(self, name) > 0:
                 raise WarpsphError(f"solver option {name}={getattr(self, name)!r} must be positive")
+        if self.energy not in ("total", "internal"):
+            raise WarpsphError(f"energy={self.energy!r} must be 'total' or 'internal'")
         if self.reconstruction not in (0, 1, 2):
             raise WarpsphError(f"reconstruction={self.reconstruction!r} must be 0, 1 or 2")
         if self.h_iterations < 1:
@@ -80,6 +83,9 @@ class Scene:
     options: SolverOptions = field(default_factory=SolverOptions)
     params: dict = field(default_factory=dict)
     exact: object = None          # optional callable(x_np, t) -> dict(rho=, u=, p=) for analysis
+    # when the particles carry an intended pressure "p": after the initial density solve set
+    # e = p / ((gamma - 1) rho_SPH), so the smoothed density of a jump leaves no pressure blip
+    pressure_from_initial_density: bool = False
     notes: str = ""
 
     def __post_init__(self):

@@ -91,6 +91,7 @@ class Solver:
         c = np.zeros(7)
         c[DT_FLOOR] = opts.dt_floor
         c[DT_MAX] = opts.dt_max if math.isfinite(opts.dt_max) else 1e300
+        c[T_TARGET] = 1e300  # no target yet: nothing is a no-op step
         self.clock.assign(c)
         self.time = 0.0
         self.step_count = 0
@@ -98,6 +99,7 @@ class Solver:
         self.dt_last = 0.0
         self.stats = {"nsing": 0, "h_unconverged": 0}
         self._initialised = False
+        self._total = 1 if opts.energy == "total" else 0
 
     # ------------------------------------------------------------------ set-up
     def _alloc_work(self, cap):
@@ -149,9 +151,25 @@ class Solver:
             raise WarpsphError(f"smoothing length did not converge on the initial particles "
                                f"({int(self.nfail.numpy()[0])} particles left): check spacing and masses")
         self._check_lists()
+        if self.scene.pressure_from_initial_density and "p" in self.scene.particles:
+            self._set_energy_from_pressure()
         self._evaluate(want_dt=True, switch=False, rebuild=False, init_switch=True)
         self.nfail.zero_()
         self._initialised = True
+
+    def _set_energy_from_pressure(self):
+        p = self.particles
+        order = p.id.numpy()[: p.n]
+        target = np.asarray(self.scene.particles["p"], dtype=np.float64)
+        ids = np.asarray(self.scene.particles.get("id", np.arange(len(target))))
+        lookup = np.empty(int(ids.max()) + 1)
+        lookup[ids] = target
+        rho = p.rho.numpy()[: p.n].astype(np.float64)
+        tag = p.tag.numpy()[: p.n]
+        e = p.e.numpy()[: p.n].astype(np.float64)
+        fluid = tag == 0
+        e[fluid] = lookup[order][fluid] / ((self.scene.gamma - 1.0) * rho[fluid])
+        p.set_numpy(p.n, e=e)
 
     def _check_lists(self):
         st, mc = self.nb.check()
@@ -167,7 +185,7 @@ class Solver:
     # ------------------------------------------------------------------ stages
     def _density(self, final_all=True):
         p, o, dev = self.particles, self.opts, self.device
-        wp.launch(self.kd.copy_h, dim=p.n, inputs=[p.h, self.hlim, self.conv], device=dev)
+        wp.launch(self.kd.copy_h, dim=p.n, inputs=[p.h, p.tag, self.hlim, self.conv], device=dev)
         iters = o.h_iterations
         for it in range(iters):
             final = 1 if (it == iters - 1) else 0
@@ -198,7 +216,7 @@ class Solver:
                   inputs=[p.x, p.v, p.e, p.m, p.rho, p.h, p.p, p.cs, p.alpha, self.C, self.dv, self.de,
                           self.ddv, self.dde, self.nb.nbr, self.nb.count, self.period,
                           self.dtype(o.beta), self.dtype(o.alpha_u), self.dtype(o.eps), self.dtype(o.eta_crit),
-                          self.dtype(o.eta_fold), self.dtype(o.cfl), 1 if want_dt else 0,
+                          self.dtype(o.eta_fold), self.dtype(o.cfl), 1 if want_dt else 0, self._total,
                           self.acc, self.dedt, self.dt_min], device=self.device)
 
     def _evaluate(self, want_dt, switch, rebuild=True, init_switch=False):
@@ -218,13 +236,14 @@ class Solver:
     def _step(self):
         p, k, dev = self.particles, self.ki, self.device
         wp.launch(k.choose_dt, dim=1, inputs=[self.dt_min, self.clock, self.fail, self.step_dev], device=dev)
-        wp.launch(k.save, dim=p.n, inputs=[p.x, p.v, p.e, self.x0, self.v0, self.e0], device=dev)
+        wp.launch(k.save, dim=p.n, inputs=[p.x, p.v, p.e, self._total, self.x0, self.v0, self.e0], device=dev)
         self._evaluate(want_dt=False, switch=True)
-        wp.launch(k.stage1, dim=p.n, inputs=[self.clock, self.lo, self.period, 0, p.tag, self.acc, self.dedt,
-                                             p.x, p.v, p.e], device=dev)
+        wp.launch(k.stage1, dim=p.n, inputs=[self.clock, self.lo, self.period, p.tag, self.acc, self.dedt,
+                                             self._total, p.x, p.v, p.e], device=dev)
         self._evaluate(want_dt=True, switch=False)
-        wp.launch(k.stage2, dim=p.n, inputs=[self.clock, self.lo, self.period, 0, p.tag, self.acc, self.dedt,
-                                             self.x0, self.v0, self.e0, p.x, p.v, p.e], device=dev)
+        wp.launch(k.stage2, dim=p.n, inputs=[self.clock, self.lo, self.period, p.tag, self.acc, self.dedt,
+                                             self._total, self.x0, self.v0, self.e0, p.x, p.v, p.e],
+                  device=dev)
         wp.launch(k.advance_clock, dim=1, inputs=[self.clock, self.step_dev], device=dev)
         wp.launch(k.health, dim=p.n, inputs=[p.x, p.v, p.e, p.rho, p.tag, self.step_dev, self.fail], device=dev)
 

@@ -1,0 +1,5 @@
+import sys
+
+from warpsph.cli import main
+
+sys.exit(main())

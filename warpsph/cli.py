@@ -1,0 +1,76 @@
+"""Command line: `warpsph run SCENE.py ...`, `warpsph info`."""
+import argparse
+import os
+import sys
+
+
+def _parser():
+    ap = argparse.ArgumentParser(prog="warpsph", description="Adaptive-resolution compressible SPH on NVIDIA Warp")
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    r = sub.add_parser("run", help="run a scene script")
+    r.add_argument("scene", help="path to a scene script defining scene(**params)")
+    r.add_argument("-p", "--param", action="append", default=[], metavar="NAME=VALUE",
+                   help="scene parameter (number, comma list of numbers, true/false or string); repeatable")
+    r.add_argument("--device", default=None, help="cpu, cuda or cuda:N (default: cuda if available)")
+    r.add_argument("--out", default=None, help="output directory (default: out/<scene name>)")
+    r.add_argument("--t-end", type=float, default=None, help="override the scene's end time")
+    r.add_argument("--output-dt", type=float, default=None, help="time between snapshots")
+    r.add_argument("--precision", choices=("float32", "float64"), default=None)
+    r.add_argument("--dry-run", action="store_true", help="print the stage list and particle count, run nothing")
+    r.add_argument("--restart", default=None, metavar="FILE", help="continue from a snapshot")
+    r.add_argument("--quiet", action="store_true", help="no progress lines")
+    sub.add_parser("info", help="Warp version and devices")
+    return ap
+
+
+def main(argv=None):
+    args = _parser().parse_args(argv)
+    from warpsph.errors import WarpsphError
+    try:
+        if args.cmd == "info":
+            return _info()
+        return _run(args)
+    except WarpsphError as exc:
+        print(f"warpsph: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("warpsph: interrupted; snapshots written so far are complete", file=sys.stderr)
+        return 130
+
+
+def _info():
+    import warp as wp
+    import warpsph
+    warpsph.quiet_warp()
+    wp.init()
+    print(f"warpsph {warpsph.__version__}")
+    print(f"warp {wp.__version__}")
+    for d in wp.get_devices():
+        print(f"device {d}: {d.name}")
+    return 0
+
+
+def _run(args):
+    from warpsph.errors import WarpsphError
+    from warpsph.run import build_scene, parse_params, run_scene
+
+    import warpsph
+    warpsph.quiet_warp()
+    if args.t_end is not None and not args.t_end > 0:
+        raise WarpsphError(f"--t-end must be positive, got {args.t_end}")
+    if args.output_dt is not None and not args.output_dt > 0:
+        raise WarpsphError(f"--output-dt must be positive, got {args.output_dt}")
+    params = parse_params(args.param)
+    scene = build_scene(args.scene, params)
+    if args.t_end is not None:
+        scene.t_end = args.t_end
+    if args.output_dt is not None:
+        scene.output_dt = args.output_dt
+    out = args.out or os.path.join("out", scene.name)
+    run_scene(scene, out, device=args.device, precision=args.precision, restart=args.restart,
+              dry_run=args.dry_run, progress=not args.quiet)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,171 @@
+"""Loading scene scripts, parsing parameters, and running a scene with snapshots."""
+import importlib.util
+import inspect
+import json
+import math
+import os
+import sys
+import time
+
+from warpsph.errors import WarpsphError
+from warpsph import io
+
+
+def load_scene_module(path):
+    if not os.path.isfile(path):
+        raise WarpsphError(f"scene file {path!r} not found")
+    name = "warpsph_scene_" + os.path.splitext(os.path.basename(path))[0]
+    spec = importlib.util.spec_from_file_location(name, path)
+    if spec is None or spec.loader is None:
+        raise WarpsphError(f"{path!r} is not a Python scene script")
+    mod = importlib.util.module_from_spec(spec)
+    try:
+        spec.loader.exec_module(mod)
+    except WarpsphError:
+        raise
+    except Exception as exc:
+        raise WarpsphError(f"scene script {path!r} failed to import: {type(exc).__name__}: {exc}") from exc
+    if not callable(getattr(mod, "scene", None)):
+        raise WarpsphError(f"scene script {path!r} defines no function scene(**params)")
+    return mod
+
+
+def parse_value(text):
+    """-p values: numbers, comma lists of numbers, true/false, or strings."""
+    t = text.strip()
+    low = t.lower()
+    if low in ("true", "yes", "on"):
+        return True
+    if low in ("false", "no", "off"):
+        return False
+    if "," in t:
+        parts = [p.strip() for p in t.split(",")]
+        try:
+            return tuple(_number(p) for p in parts)
+        except ValueError:
+            raise WarpsphError(f"malformed list value {text!r}: every item must be a number") from None
+    try:
+        return _number(t)
+    except ValueError:
+        return t
+
+
+def _number(s):
+    try:
+        return int(s)
+    except ValueError:
+        v = float(s)
+        if not math.isfinite(v):
+            raise ValueError(s)
+        return v
+
+
+def parse_params(pairs):
+    out = {}
+    for item in pairs or []:
+        if "=" not in item:
+            raise WarpsphError(f"malformed parameter {item!r}: use -p name=value")
+        k, v = item.split("=", 1)
+        k = k.strip()
+        if not k.isidentifier():
+            raise WarpsphError(f"malformed parameter name {k!r} in {item!r}")
+        out[k] = parse_value(v)
+    return out
+
+
+def scene_signature(mod):
+    sig = inspect.signature(mod.scene)
+    return {n: p.default for n, p in sig.parameters.items()
+            if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)}
+
+
+def build_scene(path, params):
+    mod = load_scene_module(path)
+    defaults = scene_signature(mod)
+    unknown = sorted(set(params) - set(defaults))
+    if unknown:
+        raise WarpsphError(f"unknown scene parameter(s) {', '.join(unknown)} for {os.path.basename(path)}; "
+                           f"valid: {', '.join(sorted(defaults))}")
+    for k, v in params.items():
+        d = defaults[k]
+        if isinstance(d, (int, float)) and not isinstance(d, bool) and not isinstance(v, (int, float)):
+            raise WarpsphError(f"parameter {k}={v!r} must be a number (default {d!r})")
+        if isinstance(d, tuple) and not isinstance(v, tuple):
+            raise WarpsphError(f"parameter {k}={v!r} must be a comma list like {','.join(map(str, d))}")
+        if isinstance(d, tuple) and len(v) != len(d):
+            raise WarpsphError(f"parameter {k}={v!r} needs {len(d)} values (default {','.join(map(str, d))})")
+    used = dict(defaults)
+    used.update(params)
+    try:
+        sc = mod.scene(**params)
+    except WarpsphError:
+        raise
+    except (TypeError, ValueError) as exc:
+        raise WarpsphError(f"scene {os.path.basename(path)} rejected its parameters: {exc}") from exc
+    sc.params = {k: (list(v) if isinstance(v, tuple) else v) for k, v in used.items()}
+    return sc
+
+
+def run_scene(scene, out_dir, device=None, precision=None, restart=None, dry_run=False, progress=True,
+              stream=sys.stderr):
+    from warpsph.solver import Solver, progress_printer
+
+    solver = Solver(scene, device=device, precision=precision)
+    if dry_run:
+        print(solver.describe())
+        return solver
+    io.ensure_writable(out_dir)
+    times = scene.output_times()
+    entries = []
+    index = 0
+    if restart is not None:
+        snap = io.load(restart)
+        a = snap["attrs"]
+        if a.get("scene") != scene.name:
+            raise WarpsphError(f"restart file {restart!r} belongs to scene {a.get('scene')!r}, not {scene.name!r}")
+        if int(a.get("dim", -1)) != scene.dim:
+            raise WarpsphError(f"restart file {restart!r} has dim {a.get('dim')}, the scene has {scene.dim}")
+        solver.restore(snap, a["time"], int(a["step"]), float(a["dt"]), float(a["dt_prev"]),
+                       int(a["last_reorder"]))
+        # keep the series: previous snapshots of this run that exist on disk
+        base = os.path.basename(restart)
+        try:
+            index = int(base.rsplit("_", 1)[1].split(".")[0]) + 1
+        except (IndexError, ValueError):
+            index = 1
+        for k in range(index):
+            pth = io.snapshot_path(out_dir, scene.name, k)
+            if os.path.exists(pth):
+                sn = io.load(pth)
+                entries.append((os.path.basename(pth), float(sn["attrs"]["time"]), len(sn["m"])))
+        times = [t for t in times if t > a["time"] * (1 + 1e-12)]
+    else:
+        solver.initialise()
+        _write(solver, scene, out_dir, index, entries)
+        index += 1
+    cb = progress_printer(stream) if progress else None
+    t0 = time.time()
+    for t_out in times:
+        solver.advance_to(t_out, progress=cb)
+        _write(solver, scene, out_dir, index, entries)
+        index += 1
+    if cb is not None:
+        cb(solver, force=True)
+        stream.write(f"done: {solver.step_count} steps, {time.time() - t0:.1f} s wall, "
+                     f"{len(entries)} snapshots in {out_dir}\n")
+    if solver.stats["h_unconverged"]:
+        stream.write(f"warning: smoothing length did not converge for {solver.stats['h_unconverged']} "
+                     f"particle-evaluations (h_iterations = {solver.opts.h_iterations})\n")
+    return solver
+
+
+def _write(solver, scene, out_dir, index, entries):
+    path = io.snapshot_path(out_dir, scene.name, index)
+    io.write_snapshot(path, solver.state_numpy(), io.snapshot_attrs(solver, scene.params))
+    entries.append((os.path.basename(path), solver.time, solver.particles.n))
+    io.write_xdmf(out_dir, scene.name, entries, scene.dim, solver.opts.precision)
+    return path
+
+
+def params_json(scene):
+    return json.dumps(scene.params, sort_keys=True)
