@@ -130,6 +130,10 @@ def sph_kernel(name, dim, dtype):
     """Warp functions W(r, h), dW/dr(r, h) and dW/dh(r, h) for one kernel, dimension and dtype."""
     s = sigma(name, dim)
     D = dim
+    # constants computed here in double precision (literal arithmetic inside a Warp function
+    # would be evaluated in float32)
+    c35_12 = 35.0 / 12.0
+    c56_12 = 56.0 / 12.0
     if name == "cubic":
         @wp.func
         def f(q: dtype):
@@ -178,7 +182,7 @@ def sph_kernel(name, dim, dtype):
             if wp.static(D == 1):
                 return t2 * t2 * t * (dtype(2.0) * q * q + dtype(2.5) * q + dtype(1.0))
             else:
-                return t2 * t2 * t2 * (dtype(35.0 / 12.0) * q * q + dtype(3.0) * q + dtype(1.0))
+                return t2 * t2 * t2 * (dtype(c35_12) * q * q + dtype(3.0) * q + dtype(1.0))
 
         @wp.func
         def df(q: dtype):
@@ -189,7 +193,7 @@ def sph_kernel(name, dim, dtype):
             if wp.static(D == 1):
                 return dtype(-3.5) * q * t2 * t2 * (dtype(2.0) * q + dtype(1.0))
             else:
-                return dtype(-56.0 / 12.0) * q * t2 * t2 * t * (dtype(2.5) * q + dtype(1.0))
+                return -dtype(c56_12) * q * t2 * t2 * t * (dtype(2.5) * q + dtype(1.0))
     else:
         raise ValueError(f"unknown smoothing kernel {name!r}; choose one of {KERNEL_NAMES}")
 

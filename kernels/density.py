@@ -4,7 +4,9 @@ Each pass evaluates, for every particle not yet converged, the number density
 n_a = sum_b W(x_ab, h_a) (self included), its derivative dn/dh and rho_a = sum_b m_b W(x_ab, h_a)
 at the current h_a, then takes one Newton step on F(h) = n(h) (h / eta)^d - 1 = 0, limited to a
 factor [0.8, 1.25] per step and to the range covered by the neighbour list. A particle whose step
-is below tol * h keeps its h and is flagged converged; rho is always the value at the h it keeps.
+is below tol * h keeps its h and is flagged converged after taking that last step, with rho and n carried to the new h by their h-derivatives
+(error O(dh^2)), so h never lags the flow by the tolerance (that lag made the time integration
+first order).
 On the final pass h is left alone and particles still not converged are counted.
 """
 import functools
@@ -38,6 +40,7 @@ def density_kernels(dim, dtype, kernel):
         n = w0
         dn = K.dWdh(dtype(0.0), ha)
         r = m[a] * w0
+        dr = m[a] * dn
         for k in range(count[a]):
             b = nbr[k, a]
             dx = sep(xa, x[b], period)
@@ -45,9 +48,11 @@ def density_kernels(dim, dtype, kernel):
             if r2 < R * R:
                 rr = wp.sqrt(r2)
                 w = K.W(rr, ha)
+                dw = K.dWdh(rr, ha)
                 n += w
-                dn += K.dWdh(rr, ha)
+                dn += dw
                 r += m[b] * w
+                dr += m[b] * dw
         rho[a] = r
         numden[a] = n
         hd = K.hpow(ha / eta)
@@ -64,11 +69,16 @@ def density_kernels(dim, dtype, kernel):
         done = wp.abs(hn - ha) <= tol * ha
         hn = wp.clamp(hn, dtype(0.8) * ha, dtype(1.25) * ha)
         hn = wp.min(hn, hlim[a] * skin)
-        if done:
-            conv[a] = 1
-        elif clock[0] >= clock[2]:
+        if clock[0] >= clock[2]:
             # the run sits on its output time (a no-op step of a chunk): change nothing
             conv[a] = 1
+        elif done:
+            # take the last (small) Newton step too, so h never lags the flow by up to tol * h,
+            # and carry rho and n to the new h to first order (the residual is O(dh^2))
+            conv[a] = 1
+            h[a] = hn
+            rho[a] = r + (hn - ha) * dr
+            numden[a] = n + (hn - ha) * dn
         elif final != 0:
             wp.atomic_add(nfail, 0, 1)
         else:

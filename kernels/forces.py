@@ -37,6 +37,64 @@ def force_kernels(dim, dtype, kernel, order):
     def quad(M: mat, d: vec):
         return wp.dot(d, M * d)
 
+    @wp.func
+    def limiter(ga: mat, gb: mat, dx: vec, r2: dtype, ha: dtype, hb: dtype, eta_crit: dtype, eta_fold: dtype):
+        """phi = max(0, min(1, 4A/(1+A)^2)), A the ratio of projected gradients; 0 when A is 0/0."""
+        phi = dtype(0.0)
+        num = quad(ga, dx)
+        den = quad(gb, dx)
+        if den != dtype(0.0):
+            A = num / den
+            phi = wp.clamp(dtype(4.0) * A / ((dtype(1.0) + A) * (dtype(1.0) + A)), dtype(0.0), dtype(1.0))
+        etab = wp.sqrt(wp.min(r2 / (ha * ha), r2 / (hb * hb)))
+        if etab < eta_crit:
+            z = (etab - eta_crit) / eta_fold
+            phi = phi * wp.exp(-z * z)
+        return phi
+
+    @wp.func
+    def jump_v(a: int, b: int, vab: vec, ga: mat, gb: mat, ddv: wp.array2d(dtype=mat), dx: vec, phi: dtype):
+        """v_a^rec - v_b^rec at the pair midpoint (linear, plus quadratic terms for order 2)."""
+        half = dtype(0.5) * dx
+        vh = vab - phi * ((ga + gb) * half)
+        if wp.static(order > 1):
+            corr = vec()
+            for i in range(wp.static(dim)):
+                corr[i] = quad(ddv[a, i] - ddv[b, i], half)
+            vh = vh + (dtype(0.5) * phi) * corr
+        return vh
+
+    @wp.func
+    def jump_e(eab: dtype, gea: vec, geb: vec, ddea: mat, ddeb: mat, dx: vec, phi: dtype):
+        half = dtype(0.5) * dx
+        eh = eab - phi * wp.dot(gea + geb, half)
+        if wp.static(order > 1):
+            eh = eh + dtype(0.5) * phi * quad(ddea - ddeb, half)
+        return eh
+
+    @wp.kernel(module=mod)
+    def probe(pa: wp.array(dtype=wp.int32), pb: wp.array(dtype=wp.int32), x: wp.array(dtype=vec),
+              v: wp.array(dtype=vec), e: wp.array(dtype=dtype), h: wp.array(dtype=dtype),
+              dv: wp.array(dtype=mat), de: wp.array(dtype=vec), ddv: wp.array2d(dtype=mat),
+              dde: wp.array(dtype=mat), period: vec, eta_crit: dtype, eta_fold: dtype, phi_force: dtype,
+              phi_out: wp.array(dtype=dtype), vh_out: wp.array(dtype=vec), eh_out: wp.array(dtype=dtype)):
+        # test access to the limiter and the midpoint reconstruction on chosen pairs
+        k = wp.tid()
+        a = pa[k]
+        b = pb[k]
+        dx = sep(x[a], x[b], period)
+        phi = limiter(dv[a], dv[b], dx, wp.dot(dx, dx), h[a], h[b], eta_crit, eta_fold)
+        phi_out[k] = phi
+        if phi_force >= dtype(0.0):
+            phi = phi_force
+        vh_out[k] = jump_v(a, b, v[a] - v[b], dv[a], dv[b], ddv, dx, phi)
+        ddb = mat()
+        dda = mat()
+        if wp.static(order > 1):
+            dda = dde[a]
+            ddb = dde[b]
+        eh_out[k] = jump_e(e[a] - e[b], de[a], de[b], dda, ddb, dx, phi)
+
     @wp.kernel(module=mod)
     def mi1(x: wp.array(dtype=vec), v: wp.array(dtype=vec), e: wp.array(dtype=dtype),
             m: wp.array(dtype=dtype), rho: wp.array(dtype=dtype), h: wp.array(dtype=dtype),
@@ -83,31 +141,18 @@ def force_kernels(dim, dtype, kernel, order):
             pb = p[b]
             cb = cs[b]
             # limiter and reconstruction to the midpoint
-            phi = dtype(0.0)
             vh = vab
             eh = ea - e[b]
             if wp.static(order > 0):
                 gb = dv[b]
-                num = quad(ga, dx)
-                den = quad(gb, dx)
-                if den != dtype(0.0):
-                    A = num / den
-                    phi = wp.clamp(dtype(4.0) * A / ((dtype(1.0) + A) * (dtype(1.0) + A)), dtype(0.0),
-                                   dtype(1.0))
-                eta2 = wp.min(r2 / (ha * ha), r2 / (hb * hb))
-                etab = wp.sqrt(eta2)
-                if etab < eta_crit:
-                    z = (etab - eta_crit) / eta_fold
-                    phi = phi * wp.exp(-z * z)
-                half = dtype(0.5) * dx
-                vh = vab - phi * ((ga + gb) * half)
-                eh = eh - phi * wp.dot(gea + de[b], half)
+                phi = limiter(ga, gb, dx, r2, ha, hb, eta_crit, eta_fold)
+                vh = jump_v(a, b, vab, ga, gb, ddv, dx, phi)
+                dda = mat()
+                ddb = mat()
                 if wp.static(order > 1):
-                    corr = vec()
-                    for i in range(wp.static(dim)):
-                        corr[i] = quad(ddv[a, i] - ddv[b, i], half)
-                    vh = vh + (dtype(0.5) * phi) * corr
-                    eh = eh + dtype(0.5) * phi * quad(dde[a] - dde[b], half)
+                    dda = dde[a]
+                    ddb = dde[b]
+                eh = jump_e(eh, gea, de[b], dda, ddb, dx, phi)
             # artificial viscosity (MAGMA2)
             mua = wp.min(dtype(0.0), wp.dot(vh, dx) / ha / (r2 / (ha * ha) + eps2))
             mub = wp.min(dtype(0.0), wp.dot(vh, dx) / hb / (r2 / (hb * hb) + eps2))
@@ -137,4 +182,4 @@ def force_kernels(dim, dtype, kernel, order):
                 dta = wp.min(dta, dtype(0.25) * wp.sqrt(ha / amag))
             wp.atomic_min(dt_min, 0, dta)
 
-    return SimpleNamespace(mi1=mi1)
+    return SimpleNamespace(mi1=mi1, probe=probe, limiter=limiter)

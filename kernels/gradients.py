@@ -6,9 +6,13 @@ With V_b = m_b / rho_b, W_a = W(|x_ab|, h_a):
   (de)_a = [sum_b V_b e_ab x_ab W_a]^T C_a
 The correction matrix stands on the right: for v = A x the bracket is A tau_a, so the product
 returns A exactly on any particle distribution.
-Second derivatives apply the same operator to the first derivatives:
-  (ddv)_a[k]^{lm} = [sum_b V_b (dv_a - dv_b)^{k l} x_ab^m W_a] C_a^{m .}
-which is exact for quadratic fields on lattices where the first derivative of a quadratic is exact.
+Second derivatives (for the quadratic reconstruction) come from a weighted least-squares fit of a
+full quadratic, f_b - f_a = g . d + d^T H d / 2 with d = (x_b - x_a) / h_a and weights V_b W_a, to
+v and e in the same neighbour pass. Applying MI1 once more to the MI1 first derivatives is exact on
+regular lattices but does not converge on irregular ones (the O(h) particle-scale error of the
+first derivative becomes O(1) when differentiated again); the fit is exact for quadratic fields on
+any distribution. Its normal equations (size d + d(d+1)/2) are solved by Cholesky; a singular
+system (too few neighbours in general position) gives H = 0 and is counted in nsing[1].
 
 A near-singular tau (fewer than d independent directions among the neighbours, as in a line of
 particles or near vacuum) is regularised, tau + lambda I with lambda = 1e-3 tr(tau)/d, and
@@ -26,13 +30,77 @@ SINGULAR_DET = 1.0e-6  # det(tau) / (tr(tau)/d)^d below this counts as near-sing
 
 
 @functools.lru_cache(maxsize=None)
-def gradient_kernels(dim, dtype, kernel):
+def gradient_kernels(dim, dtype, kernel, order=2):
     K = sph_kernel(kernel, dim, dtype)
     sep = geometry(dim, dtype).separation
     vec = vec_t(dim, dtype)
     mat = mat_t(dim, dtype)
-    big = wp.types.matrix((dim, dim * dim), dtype)
-    mod = f"warpsph_gradients_{dim}d_{dtype.__name__}_{kernel}"
+    NP = dim + dim * (dim + 1) // 2      # unknowns of the quadratic fit: gradient + Hessian
+    NF = dim + 1                           # fitted fields: v components and e
+    matP = wp.types.matrix((NP, NP), dtype)
+    matPF = wp.types.matrix((NP, NF), dtype)
+    vecP = wp.types.vector(NP, dtype)
+    chol_eps = 1.0e-10 if dtype == wp.float64 else 1.0e-5
+    pairs = [(i, j) for i in range(dim) for j in range(i + 1, dim)]
+    PI = [p[0] for p in pairs] + [0]
+    PJ = [p[1] for p in pairs] + [0]
+    mod = f"warpsph_gradients_{dim}d_{dtype.__name__}_{kernel}_o{order}"
+
+    @wp.func
+    def basis(d: vec):
+        P = vecP()
+        for i in range(wp.static(dim)):
+            P[i] = d[i]
+            P[dim + i] = dtype(0.5) * d[i] * d[i]
+        for q in range(wp.static(len(pairs))):
+            P[2 * dim + q] = d[wp.static(PI[q])] * d[wp.static(PJ[q])]
+        return P
+
+    @wp.func
+    def cholesky(M: matP):
+        """Lower factor L of M = L L^T; L[0, 0] = 0 flags a singular system."""
+        L = matP()
+        for j in range(NP):
+            sj = M[j, j]
+            for k in range(j):
+                sj -= L[j, k] * L[j, k]
+            if not (sj > dtype(chol_eps) * M[j, j]):
+                return matP()
+            L[j, j] = wp.sqrt(sj)
+            for i in range(j + 1, NP):
+                t = M[i, j]
+                for k in range(j):
+                    t -= L[i, k] * L[j, k]
+                L[i, j] = t / L[j, j]
+        return L
+
+    @wp.func
+    def chol_solve(L: matP, R: matPF, col: int):
+        y = vecP()
+        for i in range(NP):
+            t = R[i, col]
+            for k in range(i):
+                t -= L[i, k] * y[k]
+            y[i] = t / L[i, i]
+        c = vecP()
+        for ii in range(NP):
+            i = NP - 1 - ii
+            t = y[i]
+            for k in range(i + 1, NP):
+                t -= L[k, i] * c[k]
+            c[i] = t / L[i, i]
+        return c
+
+    @wp.func
+    def hessian_of(c: vecP, inv_h2: dtype):
+        H = mat()
+        for i in range(wp.static(dim)):
+            H[i, i] = c[dim + i] * inv_h2
+        for q in range(wp.static(len(pairs))):
+            v = c[2 * dim + q] * inv_h2
+            H[wp.static(PI[q]), wp.static(PJ[q])] = v
+            H[wp.static(PJ[q]), wp.static(PI[q])] = v
+        return H
 
     @wp.func
     def identity_d():
@@ -73,7 +141,7 @@ def gradient_kernels(dim, dtype, kernel):
               gamma: dtype,
               C: wp.array(dtype=mat), dv: wp.array(dtype=mat), de: wp.array(dtype=vec),
               div_v: wp.array(dtype=dtype), p: wp.array(dtype=dtype), cs: wp.array(dtype=dtype),
-              nsing: wp.array(dtype=wp.int32),
+              ddv: wp.array2d(dtype=mat), dde: wp.array(dtype=mat), nsing: wp.array(dtype=wp.int32),
               # entropy-based dissipation switch (Rosswog 2020a), applied once per step
               do_switch: int, clock: wp.array(dtype=wp.float64), s_prev: wp.array(dtype=dtype),
               alpha: wp.array(dtype=dtype), alpha_min: dtype, alpha_max: dtype, l0: dtype, l1: dtype,
@@ -87,15 +155,41 @@ def gradient_kernels(dim, dtype, kernel):
         tau = mat()
         Mv = mat()
         me = vec()
+        MP = matP()
+        RP = matPF()
+        inv_h = dtype(1.0) / ha
         for k in range(count[a]):
             b = nbr[k, a]
             dx = sep(xa, x[b], period)
             r2 = wp.dot(dx, dx)
             if r2 < R * R:
                 w = K.W(wp.sqrt(r2), ha) * m[b] / rho[b]
+                vb = v[b]
+                eb = e[b]
                 tau += w * wp.outer(dx, dx)
-                Mv += w * wp.outer(va - v[b], dx)
-                me += (w * (ea - e[b])) * dx
+                Mv += w * wp.outer(va - vb, dx)
+                me += (w * (ea - eb)) * dx
+                if wp.static(order > 1):
+                    P = basis(-inv_h * dx)
+                    MP += w * wp.outer(P, P)
+                    wP = w * P
+                    for i in range(wp.static(dim)):
+                        for q in range(wp.static(NP)):
+                            RP[q, i] = RP[q, i] + wP[q] * (vb[i] - va[i])
+                    for q in range(wp.static(NP)):
+                        RP[q, dim] = RP[q, dim] + wP[q] * (eb - ea)
+        if wp.static(order > 1):
+            L = cholesky(MP)
+            inv_h2 = inv_h * inv_h
+            if L[0, 0] > dtype(0.0):
+                for i in range(wp.static(dim)):
+                    ddv[a, i] = hessian_of(chol_solve(L, RP, i), inv_h2)
+                dde[a] = hessian_of(chol_solve(L, RP, dim), inv_h2)
+            else:
+                wp.atomic_add(nsing, 1, 1)
+                for i in range(wp.static(dim)):
+                    ddv[a, i] = mat()
+                dde[a] = mat()
         Ca = safe_inverse(tau, nsing)
         C[a] = Ca
         g = Mv * Ca
@@ -127,41 +221,4 @@ def gradient_kernels(dim, dtype, kernel):
                 alpha[a] = wp.max(al, alpha_min)
             s_prev[a] = snew
 
-    @wp.kernel(module=mod)
-    def second(x: wp.array(dtype=vec), m: wp.array(dtype=dtype), rho: wp.array(dtype=dtype),
-               h: wp.array(dtype=dtype), nbr: wp.array2d(dtype=wp.int32), count: wp.array(dtype=wp.int32),
-               period: vec, C: wp.array(dtype=mat), dv: wp.array(dtype=mat), de: wp.array(dtype=vec),
-               ddv: wp.array2d(dtype=mat), dde: wp.array(dtype=mat)):
-        a = wp.tid()
-        xa = x[a]
-        ha = h[a]
-        ga = dv[a]
-        gea = de[a]
-        R = dtype(SUPPORT) * ha
-        S = big()
-        Se = mat()
-        for k in range(count[a]):
-            b = nbr[k, a]
-            dx = sep(xa, x[b], period)
-            r2 = wp.dot(dx, dx)
-            if r2 < R * R:
-                w = K.W(wp.sqrt(r2), ha) * m[b] / rho[b]
-                dg = ga - dv[b]
-                Se += w * wp.outer(gea - de[b], dx)
-                for i in range(wp.static(dim)):
-                    for l in range(wp.static(dim)):
-                        for mm in range(wp.static(dim)):
-                            S[i, l * dim + mm] = S[i, l * dim + mm] + w * dg[i, l] * dx[mm]
-        Ca = C[a]
-        dde[a] = Se * Ca
-        for i in range(wp.static(dim)):
-            H = mat()
-            for l in range(wp.static(dim)):
-                for mm in range(wp.static(dim)):
-                    acc = dtype(0.0)
-                    for q in range(wp.static(dim)):
-                        acc += S[i, l * dim + q] * Ca[q, mm]
-                    H[l, mm] = acc
-            ddv[a, i] = H
-
-    return SimpleNamespace(first=first, second=second)
+    return SimpleNamespace(first=first)

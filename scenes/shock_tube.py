@@ -13,7 +13,7 @@ import numpy as np
 
 from warpsph.errors import WarpsphError
 from warpsph.exact.riemann import exact_riemann
-from warpsph.scene import Scene, SolverOptions
+from warpsph.scene import DEFAULT_ETA, Scene, SolverOptions
 
 
 def _state(name, s):
@@ -59,7 +59,7 @@ def max_signal_speed(left, right, gamma, t):
 
 
 def scene(left=(1.0, 0.0, 1.0), right=(0.125, 0.0, 0.1), x0=0.5, gamma=1.4, nx=400, t_end=0.2, dim=1,
-          layers=16, output_dt=0.0, kernel="cubic", eta=1.2, reconstruction=2, smooth=0.0):
+          layers=16, output_dt=0.0, kernel="cubic", eta=0.0, reconstruction=2, smooth=0.0):
     left, right = _state("left", left), _state("right", right)
     nx, dim, layers = int(nx), int(dim), int(layers)
     if nx < 4:
@@ -68,6 +68,7 @@ def scene(left=(1.0, 0.0, 1.0), right=(0.125, 0.0, 0.1), x0=0.5, gamma=1.4, nx=4
         raise WarpsphError(f"dim must be 1, 2 or 3, got {dim}")
     if gamma <= 1:
         raise WarpsphError(f"gamma must be > 1, got {gamma}")
+    eta = float(eta) or DEFAULT_ETA.get(kernel, 1.2)
     rl, ul, pl = left
     rr, ur, pr = right
     sL = 1.0 / nx

@@ -7,12 +7,15 @@ import numpy as np
 from warpsph.errors import WarpsphError
 from warpsph.kernels.common import KERNEL_NAMES
 
+# eta that keeps the summation-density bias on lattices below 0.5 % in 1D-3D (tests/test_density.py)
+DEFAULT_ETA = {"cubic": 1.2, "wendland2": 1.6, "wendland4": 1.5}
+
 
 @dataclass
 class SolverOptions:
     """Numerical parameters; defaults are MAGMA2's (Rosswog 2020) where MAGMA2 has one."""
     kernel: str = "cubic"          # cubic | wendland2 | wendland4 (support 2h for all)
-    eta: float = 1.2               # h = eta * (number density)^(-1/d)
+    eta: float = 0.0               # h = eta * (number density)^(-1/d); 0: the kernel's default
     h_tol: float = 1.0e-5          # Newton tolerance on |dh|/h
     h_iterations: int = 4          # Newton passes per force evaluation (converged particles skip)
     cfl: float = 0.3
@@ -36,6 +39,10 @@ class SolverOptions:
     reorder_every: int = 10        # steps between reordering particle data by cell
     precision: str = "float64"
 
+    def __post_init__(self):
+        if self.eta == 0 and self.kernel in KERNEL_NAMES:
+            self.eta = DEFAULT_ETA[self.kernel]
+
     def update(self, **kw):
         names = {f.name for f in fields(self)}
         for k, v in kw.items():
@@ -48,6 +55,8 @@ class SolverOptions:
     def validate(self):
         if self.kernel not in KERNEL_NAMES:
             raise WarpsphError(f"solver option kernel={self.kernel!r} is not one of {KERNEL_NAMES}")
+        if self.eta == 0:
+            self.eta = DEFAULT_ETA[self.kernel]
         if self.precision not in ("float32", "float64"):
             raise WarpsphError(f"precision={self.precision!r}: use float32 or float64")
         for name in ("eta", "cfl", "h_tol", "skin", "beta", "decay"):

@@ -3,8 +3,8 @@
 One step (every stage below is a Warp launch; nothing is copied to the host):
   choose_dt -> save -> [evaluate] -> rk2_stage1 -> [evaluate] -> rk2_stage2 -> clock -> health
   evaluate = neighbours (cell sort + lists) -> density (Newton for h, summation density)
-             -> gradients (MI1 C, dv, de; EOS; dissipation switch) -> hessian (if reconstruction
-             is quadratic) -> forces (MI1 momentum/energy, dissipation, time-step limit)
+             -> gradients (MI1 C, dv, de; EOS; dissipation switch; Hessians by a quadratic fit when
+             the reconstruction is quadratic) -> forces (MI1 momentum/energy, dissipation, dt limit)
 Steps run in chunks; the host reads the clock and the health flags once per chunk.
 """
 import math
@@ -79,13 +79,13 @@ class Solver:
                                  h0, skin=opts.skin, kmax=opts.kmax or None, device=self.device)
         self._alloc_work(cap)
         self.kd = density_kernels(dim, self.dtype, opts.kernel)
-        self.kg = gradient_kernels(dim, self.dtype, opts.kernel)
+        self.kg = gradient_kernels(dim, self.dtype, opts.kernel, opts.reconstruction)
         self.kf = force_kernels(dim, self.dtype, opts.kernel, opts.reconstruction)
         self.ki = integrate_kernels(dim, self.dtype)
         self.clock = wp.zeros(7, dtype=wp.float64, device=self.device)
         self.step_dev = wp.zeros(1, dtype=wp.int64, device=self.device)
         self.fail = wp.zeros(4, dtype=wp.int32, device=self.device)
-        self.nsing = wp.zeros(1, dtype=wp.int32, device=self.device)
+        self.nsing = wp.zeros(2, dtype=wp.int32, device=self.device)
         self.nfail = wp.zeros(1, dtype=wp.int32, device=self.device)
         self.dt_min = wp.zeros(1, dtype=self.dtype, device=self.device)
         c = np.zeros(7)
@@ -121,10 +121,8 @@ class Solver:
         self.s_prev = wp.zeros(cap, dtype=dt, device=dev)
 
     def stage_names(self):
-        ev = ["neighbours", "density", "gradients"]
-        if self.opts.reconstruction > 1:
-            ev.append("hessian")
-        ev.append("forces")
+        ev = ["neighbours", "density", "gradients+hessian" if self.opts.reconstruction > 1 else "gradients",
+              "forces"]
         return ["choose_dt", "save"] + ev + ["rk2_stage1"] + ev + ["rk2_stage2", "clock", "health"]
 
     def describe(self):
@@ -199,14 +197,11 @@ class Solver:
         do_sw = 1 if ((switch and o.switch) or init_switch) else 0
         wp.launch(self.kg.first, dim=p.n,
                   inputs=[p.x, p.v, p.e, p.m, p.rho, p.h, self.nb.nbr, self.nb.count, self.period,
-                          self.dtype(self.scene.gamma), self.C, self.dv, self.de, p.div_v, p.p, p.cs, self.nsing,
+                          self.dtype(self.scene.gamma), self.C, self.dv, self.de, p.div_v, p.p, p.cs, self.ddv,
+                          self.dde, self.nsing,
                           do_sw, self.clock, self.s_prev, p.alpha, self.dtype(o.alpha_min),
                           self.dtype(o.alpha_max), self.dtype(o.l0), self.dtype(o.l1), self.dtype(o.decay)],
                   device=self.device)
-        if o.reconstruction > 1:
-            wp.launch(self.kg.second, dim=p.n,
-                      inputs=[p.x, p.m, p.rho, p.h, self.nb.nbr, self.nb.count, self.period, self.C, self.dv,
-                              self.de, self.ddv, self.dde], device=self.device)
 
     def _forces(self, want_dt):
         p, o = self.particles, self.opts
@@ -276,7 +271,9 @@ class Solver:
             self.dt_last = float(c[DT])
         self.step_count = step
         fail = self.fail.numpy()
-        self.stats["nsing"] = int(self.nsing.numpy()[0])
+        ns = self.nsing.numpy()
+        self.stats["nsing"] = int(ns[0])
+        self.stats["nfit"] = int(ns[1])
         nf = int(self.nfail.numpy()[0])
         if nf:
             self.stats["h_unconverged"] += nf

@@ -1,0 +1,82 @@
+"""Conservation to round-off, the dissipation switch applied once per step, and the RK2 order."""
+import math
+
+import numpy as np
+import pytest
+
+from tests.conftest import TEST_SCENES
+from warpsph.run import build_scene
+from warpsph.solver import Solver
+import os
+
+
+def test_periodic_box_conserves_mass_momentum_energy_over_1000_steps():
+    sc = build_scene(os.path.join(TEST_SCENES, "box.py"), {"n": 12, "dim": 2, "amplitude": 0.3, "t_end": 10.0})
+    s = Solver(sc, device="cpu")
+    s.initialise()
+    t0 = s.totals()
+    # run exactly 1000 steps
+    c = s.clock.numpy()
+    c[2] = 1e9
+    s.clock.assign(c)
+    for _ in range(1000):
+        s._step()
+    s._sync(None)
+    assert s.step_count == 1000
+    t1 = s.totals()
+    m0 = t0["mass"]
+    assert abs(t1["mass"] - m0) <= 1e-14 * m0
+    pscale = np.sqrt(m0 * 2 * t0["energy"])  # momentum scale
+    assert np.max(np.abs(t1["momentum"] - t0["momentum"])) < 1e-12 * pscale
+    assert abs(t1["energy"] - t0["energy"]) < 1e-12 * abs(t0["energy"])
+    # the flow did something: kinetic energy was exchanged with heat
+    d = s.particles.to_numpy(("v",))
+    assert not np.allclose(d["v"], sc.particles["v"])
+
+
+def test_switch_decays_once_per_step():
+    # gas at rest: the entropy does not change, so alpha decays as
+    # alpha_min + (alpha0 - alpha_min) exp(-sum(dt) / (decay * h / c)), applied once per step
+    sc = build_scene(os.path.join(TEST_SCENES, "box.py"), {"n": 8, "dim": 2, "t_end": 10.0})
+    a0 = 0.9
+    sc.particles["alpha"] = np.full(len(sc.particles["m"]), a0)
+    s = Solver(sc, device="cpu")
+    s.initialise()
+    c = s.clock.numpy()
+    c[2] = 1e9
+    s.clock.assign(c)
+    dts = []
+    for _ in range(6):
+        s._step()
+        dts.append(float(s.clock.numpy()[1]))
+    d = s.particles.to_numpy(("alpha", "h", "cs"))
+    tau = d["h"][0] / d["cs"][0]
+    o = s.opts
+    # the switch of step k uses dt of step k-1: after 6 steps, 5 updates (dt_1 .. dt_5)
+    expect = o.alpha_min + (a0 - o.alpha_min) * math.exp(-sum(dts[:5]) / (o.decay * tau))
+    assert np.allclose(d["alpha"], expect, rtol=1e-9)
+    twice = o.alpha_min + (a0 - o.alpha_min) * math.exp(-2 * sum(dts[:5]) / (o.decay * tau))
+    assert abs(expect - twice) > 1e-4
+
+
+def _wave_run(dt, t_end=0.2):
+    sc = build_scene(os.path.join(TEST_SCENES, "box.py"), {"n": 32, "dim": 1, "t_end": t_end})
+    x = sc.particles["x"][:, 0]
+    sc.particles["v"] = (0.01 * np.sin(2 * np.pi * x))[:, None]
+    sc.options.update(cfl=100.0, dt_max=dt, switch=False, alpha_max=0.0, alpha_min=0.0, alpha_u=0.0)
+    s = Solver(sc, device="cpu")
+    s.advance_to(t_end)
+    return s.particles.to_numpy(("v", "id"))
+
+
+def test_rk2_is_second_order_in_time():
+    # the same particles, smaller and smaller fixed steps: the time error falls 4x per halving
+    ref = _wave_run(0.2 / 512)
+    errs = []
+    for k in (32, 64, 128):
+        d = _wave_run(0.2 / k)
+        assert np.all(d["id"] == ref["id"])
+        errs.append(np.abs(d["v"] - ref["v"]).max())
+    r1, r2 = errs[0] / errs[1], errs[1] / errs[2]
+    print("time errors", errs, "ratios", r1, r2)
+    assert 3.3 < r1 < 4.7 and 3.3 < r2 < 4.7

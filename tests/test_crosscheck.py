@@ -1,0 +1,67 @@
+"""Every neighbour-loop pass against the brute-force NumPy reference on random particle sets."""
+import numpy as np
+import pytest
+
+from tests.reference import density, forces, gradients, hessians
+from warpsph.scene import Scene, SolverOptions
+from warpsph.solver import Solver
+
+
+def random_scene(dim, n, kernel, seed, order=2):
+    rng = np.random.default_rng(seed)
+    L = 1.0
+    # a jittered lattice plus a density bump: irregular but not degenerate
+    k = int(round(n ** (1.0 / dim)))
+    axes = [(np.arange(k) + 0.5) / k for _ in range(dim)]
+    x = np.column_stack([g.ravel() for g in np.meshgrid(*axes, indexing="ij")])
+    x = (x + 0.35 / k * rng.uniform(-1, 1, x.shape)) % L
+    N = len(x)
+    m = (1.0 / N) * rng.uniform(0.7, 1.3, N)
+    v = 0.3 * rng.standard_normal((N, dim))
+    e = rng.uniform(1.0, 3.0, N)
+    opts = SolverOptions(kernel=kernel, reconstruction=order, energy="internal", h_tol=1e-12, h_iterations=8)
+    return Scene(name="random", dim=dim, domain=tuple((0.0, L) for _ in range(dim)), periodic=(True,) * dim,
+                 gamma=1.4, t_end=1.0, particles={"x": x, "v": v, "m": m, "e": e, "rho": np.full(N, 1.0)},
+                 options=opts)
+
+
+@pytest.mark.parametrize("dim,n,kernel,order", [
+    (1, 40, "cubic", 2), (2, 100, "cubic", 2), (2, 100, "wendland4", 1), (2, 144, "wendland2", 2), (3, 512, "cubic", 2),
+])
+def test_passes_match_reference(dim, n, kernel, order):
+    sc = random_scene(dim, n, kernel, seed=dim + n, order=order)
+    s = Solver(sc, device="cpu")
+    s.initialise()
+    P = s.particles.to_numpy()
+    x, v, e, m, h = P["x"], P["v"], P["e"], P["m"], P["h"]
+    per = sc.period
+    # density and the smoothing-length constraint n (h/eta)^d = 1
+    nd, rho = density(kernel, dim, x, m, h, per)
+    assert np.allclose(P["rho"], rho, rtol=1e-12)
+    assert np.allclose(nd * (h / sc.options.eta) ** dim, 1.0, atol=1e-9)
+    C, dv, de = gradients(kernel, dim, x, v, e, m, P["rho"], h, per)
+    N = len(m)
+    assert np.allclose(s.C.numpy()[:N], C, rtol=1e-9, atol=1e-9 * np.abs(C).max())
+    assert np.allclose(s.dv.numpy()[:N], dv, rtol=1e-9, atol=1e-9 * np.abs(dv).max())
+    assert np.allclose(s.de.numpy()[:N], de, rtol=1e-9, atol=1e-9 * np.abs(de).max())
+    assert np.allclose(P["div_v"], np.trace(dv, axis1=1, axis2=2), rtol=1e-9, atol=1e-9)
+    gam = sc.gamma
+    assert np.allclose(P["p"], (gam - 1) * P["rho"] * e, rtol=1e-13)
+    ddv = dde = np.zeros((N, dim, dim, dim)), np.zeros((N, dim, dim))
+    if order > 1:
+        ddv, dde = hessians(kernel, dim, x, m, P["rho"], h, v, e, per)
+        assert np.allclose(s.ddv.numpy()[:N], ddv, rtol=1e-8, atol=1e-8 * np.abs(ddv).max())
+        assert np.allclose(s.dde.numpy()[:N], dde, rtol=1e-8, atol=1e-8 * np.abs(dde).max())
+    else:
+        ddv, dde = ddv[0], dde
+    acc, dedt = forces(kernel, dim, x, v, e, m, P["rho"], h, P["p"], P["cs"], P["alpha"], C, dv, de,
+                       ddv if order > 1 else np.zeros((N, dim, dim, dim)),
+                       dde if order > 1 else np.zeros((N, dim, dim)), per, order=order)
+    got_acc = s.acc.numpy()[:N]
+    got_e = s.dedt.numpy()[:N]
+    assert np.allclose(got_acc, acc, rtol=1e-8, atol=1e-9 * np.abs(acc).max())
+    assert np.allclose(got_e, dedt, rtol=1e-8, atol=1e-9 * np.abs(dedt).max())
+    # pairwise antisymmetry: the momentum and energy sums vanish
+    assert np.abs((m[:, None] * got_acc).sum(0)).max() < 1e-12 * np.abs(m[:, None] * got_acc).sum()
+    power = (m * (got_e + (v * got_acc).sum(1))).sum()
+    assert abs(power) < 1e-12 * (np.abs(m * got_e).sum() + np.abs(m[:, None] * v * got_acc).sum())

@@ -1,0 +1,98 @@
+"""Neighbour lists against brute force on random particle sets."""
+import numpy as np
+import pytest
+import warp as wp
+
+from warpsph.kernels.common import SUPPORT
+from warpsph.neighbors import NeighborSearch
+
+
+def brute_pairs(x, h, period, skin):
+    n = len(x)
+    d = x[:, None, :] - x[None, :, :]
+    for k, L in enumerate(period):
+        if L > 0:
+            d[..., k] -= L * np.round(d[..., k] / L)
+    r2 = (d ** 2).sum(-1)
+    R = SUPPORT * skin * np.maximum(h[:, None], h[None, :])
+    ok = (r2 < R ** 2) & ~np.eye(n, dtype=bool)
+    return [set(np.nonzero(ok[a])[0].tolist()) for a in range(n)]
+
+
+CASES = [
+    # dim, periodic axes, lower corner (negative coordinates), h spread
+    (1, (False,), (-3.7,), 3.0),
+    (1, (True,), (-0.5,), 1.5),
+    (2, (False, False), (-2.0, -5.0), 2.0),
+    (2, (True, False), (-1.0, 0.5), 1.5),
+    (2, (True, True), (-1.3, -0.2), 1.5),
+    (3, (False, False, False), (-1.0, -1.0, -1.0), 2.0),
+    (3, (True, False, True), (-0.5, -2.0, 3.0), 1.5),
+    (3, (True, True, True), (-0.9, -0.9, -0.9), 1.3),
+]
+
+
+@pytest.mark.parametrize("dim,periodic,lo,spread", CASES)
+@pytest.mark.parametrize("dtype", [wp.float32, wp.float64])
+def test_lists_match_brute_force(dim, periodic, lo, spread, dtype):
+    rng = np.random.default_rng(dim * 10 + sum(periodic))
+    n = {1: 300, 2: 500, 3: 600}[dim]
+    L = np.array([2.0, 1.7, 1.5][:dim])
+    x = np.asarray(lo) + rng.uniform(0.0, 1.0, size=(n, dim)) * L
+    h0 = 0.5 * (L.prod() / n) ** (1.0 / dim)
+    h = h0 * rng.uniform(1.0, spread, size=n)
+    # keep the periodic images unique: the search radius must stay below half a period
+    period = tuple(float(L[k]) if periodic[k] else 0.0 for k in range(dim))
+    skin = 1.1
+    assert all(p == 0 or 2 * SUPPORT * skin * h.max() < p for p in period)
+    xd = wp.array(x, dtype=wp.types.vector(dim, dtype), device="cpu")
+    hd = wp.array(h, dtype=dtype, device="cpu")
+    ns = NeighborSearch(dim, dtype, n, period, lo, L, h0, skin=skin, kmax=256, device="cpu")
+    ns.update(xd, hd, n)
+    st, mc = ns.check()
+    assert st == 0 and mc <= 256
+    got = ns.pairs_numpy(n)
+    # compare with the float-rounded positions the device saw
+    ref = brute_pairs(xd.numpy().astype(np.float64), hd.numpy().astype(np.float64), period, skin)
+    mism = [a for a in range(n) if got[a] != ref[a]]
+    if dtype == wp.float64:
+        assert not mism
+    else:
+        # float32 may differ only for pairs exactly at the radius (within rounding)
+        assert len(mism) <= 2
+    # symmetric lists (needed for conservation)
+    for a in range(n):
+        for b in got[a]:
+            assert a in got[b]
+
+
+def test_reorder_keeps_particles_and_sorts_cells():
+    from warpsph.particles import Particles
+    rng = np.random.default_rng(5)
+    n = 400
+    x = rng.uniform(-1, 1, size=(n, 2))
+    P = Particles.from_numpy(2, "float64", "cpu", x=x, v=np.zeros((n, 2)), m=np.ones(n), h=np.full(n, 0.05),
+                             e=np.ones(n))
+    ns = NeighborSearch(2, wp.float64, P.capacity, (0.0, 0.0), (-1, -1), (2, 2), 0.05, device="cpu")
+    ns.sort(P.x, P.h, n)
+    keys = ns.keys.numpy()[:n]
+    assert np.all(np.diff(keys) >= 0)
+    P.permute(ns.idx)
+    ns.mark_sorted(n)
+    d = P.to_numpy(("x", "id"))
+    assert sorted(d["id"].tolist()) == list(range(n))
+    assert np.allclose(d["x"], x[d["id"]])
+    ns.build(P.x, P.h, n)
+    got = ns.pairs_numpy(n)
+    ref = brute_pairs(d["x"], np.full(n, 0.05), (0, 0), ns.skin)
+    assert got == ref
+
+
+def test_period_too_short_is_reported():
+    n = 20
+    x = np.linspace(0, 1, n, endpoint=False)[:, None]
+    ns = NeighborSearch(1, wp.float64, n, (1.0,), (0.0,), (1.0,), 0.3, device="cpu")
+    ns.update(wp.array(x, dtype=wp.types.vector(1, wp.float64), device="cpu"),
+              wp.array(np.full(n, 0.3), dtype=wp.float64, device="cpu"), n)
+    st, _ = ns.check()
+    assert st != 0 and "periodic" in ns.status_message(st)
