@@ -161,12 +161,11 @@ def grid_kernels(dim, dtype):
 
 
 @functools.lru_cache(maxsize=None)
-def permute_kernel():
-    """Gather dst[s] = src[idx[s]] for any array dtype (reordering particle data by cell)."""
-    from typing import Any
+def permute_kernel(dtype):
+    """Gather dst[s] = src[idx[s]] for one array dtype (reordering particle data by cell)."""
 
-    @wp.kernel(module="warpsph_permute")
-    def permute(src: wp.array(dtype=Any), idx: wp.array(dtype=wp.int32), dst: wp.array(dtype=Any)):
+    @wp.kernel(module=f"warpsph_permute_{wp.types.type_repr(dtype).replace(' ', '')}")
+    def permute(src: wp.array(dtype=dtype), idx: wp.array(dtype=wp.int32), dst: wp.array(dtype=dtype)):
         s = wp.tid()
         dst[s] = src[idx[s]]
 

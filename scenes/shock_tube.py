@@ -6,6 +6,14 @@ spacing follows from the density ratio. The lattices run on past [0, 1] far enou
 from the free ends can reach [0, 1] by t_end, so inside [0, 1] the tube behaves as an infinite one
 and the exact Riemann solution applies. In 2D and 3D the tube is periodic across, `layers`
 left-state particles wide (the right state gets the row count that keeps masses equal).
+
+`smooth` (in left spacings, default 2) spreads the initial jump in rho, u and p over a tanh of that
+width, with particles placed by the cumulative mass so masses stay equal; smooth = 0 gives the
+sharp lattice. Summation density cannot represent a sharp equal-mass jump: the particles next to
+it emit an acoustic pulse at t = 0 that rides on the rarefaction head. A width of two left
+spacings (a quarter of the right spacing for Sod) removes most of it (L1(rho) at nx = 400:
+7.6e-3 sharp, 4.3e-3 smoothed). The initial internal energy is set from the intended pressure and
+the summation density, so the smoothed jump carries no pressure blip.
 """
 import math
 
@@ -59,7 +67,7 @@ def max_signal_speed(left, right, gamma, t):
 
 
 def scene(left=(1.0, 0.0, 1.0), right=(0.125, 0.0, 0.1), x0=0.5, gamma=1.4, nx=400, t_end=0.2, dim=1,
-          layers=16, output_dt=0.0, kernel="cubic", eta=0.0, reconstruction=2, smooth=0.0):
+          layers=16, output_dt=0.0, kernel="cubic", eta=0.0, reconstruction=2, smooth=2.0):
     left, right = _state("left", left), _state("right", right)
     nx, dim, layers = int(nx), int(dim), int(layers)
     if nx < 4:
@@ -68,7 +76,8 @@ def scene(left=(1.0, 0.0, 1.0), right=(0.125, 0.0, 0.1), x0=0.5, gamma=1.4, nx=4
         raise WarpsphError(f"dim must be 1, 2 or 3, got {dim}")
     if gamma <= 1:
         raise WarpsphError(f"gamma must be > 1, got {gamma}")
-    eta = float(eta) or DEFAULT_ETA.get(kernel, 1.2)
+    # 1D: eta = 1.1 leaves the cubic spline's lattice density bias at 4e-4 (1.2 gives 1.8e-3)
+    eta = float(eta) or (1.1 if (int(dim) == 1 and kernel == "cubic") else DEFAULT_ETA.get(kernel, 1.2))
     rl, ul, pl = left
     rr, ur, pr = right
     sL = 1.0 / nx

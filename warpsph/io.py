@@ -2,7 +2,7 @@
 
 File layout (OUT/<scene>_<5-digit index>.h5):
   attributes  time, step, dim, gamma, scene, params (JSON of every scene parameter), version,
-              dt, dt_prev, last_reorder (what a restart needs to continue bit for bit)
+              dt, dt_prev, dt_next, last_reorder (what a restart needs to continue bit for bit)
   particles/  x, v (N x dim), m, rho, p, e, h, id, tag, and alpha, cs, div_v, shock, ds,
               entropy_prev (the dissipation switch's memory)
 Writes go to a temporary name in the same folder and are renamed into place, so a killed run
@@ -114,4 +114,5 @@ def snapshot_attrs(solver, params):
     st = solver.clock_state()
     return {"time": st["time"], "step": st["step"], "dim": solver.dim, "gamma": float(solver.scene.gamma),
             "scene": solver.scene.name, "params": params, "version": __version__, "dt": st["dt"],
-            "dt_prev": st["dt_prev"], "last_reorder": st["last_reorder"], "precision": solver.opts.precision}
+            "dt_prev": st["dt_prev"], "last_reorder": st["last_reorder"], "dt_next": st["dt_next"],
+            "precision": solver.opts.precision}

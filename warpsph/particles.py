@@ -109,12 +109,11 @@ class Particles:
     def permute(self, idx, extra=()):
         """Reorder the live particles: new[s] = old[idx[s]] for every state field (and `extra`
         objects' listed arrays, given as (object, attribute-name) pairs)."""
-        k = permute_kernel()
         targets = [(self, name) for name in STATE_FIELDS] + list(extra)
         for obj, name in targets:
             src = getattr(obj, name)
             dst = wp.empty_like(src)
-            wp.launch(k, dim=self.n, inputs=[src, idx, dst], device=self.device)
+            wp.launch(permute_kernel(src.dtype), dim=self.n, inputs=[src, idx, dst], device=self.device)
             setattr(obj, name, dst)
 
     def nbytes(self):

@@ -96,12 +96,16 @@ def build_scene(path, params):
             raise WarpsphError(f"parameter {k}={v!r} needs {len(d)} values (default {','.join(map(str, d))})")
     used = dict(defaults)
     used.update(params)
+    g = used.get("gamma")
+    if isinstance(g, (int, float)) and not isinstance(g, bool) and not g > 1:
+        raise WarpsphError(f"gamma must be > 1 for an ideal gas, got gamma = {float(g)!r}")
     try:
         sc = mod.scene(**params)
     except WarpsphError:
         raise
-    except (TypeError, ValueError) as exc:
-        raise WarpsphError(f"scene {os.path.basename(path)} rejected its parameters: {exc}") from exc
+    except Exception as exc:
+        raise WarpsphError(f"scene {os.path.basename(path)} failed with parameters "
+                           f"{json.dumps(params, default=str)}: {type(exc).__name__}: {exc}") from exc
     sc.params = {k: (list(v) if isinstance(v, tuple) else v) for k, v in used.items()}
     return sc
 
@@ -126,7 +130,7 @@ def run_scene(scene, out_dir, device=None, precision=None, restart=None, dry_run
         if int(a.get("dim", -1)) != scene.dim:
             raise WarpsphError(f"restart file {restart!r} has dim {a.get('dim')}, the scene has {scene.dim}")
         solver.restore(snap, a["time"], int(a["step"]), float(a["dt"]), float(a["dt_prev"]),
-                       int(a["last_reorder"]))
+                       int(a["last_reorder"]), float(a["dt_next"]))
         # keep the series: previous snapshots of this run that exist on disk
         base = os.path.basename(restart)
         try:

@@ -156,7 +156,7 @@ class Scene:
                 i = bad[0]
                 raise WarpsphError(
                     f"{bad.size} particle(s) lie outside the non-periodic domain on axis {k} "
-                    f"[{lo}, {hi}]; first: index {i} at x[{k}] = {x[i, k]!r}")
+                    f"[{lo}, {hi}]; first: index {i} at x[{k}] = {float(x[i, k])!r}")
         self.options.validate()
 
 
@@ -166,4 +166,4 @@ def _positive(arr, label, P):
     if bad.size:
         i = bad[0]
         raise WarpsphError(f"initial {label} must be positive: {bad.size} particle(s) fail, "
-                           f"first index {i} with value {a.flat[i]!r}")
+                           f"first index {i} with value {float(a.flat[i])!r}")

@@ -294,8 +294,9 @@ class Solver:
             msg.append(f"time step fell below dt_floor = {self.opts.dt_floor:g}")
         if idx >= 0:
             d = p.to_numpy(("x", "v", "rho", "e", "p", "h", "id"))
-            msg.append(f"particle id {int(d['id'][idx])} at x = {d['x'][idx].tolist()}: rho = {d['rho'][idx]!r}, "
-                       f"e = {d['e'][idx]!r}, p = {d['p'][idx]!r}, v = {d['v'][idx].tolist()}, h = {d['h'][idx]!r}")
+            msg.append(f"particle id {int(d['id'][idx])} at x = {d['x'][idx].tolist()}: rho = {float(d['rho'][idx])!r}, "
+                       f"e = {float(d['e'][idx])!r}, p = {float(d['p'][idx])!r}, v = {d['v'][idx].tolist()}, "
+                       f"h = {float(d['h'][idx])!r}")
             bad = np.nonzero(~((d["rho"] > 0) & (d["e"] > 0) & np.isfinite(d["e"]) &
                                np.all(np.isfinite(d["x"]), axis=1) & np.all(np.isfinite(d["v"]), axis=1)))[0]
             if bad.size:
@@ -309,8 +310,10 @@ class Solver:
         d["entropy_prev"] = self.s_prev.numpy()[: p.n].copy()
         return d
 
-    def restore(self, data, time, step, dt_last, dt_prev, last_reorder):
-        """Restore a state written by warpsph.io (restart)."""
+    def restore(self, data, time, step, dt_last, dt_prev, last_reorder, dt_next):
+        """Restore a state written by warpsph.io (restart). Nothing is re-evaluated: the snapshot holds
+        every quantity the next step reads (h, rho, alpha, the switch memory, the pending dt), so a
+        restarted run continues bit for bit."""
         p = self.particles
         n = len(data["m"])
         if n > p.capacity:
@@ -333,17 +336,15 @@ class Solver:
         self.step_dev.assign(np.array([step], dtype=np.int64))
         self.time, self.step_count, self.dt_last, self.last_reorder = float(time), int(step), float(dt_last), \
             int(last_reorder)
-        # recompute everything derived (h kept: it is converged already), and the next dt
+        self.dt_min.assign(np.array([dt_next]))
         self.nb.update(p.x, p.h, p.n)
         self._check_lists()
-        self._evaluate(want_dt=True, switch=False, rebuild=False)
-        self.nfail.zero_()
         self._initialised = True
 
     def clock_state(self):
         c = self.clock.numpy()
         return {"time": float(c[T]), "step": self.step_count, "dt": self.dt_last, "dt_prev": float(c[DT_PREV]),
-                "last_reorder": self.last_reorder}
+                "last_reorder": self.last_reorder, "dt_next": float(self.dt_min.numpy()[0])}
 
     def totals(self):
         """Mass, momentum and total energy of the fluid particles (float64 sums on the host)."""

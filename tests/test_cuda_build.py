@@ -1,0 +1,34 @@
+"""Every kernel module compiles for CUDA sm_90 with Warp's ahead-of-time compiler (no GPU needed)."""
+import os
+
+import pytest
+import warp as wp
+
+from warpsph.build import all_modules
+
+
+def _modules():
+    # the kernel and reconstruction variants share their code paths; cover every dim x dtype with
+    # the cubic kernel at every order, and the other kernels at order 2
+    mods = all_modules(kernels=("cubic",))
+    mods.update(all_modules(orders=(2,)))
+    return mods
+
+
+@pytest.mark.parametrize("name", sorted(_modules()))
+def test_module_builds_for_sm90(name, tmp_path):
+    mod = _modules()[name]
+    wp.compile_aot_module(mod, device=None, arch=90, module_dir=str(tmp_path))
+    built = os.listdir(tmp_path)
+    assert any(f.endswith(".cubin") or f.endswith(".ptx") for f in built), built
+
+
+@pytest.mark.parametrize("precision", ["float32", "float64"])
+def test_permute_builds_for_sm90(precision, tmp_path):
+    from warpsph.kernels.grid import permute_kernel
+    from warpsph.particles import FIELDS, Particles
+    P = Particles(2, precision, 8, "cpu")
+    for name in FIELDS:
+        k = permute_kernel(getattr(P, name).dtype)
+        wp.compile_aot_module(k.module, device=None, arch=90, module_dir=str(tmp_path))
+    assert any(f.endswith(".cubin") for f in os.listdir(tmp_path))

@@ -1,0 +1,78 @@
+"""Snapshots: round trip, XDMF index, atomic writes, restart that continues bit for bit."""
+import os
+
+import numpy as np
+import pytest
+
+from tests.conftest import TEST_SCENES
+from warpsph import io
+from warpsph.errors import WarpsphError
+from warpsph.run import build_scene, run_scene
+
+BOX = os.path.join(TEST_SCENES, "box.py")
+
+
+def _run(out, t_end=0.02, output_dt=0.01, restart=None):
+    sc = build_scene(BOX, {"n": 10, "dim": 2, "amplitude": 0.2, "t_end": t_end, "output_dt": output_dt})
+    return run_scene(sc, str(out), device="cpu", restart=restart, progress=False)
+
+
+def test_round_trip_and_xdmf(tmp_path):
+    s = _run(tmp_path)
+    files = sorted(f for f in os.listdir(tmp_path) if f.endswith(".h5"))
+    assert files == ["box_00000.h5", "box_00001.h5", "box_00002.h5"]
+    assert not [f for f in os.listdir(tmp_path) if f.endswith(".part")]
+    snap = io.load(os.path.join(tmp_path, files[-1]))
+    state = s.state_numpy()
+    for k in ("x", "v", "m", "rho", "p", "e", "h", "id", "tag", "alpha", "entropy_prev"):
+        assert np.array_equal(snap[k], state[k]), k
+    a = snap["attrs"]
+    assert a["scene"] == "box" and a["dim"] == 2 and abs(a["time"] - 0.02) < 1e-15
+    assert a["params"]["n"] == 10 and a["params"]["amplitude"] == 0.2 and a["params"]["gamma"] == 1.4
+    assert a["step"] == s.step_count and a["version"]
+    xdmf = open(os.path.join(tmp_path, "box.xdmf")).read()
+    for f in files:
+        assert f"{f}:/particles/x" in xdmf
+    assert xdmf.count("<Time Value=") == 3
+
+
+def test_restart_continues_bit_for_bit(tmp_path):
+    full = tmp_path / "full"
+    _run(full, t_end=0.03, output_dt=0.01)
+    part = tmp_path / "part"
+    _run(part, t_end=0.01, output_dt=0.01)
+    os.makedirs(part, exist_ok=True)
+    _run(part, t_end=0.03, output_dt=0.01, restart=os.path.join(part, "box_00001.h5"))
+    a = io.load(os.path.join(full, "box_00003.h5"))
+    b = io.load(os.path.join(part, "box_00003.h5"))
+    for k in ("x", "v", "e", "rho", "h", "alpha", "id"):
+        assert np.array_equal(a[k], b[k]), k
+    assert a["attrs"]["step"] == b["attrs"]["step"]
+    xdmf = open(os.path.join(part, "box.xdmf")).read()
+    assert xdmf.count("<Time Value=") == 4
+
+
+def test_interrupted_write_leaves_no_final_file(tmp_path, monkeypatch):
+    path = os.path.join(tmp_path, "s_00000.h5")
+    fields = {"x": np.zeros((3, 2)), "v": np.zeros((3, 2)), "m": np.ones(3)}
+
+    class Boom(Exception):
+        pass
+
+    real = io.h5py.File.create_dataset if hasattr(io.h5py.File, "create_dataset") else None
+
+    def boom(self, name, data=None, **kw):
+        if name == "v":
+            raise OSError("disk full (simulated)")
+        return real(self, name, data=data, **kw)
+
+    monkeypatch.setattr(io.h5py.Group, "create_dataset", boom)
+    with pytest.raises(WarpsphError):
+        io.write_snapshot(path, fields, {"dim": 2})
+    assert not os.path.exists(path)
+    assert not os.path.exists(path + ".part")
+
+
+def test_load_missing_file():
+    with pytest.raises(WarpsphError, match="does not exist"):
+        io.load("/nonexistent/x.h5")

@@ -1,0 +1,32 @@
+"""Every kernel module warpsph can build, for ahead-of-time compilation checks (no GPU needed)."""
+import itertools
+
+import warp as wp
+
+from warpsph.kernels.common import KERNEL_NAMES
+
+
+def all_modules(dims=(1, 2, 3), dtypes=(wp.float32, wp.float64), kernels=KERNEL_NAMES, orders=(0, 1, 2)):
+    from warpsph.kernels.density import density_kernels
+    from warpsph.kernels.forces import force_kernels
+    from warpsph.kernels.gradients import gradient_kernels
+    from warpsph.kernels.grid import grid_kernels
+    from warpsph.kernels.integrate import integrate_kernels
+
+    mods = {}
+
+    def add(ns):
+        for k in vars(ns).values():
+            if isinstance(k, wp.Kernel):
+                mods[k.module.name] = k.module
+                break
+
+    for dim, dt in itertools.product(dims, dtypes):
+        add(grid_kernels(dim, dt))
+        add(integrate_kernels(dim, dt))
+        for kern in kernels:
+            add(density_kernels(dim, dt, kern))
+            for order in orders:
+                add(gradient_kernels(dim, dt, kern, order))
+                add(force_kernels(dim, dt, kern, order))
+    return mods
