@@ -7,7 +7,9 @@ Per pair, with G_a = -C_a x_ab W_a and G_b = -C_b x_ab W_b:
 The viscous pressure Q uses velocities reconstructed from both sides to the pair midpoint
 (first and second order terms, reconstruction 0/1/2), scaled by the van Leer-type limiter
 phi = max(0, min(1, 4A/(1+A)^2)), A = (x_ab . dv_a x_ab)/(x_ab . dv_b x_ab), set to zero when A
-is undefined (0/0) and damped for close pairs by exp(-((eta_ab - eta_crit)/eta_fold)^2):
+is undefined (0/0) and damped for close pairs by exp(-((eta_ab - eta_crit)/eta_fold)^2)
+(e has a limiter of its own slope ratio, and its reconstructed jump is kept between 0 and the raw
+jump, so the conductivity never runs against the gradient):
   mu_a = min(0, v^_ab . eta_a / (eta_a^2 + eps^2)), eta_a = x_ab / h_a,
   Q_a = rho_a mu_a (-alpha_a c_a + beta mu_a).
 The same limiter and reconstruction give e^_ab for the conductivity; v_sig,u = sqrt(|P_a-P_b|/rho_ab),
@@ -65,11 +67,32 @@ def force_kernels(dim, dtype, kernel, order):
         return vh
 
     @wp.func
+    def limiter_e(gea: vec, geb: vec, dx: vec, r2: dtype, ha: dtype, hb: dtype, eta_crit: dtype,
+                  eta_fold: dtype):
+        """The same limiter on e's own slope ratio (de_a . x_ab) / (de_b . x_ab)."""
+        phi = dtype(0.0)
+        den = wp.dot(geb, dx)
+        if den != dtype(0.0):
+            A = wp.dot(gea, dx) / den
+            phi = wp.clamp(dtype(4.0) * A / ((dtype(1.0) + A) * (dtype(1.0) + A)), dtype(0.0), dtype(1.0))
+        etab = wp.sqrt(wp.min(r2 / (ha * ha), r2 / (hb * hb)))
+        if etab < eta_crit:
+            z = (etab - eta_crit) / eta_fold
+            phi = phi * wp.exp(-z * z)
+        return phi
+
+    @wp.func
     def jump_e(eab: dtype, gea: vec, geb: vec, ddea: mat, ddeb: mat, dx: vec, phi: dtype):
+        """e_a^rec - e_b^rec at the midpoint, kept between 0 and the raw jump e_ab: the conductivity it
+        drives can smooth less than the raw difference would, but never against the gradient."""
         half = dtype(0.5) * dx
         eh = eab - phi * wp.dot(gea + geb, half)
         if wp.static(order > 1):
             eh = eh + dtype(0.5) * phi * quad(ddea - ddeb, half)
+        if eab >= dtype(0.0):
+            eh = wp.clamp(eh, dtype(0.0), eab)
+        else:
+            eh = wp.clamp(eh, eab, dtype(0.0))
         return eh
 
     @wp.kernel(module=mod)
@@ -93,7 +116,10 @@ def force_kernels(dim, dtype, kernel, order):
         if wp.static(order > 1):
             dda = dde[a]
             ddb = dde[b]
-        eh_out[k] = jump_e(e[a] - e[b], de[a], de[b], dda, ddb, dx, phi)
+        phie = limiter_e(de[a], de[b], dx, wp.dot(dx, dx), h[a], h[b], eta_crit, eta_fold)
+        if phi_force >= dtype(0.0):
+            phie = phi_force
+        eh_out[k] = jump_e(e[a] - e[b], de[a], de[b], dda, ddb, dx, phie)
 
     @wp.kernel(module=mod)
     def mi1(x: wp.array(dtype=vec), v: wp.array(dtype=vec), e: wp.array(dtype=dtype),
@@ -152,7 +178,9 @@ def force_kernels(dim, dtype, kernel, order):
                 if wp.static(order > 1):
                     dda = dde[a]
                     ddb = dde[b]
-                eh = jump_e(eh, gea, de[b], dda, ddb, dx, phi)
+                geb = de[b]
+                phie = limiter_e(gea, geb, dx, r2, ha, hb, eta_crit, eta_fold)
+                eh = jump_e(eh, gea, geb, dda, ddb, dx, phie)
             # artificial viscosity (MAGMA2)
             mua = wp.min(dtype(0.0), wp.dot(vh, dx) / ha / (r2 / (ha * ha) + eps2))
             mub = wp.min(dtype(0.0), wp.dot(vh, dx) / hb / (r2 / (hb * hb) + eps2))

@@ -7,7 +7,7 @@ from the free ends can reach [0, 1] by t_end, so inside [0, 1] the tube behaves 
 and the exact Riemann solution applies. In 2D and 3D the tube is periodic across, `layers`
 left-state particles wide (the right state gets the row count that keeps masses equal).
 
-`smooth` (in left spacings, default 2) spreads the initial jump in rho, u and p over a tanh of that
+`smooth` (in left spacings; default 2 in 1D, 1.5 in 2D/3D) spreads the initial jump in rho, u and p over a tanh of that
 width, with particles placed by the cumulative mass so masses stay equal; smooth = 0 gives the
 sharp lattice. Summation density cannot represent a sharp equal-mass jump: the particles next to
 it emit an acoustic pulse at t = 0 that rides on the rarefaction head. A width of two left
@@ -56,6 +56,29 @@ def _march(x0, direction, length, rho_of, line_mass, s_far, w):
     return xs
 
 
+def _march_1d(x0, ext, rho_of, m, sL, sR, w):
+    """1D: one cumulative-mass march from a far-left cell centre through the smoothed jump. The tanh
+    profile's mass deficit left of x0 equals its excess right of x0, so both far lattices land
+    exactly on their cell centres x0 -+ (k + 1/2) s."""
+    nL = int(math.ceil((x0 + ext) / sL))
+    nR = int(math.ceil((1.0 - x0 + ext) / sR))
+    span = 40.0 * w + 4.0 * max(sL, sR)
+    kz = int(math.ceil(span / sL))            # left particles inside the zone, marched
+    a = x0 - kz * sL                          # zone start: a cell face of the left lattice
+    b = x0 + span
+    grid = np.linspace(a, b, 400001)
+    rho = rho_of(grid)
+    cum = np.concatenate([[0.0], np.cumsum(0.5 * (rho[1:] + rho[:-1]) * np.diff(grid))])
+    k = np.arange(int(cum[-1] / m))
+    xz = np.interp((k + 0.5) * m, cum, grid)
+    left_far = x0 - (np.arange(kz, nL) + 0.5) * sL
+    zl, zr = xz[xz < x0], xz[xz >= x0]
+    # continue the right lattice from the last marched particle at the far spacing
+    start = zr[-1] if zr.size else x0 - 0.5 * sR
+    right_far = start + (np.arange(1, nR - zr.size + 1)) * sR
+    return np.concatenate([zl[::-1], left_far]), np.concatenate([zr, right_far])
+
+
 def max_signal_speed(left, right, gamma, t):
     """Largest |u| + c and wave speed in the exact solution (sizes the lattice extension)."""
     sol = exact_riemann(left, right, gamma)
@@ -67,7 +90,7 @@ def max_signal_speed(left, right, gamma, t):
 
 
 def scene(left=(1.0, 0.0, 1.0), right=(0.125, 0.0, 0.1), x0=0.5, gamma=1.4, nx=400, t_end=0.2, dim=1,
-          layers=16, output_dt=0.0, kernel="cubic", eta=0.0, reconstruction=2, smooth=2.0):
+          layers=16, output_dt=0.0, kernel="cubic", eta=0.0, reconstruction=2, smooth=0.0):
     left, right = _state("left", left), _state("right", right)
     nx, dim, layers = int(nx), int(dim), int(layers)
     if nx < 4:
@@ -76,8 +99,13 @@ def scene(left=(1.0, 0.0, 1.0), right=(0.125, 0.0, 0.1), x0=0.5, gamma=1.4, nx=4
         raise WarpsphError(f"dim must be 1, 2 or 3, got {dim}")
     if gamma <= 1:
         raise WarpsphError(f"gamma must be > 1, got {gamma}")
-    # 1D: eta = 1.1 leaves the cubic spline's lattice density bias at 4e-4 (1.2 gives 1.8e-3)
-    eta = float(eta) or (1.1 if (int(dim) == 1 and kernel == "cubic") else DEFAULT_ETA.get(kernel, 1.2))
+    # cubic spline in 1D/2D: eta = 1.1 (sharper fronts; in 1D it also cuts the lattice density bias
+    # from 1.8e-3 to 4e-4); L1(rho) of Sod at nx = 400: 3.4e-3 in 1D, 6.4e-3 in 2D
+    eta = float(eta) or (1.1 if (int(dim) < 3 and kernel == "cubic") else DEFAULT_ETA.get(kernel, 1.2))
+    # default smoothing of the jump, in left spacings: 2 in 1D, 1.5 in 2D/3D (measured optima)
+    smooth = float(smooth) if smooth else (2.0 if dim == 1 else 1.5)
+    if smooth < 0:
+        raise WarpsphError(f"smooth must be >= 0, got {smooth}")
     rl, ul, pl = left
     rr, ur, pr = right
     sL = 1.0 / nx
@@ -112,8 +140,11 @@ def scene(left=(1.0, 0.0, 1.0), right=(0.125, 0.0, 0.1), x0=0.5, gamma=1.4, nx=4
 
     # left block marches left from x0, right block right; each particle holds mass m (in 1D) or
     # m / s_y^(d-1) per unit length (in 2D/3D), so centres follow from the cumulative mass
-    xl = _march(x0, -1, x0 + ext, rho_of, m / (sL ** (dim - 1)), sL, w)
-    xr = _march(x0, +1, 1.0 - x0 + ext, rho_of, m / (syR ** (dim - 1) if dim > 1 else 1.0), sxR, w)
+    if dim == 1 and w > 0:
+        xl, xr = _march_1d(x0, ext, rho_of, m, sL, sxR, w)
+    else:
+        xl = _march(x0, -1, x0 + ext, rho_of, m / (sL ** (dim - 1)), sL, w)
+        xr = _march(x0, +1, 1.0 - x0 + ext, rho_of, m / (syR ** (dim - 1) if dim > 1 else 1.0), sxR, w)
 
     def cross(xs, n_side, s_side):
         if dim == 1:

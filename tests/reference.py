@@ -119,10 +119,21 @@ def forces(name, dim, x, v, e, m, rho, h, p, cs, alpha, C, dv, de, ddv, dde, per
                 half = 0.5 * dx
                 # v_a + dv_a (-half) + 1/2 half.H_a.half  minus  v_b + dv_b half + 1/2 half.H_b.half
                 vh = vab - phi * (dv[a] + dv[b]) @ half
-                eh = eh - phi * (de[a] + de[b]) @ half
                 if order > 1:
                     vh = vh + 0.5 * phi * np.array([half @ (ddv[a, k] - ddv[b, k]) @ half for k in range(dim)])
-                    eh = eh + 0.5 * phi * half @ (dde[a] - dde[b]) @ half
+                # e: its own slope ratio, and the jump kept between 0 and the raw jump
+                de_den = de[b] @ dx
+                phie = 0.0
+                if de_den != 0:
+                    Ae = (de[a] @ dx) / de_den
+                    phie = min(1.0, max(0.0, 4 * Ae / (1 + Ae) ** 2))
+                if eta < eta_crit:
+                    phie *= np.exp(-((eta - eta_crit) / eta_fold) ** 2)
+                eab = eh
+                eh = eab - phie * (de[a] + de[b]) @ half
+                if order > 1:
+                    eh = eh + 0.5 * phie * half @ (dde[a] - dde[b]) @ half
+                eh = min(max(eh, 0.0), eab) if eab >= 0 else min(max(eh, eab), 0.0)
             eta2a, eta2b = r[a, b] ** 2 / h[a] ** 2, r[a, b] ** 2 / h[b] ** 2
             mua = min(0.0, (vh @ (dx / h[a])) / (eta2a + eps ** 2))
             mub = min(0.0, (vh @ (dx / h[b])) / (eta2b + eps ** 2))

@@ -1,0 +1,65 @@
+"""Sod's shock tube against the exact Riemann solution (issue acceptance bounds)."""
+import os
+
+import numpy as np
+import pytest
+
+from tests.conftest import SCENES
+from warpsph.run import build_scene
+from warpsph.solver import Solver
+
+TUBE = os.path.join(SCENES, "shock_tube.py")
+
+
+def sod_errors(**params):
+    sc = build_scene(TUBE, params)
+    s = Solver(sc, device="cpu")
+    s.advance_to(sc.t_end)
+    d = s.particles.to_numpy()
+    x = d["x"][:, 0]
+    sel = (x > 0.1) & (x < 0.9) & (d["tag"] == 0)
+    ex = sc.exact(x[sel], sc.t_end)
+    err = {"rho": np.mean(np.abs(d["rho"][sel] - ex["rho"])), "u": np.mean(np.abs(d["v"][sel, 0] - ex["u"])),
+           "p": np.mean(np.abs(d["p"][sel] - ex["p"]))}
+    return err, s, d
+
+
+def test_sod_1d_beats_bounds():
+    err, s, d = sod_errors()
+    print("Sod 1D nx=400 L1:", err)
+    assert err["rho"] <= 5.0e-3 and err["u"] <= 1.1e-2 and err["p"] <= 6.0e-3, err
+    assert s.stats["h_unconverged"] == 0
+    # the initial lattices: 400 particles per unit length on the left at cell centres dx/2, 3dx/2, ...,
+    # equal masses, the right lattice at its own cell centres x0 + dx_R/2, ...
+    x0 = np.sort(s.scene.particles["x"][:, 0])
+    left = x0[(x0 > 0.0) & (x0 < 0.45)]
+    assert np.allclose(np.diff(left), 1.0 / 400, rtol=1e-6)
+    assert np.max(np.abs((left * 400 - 0.5) - np.round(left * 400 - 0.5))) < 1e-6
+    right = x0[(x0 > 0.56) & (x0 < 1.0)]
+    dxr = 1.0 / 400 * 8.0
+    assert np.max(np.abs((right - 0.5) / dxr - 0.5 - np.round((right - 0.5) / dxr - 0.5))) < 1e-6
+    assert np.ptp(s.scene.particles["m"]) == 0.0
+
+
+def test_sod_sharp_lattice_runs_and_is_close():
+    # measured 1.52e-2 (the smoothed default gives 6.4e-3 at this nx)
+    err, _, _ = sod_errors(smooth=0, nx=200)
+    assert err["rho"] < 2.0e-2
+
+
+@pytest.mark.slow
+def test_sod_2d_matches_1d_profile():
+    err, s, d = sod_errors(dim=2)
+    print("Sod 2D nx=400 L1:", err)
+    assert err["rho"] <= 6.5e-3, err
+    # the tube stays one-dimensional: transverse velocity is noise-level
+    assert np.abs(d["v"][:, 1]).max() < 0.05
+
+
+def test_moving_states_behave_as_infinite_tube():
+    # Toro test 5-like: both states move; the solution in [0, 1] must still be the exact one
+    err, s, d = sod_errors(left=(5.99924, 19.5975, 460.894), right=(5.99242, -6.19633, 46.0950), t_end=0.035,
+                           nx=200)
+    print("moving states L1:", err)
+    assert err["rho"] < 0.25 and err["u"] < 0.35
+    assert np.all(d["rho"] > 0) and np.all(d["p"] > 0)
