@@ -12,7 +12,7 @@ width, with particles placed by the cumulative mass so masses stay equal; smooth
 sharp lattice. Summation density cannot represent a sharp equal-mass jump: the particles next to
 it emit an acoustic pulse at t = 0 that rides on the rarefaction head. A width of two left
 spacings (a quarter of the right spacing for Sod) removes most of it (L1(rho) at nx = 400:
-7.6e-3 sharp, 4.3e-3 smoothed). The initial internal energy is set from the intended pressure and
+7.7e-3 sharp, 3.3e-3 smoothed). The initial internal energy is set from the intended pressure and
 the summation density, so the smoothed jump carries no pressure blip.
 """
 import math
@@ -90,7 +90,7 @@ def max_signal_speed(left, right, gamma, t):
 
 
 def scene(left=(1.0, 0.0, 1.0), right=(0.125, 0.0, 0.1), x0=0.5, gamma=1.4, nx=400, t_end=0.2, dim=1,
-          layers=16, output_dt=0.0, kernel="cubic", eta=0.0, reconstruction=2, smooth=0.0):
+          layers=16, output_dt=0.0, kernel="cubic", eta=0.0, reconstruction=2, smooth=None):
     left, right = _state("left", left), _state("right", right)
     nx, dim, layers = int(nx), int(dim), int(layers)
     if nx < 4:
@@ -103,7 +103,7 @@ def scene(left=(1.0, 0.0, 1.0), right=(0.125, 0.0, 0.1), x0=0.5, gamma=1.4, nx=4
     # from 1.8e-3 to 4e-4); L1(rho) of Sod at nx = 400: 3.4e-3 in 1D, 6.4e-3 in 2D
     eta = float(eta) or (1.1 if (int(dim) < 3 and kernel == "cubic") else DEFAULT_ETA.get(kernel, 1.2))
     # default smoothing of the jump, in left spacings: 2 in 1D, 1.5 in 2D/3D (measured optima)
-    smooth = float(smooth) if smooth else (2.0 if dim == 1 else 1.5)
+    smooth = (2.0 if dim == 1 else 1.5) if smooth is None else float(smooth)
     if smooth < 0:
         raise WarpsphError(f"smooth must be >= 0, got {smooth}")
     rl, ul, pl = left

@@ -53,7 +53,7 @@ class Solver:
         self.dim = dim = scene.dim
         P = scene.particles
         n = len(np.asarray(P["m"]))
-        cap = int(n * 1.25) + 32
+        cap = int(n * 1.02) + 32  # no adaptivity yet: the count is fixed
         fields = {k: P[k] for k in ("x", "v", "m", "e", "id", "tag", "alpha", "ds") if k in P}
         fields["x"] = np.asarray(P["x"], dtype=np.float64).reshape(n, dim)
         fields["v"] = np.asarray(P["v"], dtype=np.float64).reshape(n, dim)
@@ -149,6 +149,7 @@ class Solver:
             raise WarpsphError(f"smoothing length did not converge on the initial particles "
                                f"({int(self.nfail.numpy()[0])} particles left): check spacing and masses")
         self._check_lists()
+        self._fit_lists()
         if self.scene.pressure_from_initial_density and "p" in self.scene.particles:
             self._set_energy_from_pressure()
         self._evaluate(want_dt=True, switch=False, rebuild=False, init_switch=True)
@@ -168,6 +169,16 @@ class Solver:
         fluid = tag == 0
         e[fluid] = lookup[order][fluid] / ((self.scene.gamma - 1.0) * rho[fluid])
         p.set_numpy(p.n, e=e)
+
+    def _fit_lists(self):
+        """Size the neighbour lists to 1.3x the largest count seen (they grow again if exceeded)."""
+        if self.opts.kmax:
+            return
+        _, mc = self.nb.check()
+        fit = int(mc * 1.3) + 8
+        if fit < self.nb.kmax:
+            self.nb.ensure(self.particles.capacity, kmax=fit)
+            self.nb.update(self.particles.x, self.particles.h, self.particles.n)
 
     def _check_lists(self):
         st, mc = self.nb.check()

@@ -1,0 +1,1 @@
+"""Benchmarks: accuracy (error against run time), stress (robustness), throughput (CUDA speed)."""

@@ -1,0 +1,102 @@
+"""Shared pieces of the benchmarks: running a case and measuring it, writing tables."""
+import os
+import platform
+import re
+import time
+
+import numpy as np
+import warp as wp
+
+import warpsph
+from warpsph.errors import SimulationFailure
+from warpsph.run import build_scene
+from warpsph.solver import Solver
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+SCENES = os.path.join(ROOT, "scenes")
+OUT = os.path.join(ROOT, "benchmarks", "out")
+RESULTS = os.path.join(ROOT, "benchmarks", "RESULTS.md")
+
+
+def card(device):
+    d = wp.get_device(device)
+    if d.is_cuda:
+        return f"{d.name} ({d.alias})"
+    return f"CPU, one Warp thread ({platform.processor() or platform.machine()})"
+
+
+def tube_errors(sc, d, t):
+    x = d["x"][:, 0]
+    sel = (x > 0.1) & (x < 0.9) & (d["tag"] == 0)
+    ex = sc.exact(x[sel], t)
+    return {"rho": float(np.mean(np.abs(d["rho"][sel] - ex["rho"]))),
+            "u": float(np.mean(np.abs(d["v"][sel, 0] - ex["u"]))),
+            "p": float(np.mean(np.abs(d["p"][sel] - ex["p"])))}
+
+
+def radial_profile(r, q, dr, rmax):
+    edges = np.arange(0.0, rmax + dr, dr)
+    idx = np.digitize(r, edges) - 1
+    prof = np.full(len(edges) - 1, np.nan)
+    for k in range(len(prof)):
+        sel = idx == k
+        if np.any(sel):
+            prof[k] = q[sel].mean()
+    return 0.5 * (edges[1:] + edges[:-1]), prof
+
+
+def blast_metrics(sc, d, t, dx):
+    """Sedov/Noh: binned (width dx) radial density profile, its peak and where it is, L1 of rho."""
+    ex = sc.exact(d["x"], t)
+    r = ex["r"]
+    rc, prof = radial_profile(r, d["rho"], dx, r.max())
+    k = int(np.nanargmax(prof))
+    return {"peak_rho": float(prof[k]), "r_peak": float(rc[k]), "rc": rc, "profile": prof,
+            "rho_L1": float(np.mean(np.abs(d["rho"] - ex["rho"])))}
+
+
+def run_case(scene_file, params, device="cpu", precision=None, options=None, t_end=None):
+    """Run one scene to its end; return measurements (and never raise on a failed run)."""
+    sc = build_scene(os.path.join(SCENES, scene_file), dict(params))
+    if options:
+        sc.options.update(**options)
+    if t_end is not None:
+        sc.t_end = t_end
+    s = Solver(sc, device=device, precision=precision)
+    t0 = time.perf_counter()
+    s.initialise()
+    wp.synchronize_device(s.device)
+    t_init = time.perf_counter() - t0
+    e0 = s.totals()["energy"]
+    ok, msg = True, ""
+    t1 = time.perf_counter()
+    try:
+        s.advance_to(sc.t_end)
+    except SimulationFailure as exc:
+        ok, msg = False, str(exc)
+    wp.synchronize_device(s.device)
+    wall = time.perf_counter() - t1
+    d = s.particles.to_numpy()
+    fluid = d["tag"] == 0
+    return {"scene": sc, "solver": s, "data": d, "completed": ok, "message": msg, "N": int(s.particles.n),
+            "steps": int(s.step_count), "wall": wall, "init": t_init, "t": s.time, "e0": e0,
+            "e1": s.totals()["energy"], "min_rho": float(d["rho"][fluid].min()), "min_p": float(d["p"][fluid].min()),
+            "finite": bool(np.all(np.isfinite(d["rho"])) and np.all(np.isfinite(d["e"])))}
+
+
+def replace_section(path, key, text):
+    """Put `text` between <!-- key --> and <!-- /key --> in path (appending the markers if absent)."""
+    body = open(path).read() if os.path.exists(path) else "# Benchmark results\n"
+    start, end = f"<!-- {key} -->", f"<!-- /{key} -->"
+    block = f"{start}\n{text.rstrip()}\n{end}"
+    if start in body and end in body:
+        body = re.sub(re.escape(start) + r".*?" + re.escape(end), lambda _: block, body, flags=re.S)
+    else:
+        body = body.rstrip() + "\n\n" + block + "\n"
+    with open(path, "w") as f:
+        f.write(body)
+
+
+def header(device):
+    return (f"card: {card(device)}; warp {wp.__version__}; warpsph {warpsph.__version__}; "
+            f"recorded {time.strftime('%Y-%m-%d')}")

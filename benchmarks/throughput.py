@@ -1,0 +1,183 @@
+"""Throughput: the full MI1 step on large particle sets (meant for CUDA).
+
+  python -m benchmarks.throughput [--device cuda] [--dims 2,3] [--sizes 1e5,1e6,4e6] [--precisions float32,float64]
+                                  [--steps 20] [--graph] [--record]
+
+A periodic box of gas at rest plus a weak random velocity field (every stage does its full work;
+nothing is skipped for a quiet state). For each case: particle-steps per second (one particle
+advanced by one whole RK2 step, every stage included, output excluded), time per stage (from a
+separately synchronised pass), device bytes per particle, and the achieved fraction of a floor:
+the bytes each pass must read and write once (particle data of the particle itself plus
+one read of each neighbour's fields, assuming perfect caching of neighbour rows) over the
+measured device-to-device copy bandwidth.
+"""
+import argparse
+import sys
+import time
+
+import numpy as np
+import warp as wp
+
+from benchmarks.common import RESULTS, header, replace_section
+from warpsph.scene import Scene, SolverOptions
+from warpsph.solver import Solver
+
+
+def box_scene(dim, N, precision):
+    n = int(round(N ** (1.0 / dim)))
+    dx = 1.0 / n
+    axes = [(np.arange(n, dtype=np.float64) + 0.5) * dx for _ in range(dim)]
+    x = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, dim)
+    rng = np.random.default_rng(0)
+    x += 0.1 * dx * rng.uniform(-1, 1, x.shape)
+    x %= 1.0
+    M = len(x)
+    v = 0.05 * rng.standard_normal((M, dim))
+    opts = SolverOptions(precision=precision)
+    return Scene(name="box", dim=dim, domain=tuple((0.0, 1.0) for _ in range(dim)), periodic=(True,) * dim,
+                 gamma=1.4, t_end=1e9, particles={"x": x, "v": v, "m": np.full(M, dx ** dim), "e": np.full(M, 2.5),
+                                                  "rho": np.ones(M)}, options=opts)
+
+
+def copy_bandwidth(device, nbytes=1 << 30):
+    a = wp.empty(nbytes // 4, dtype=wp.float32, device=device)
+    b = wp.empty_like(a)
+    wp.copy(b, a)
+    wp.synchronize_device(device)
+    t0 = time.perf_counter()
+    reps = 10
+    for _ in range(reps):
+        wp.copy(b, a)
+    wp.synchronize_device(device)
+    return 2.0 * nbytes * reps / (time.perf_counter() - t0)
+
+
+def device_bytes(s):
+    total = 0
+    seen = set()
+    for obj in (s.particles, s, s.nb):
+        for v in vars(obj).values():
+            if isinstance(v, wp.array) and id(v) not in seen:
+                seen.add(id(v))
+                total += v.capacity
+    return total
+
+
+def floor_bytes(s):
+    """Bytes one step must move at least: per evaluation, each neighbour pass reads its own row
+    and the neighbour-list entries (4 B each), and each particle's fields once."""
+    dim = s.dim
+    f = 4 if s.opts.precision == "float32" else 8
+    K = float(np.mean(s.nb.count.numpy()[: s.particles.n]))
+    row = {"density": (dim + 3) * f, "gradients": (3 * dim + 5) * f + (2 * dim * dim + dim) * f,
+           "forces": (2 * dim + 8) * f + (dim * dim * (dim + 3) + dim) * f}
+    per_eval = sum(row.values()) + 3 * K * 4  # three list traversals
+    grid = 6 * 4 + K * 4  # keys, sort, ranges, list writes
+    return 2 * (per_eval + grid) + 6 * (2 * dim + 1) * f  # two evaluations plus RK bookkeeping
+
+
+def stage_times(s, reps=3):
+    """Per-stage wall time with a synchronisation after each stage (a separate, slower pass)."""
+    dev = s.device
+    p = s.particles
+    t = {}
+
+    def timed(name, fn):
+        wp.synchronize_device(dev)
+        t0 = time.perf_counter()
+        for _ in range(reps):
+            fn()
+        wp.synchronize_device(dev)
+        t[name] = (time.perf_counter() - t0) / reps
+
+    timed("neighbours (sort + lists)", lambda: s.nb.update(p.x, p.h, p.n))
+    timed("density (all Newton passes)", lambda: s._density())
+    timed("gradients (+hessian fit)", lambda: s._gradients(False))
+    timed("forces", lambda: s._forces(True))
+    return t
+
+
+def run(dim, N, precision, device, steps, graph):
+    sc = box_scene(dim, N, precision)
+    s = Solver(sc, device=device)
+    s.initialise()
+    c = s.clock.numpy()
+    c[2] = 1e9
+    s.clock.assign(c)
+    for _ in range(3):
+        s._step()
+    wp.synchronize_device(s.device)
+    captured = None
+    if graph and s.device.is_cuda:
+        try:
+            with wp.ScopedCapture(device=s.device) as cap:
+                for _ in range(steps):
+                    s._step()
+            captured = cap.graph
+            wp.capture_launch(captured)
+            wp.synchronize_device(s.device)
+        except Exception as exc:  # capture is an optimisation; report and carry on without it
+            print(f"  graph capture failed ({type(exc).__name__}: {exc}); timing plain launches")
+            captured = None
+    t0 = time.perf_counter()
+    if captured is not None:
+        wp.capture_launch(captured)
+    else:
+        for _ in range(steps):
+            s._step()
+    wp.synchronize_device(s.device)
+    wall = time.perf_counter() - t0
+    s._sync(None)
+    n = s.particles.n
+    rate = n * steps / wall
+    st = stage_times(s)
+    return {"N": n, "rate": rate, "wall": wall, "stages": st, "bytes_pp": device_bytes(s) / n,
+            "floor_pp": floor_bytes(s), "graph": captured is not None, "K": float(np.mean(s.nb.count.numpy()[:n]))}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--device", default="cuda")
+    ap.add_argument("--dims", default="2,3")
+    ap.add_argument("--sizes", default="1e5,1e6,4e6")
+    ap.add_argument("--precisions", default="float32,float64")
+    ap.add_argument("--steps", type=int, default=20)
+    ap.add_argument("--graph", action="store_true")
+    ap.add_argument("--record", action="store_true")
+    a = ap.parse_args(argv)
+    import warpsph
+    warpsph.quiet_warp()
+    wp.init()
+    bw = copy_bandwidth(a.device) if wp.get_device(a.device).is_cuda else float("nan")
+    print(f"{header(a.device)}; measured copy bandwidth {bw / 1e9:.0f} GB/s")
+    lines = [f"### Throughput ({a.device})", "", f"{header(a.device)}; measured device copy bandwidth "
+             f"{bw / 1e9:.0f} GB/s", "",
+             "| dim | precision | N | mean neighbours | particle-steps/s | step [ms] | graph | device bytes/particle | "
+             "floor bytes/particle-step | achieved fraction of floor | neighbours / density / gradients / forces [ms] |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for dim in [int(d) for d in a.dims.split(",")]:
+        for prec in a.precisions.split(","):
+            for N in [int(float(x)) for x in a.sizes.split(",")]:
+                try:
+                    r = run(dim, N, prec, a.device, a.steps, a.graph)
+                except Exception as exc:
+                    print(f"dim {dim} {prec} N {N}: failed: {type(exc).__name__}: {exc}")
+                    continue
+                step_ms = r["N"] / r["rate"] * 1e3
+                floor_t = r["floor_pp"] * r["N"] / bw
+                frac = floor_t / (step_ms / 1e3)
+                st = " / ".join(f"{v * 1e3:.2f}" for v in r["stages"].values())
+                print(f"dim {dim} {prec} N {r['N']}: {r['rate']:.3e} particle-steps/s, {step_ms:.2f} ms/step, "
+                      f"graph {r['graph']}, {r['bytes_pp']:.0f} B/particle, K {r['K']:.1f}, floor fraction "
+                      f"{frac:.3f}, stages [ms] {st}")
+                lines.append(f"| {dim} | {prec} | {r['N']} | {r['K']:.1f} | {r['rate']:.3e} | {step_ms:.2f} | "
+                             f"{'yes' if r['graph'] else 'no'} | {r['bytes_pp']:.0f} | {r['floor_pp']:.0f} | "
+                             f"{frac:.3f} | {st} |")
+    if a.record:
+        replace_section(RESULTS, f"throughput:{a.device.split(':')[0]}", "\n".join(lines))
+    print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
