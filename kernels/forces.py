@@ -10,7 +10,8 @@ phi = max(0, min(1, 4A/(1+A)^2)), A = (x_ab . dv_a x_ab)/(x_ab . dv_b x_ab), set
 is undefined (0/0) and damped for close pairs by exp(-((eta_ab - eta_crit)/eta_fold)^2)
 (e has a limiter of its own slope ratio, and its reconstructed jump is kept between 0 and the raw
 jump, so the conductivity never runs against the gradient):
-  mu_a = min(0, v^_ab . eta_a / (eta_a^2 + eps^2)), eta_a = x_ab / h_a,
+  mu_a = min(0, v^_ab . eta_a / (eta_a^2 + eps^2)), eta_a = x_ab / h_a, on approaching pairs
+  (v_ab . x_ab < 0) only, so that the viscous heating is never negative,
   Q_a = rho_a mu_a (-alpha_a c_a + beta mu_a).
 The same limiter and reconstruction give e^_ab for the conductivity; v_sig,u = sqrt(|P_a-P_b|/rho_ab),
 G_ab = (G_a + G_b)/2. Both sums are antisymmetric in (a, b): momentum and total energy are
@@ -181,9 +182,13 @@ def force_kernels(dim, dtype, kernel, order):
                 geb = de[b]
                 phie = limiter_e(gea, geb, dx, r2, ha, hb, eta_crit, eta_fold)
                 eh = jump_e(eh, gea, geb, dda, ddb, dx, phie)
-            # artificial viscosity (MAGMA2)
-            mua = wp.min(dtype(0.0), wp.dot(vh, dx) / ha / (r2 / (ha * ha) + eps2))
-            mub = wp.min(dtype(0.0), wp.dot(vh, dx) / hb / (r2 / (hb * hb) + eps2))
+            # artificial viscosity (MAGMA2), on approaching pairs only: the heating it does,
+            # (Q_a / rho_a^2) v_ab . G_a, is then never negative
+            mua = dtype(0.0)
+            mub = dtype(0.0)
+            if wp.dot(vab, dx) < dtype(0.0):
+                mua = wp.min(dtype(0.0), wp.dot(vh, dx) / ha / (r2 / (ha * ha) + eps2))
+                mub = wp.min(dtype(0.0), wp.dot(vh, dx) / hb / (r2 / (hb * hb) + eps2))
             Qa = ra * mua * (-ala * ca + beta * mua)
             Qb = rb * mub * (-alpha[b] * cb + beta * mub)
             mb = m[b]

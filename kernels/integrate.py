@@ -2,6 +2,10 @@
 
   u*      = u^n + dt f(u^n)
   u^{n+1} = (u^n + u* + dt f(u*)) / 2
+With the total specific energy E = e + v^2/2 as the energy variable, total energy is conserved to
+round-off by the integrator; where the thermal energy falls below `dual` times the kinetic energy
+(cold, highly supersonic gas) e is integrated itself instead (a dual-energy rule, as in grid codes),
+since E - v^2/2 there loses the O(dt^2 |a|^2) of each stage and can turn negative.
 The time, step counter and dt live on the device (float64), so a chunk of steps runs without a
 host round trip; dt is clamped so that the run lands exactly on the next output time, after
 which further steps of the chunk have dt = 0 and change nothing.
@@ -48,7 +52,7 @@ def integrate_kernels(dim, dtype):
     @wp.kernel(module=mod)
     def stage1(clock: wp.array(dtype=wp.float64), lo: vec, period: vec,
                tag: wp.array(dtype=wp.int32), acc: wp.array(dtype=vec), dedt: wp.array(dtype=dtype), total: int,
-               x: wp.array(dtype=vec), v: wp.array(dtype=vec), e: wp.array(dtype=dtype)):
+               dual: dtype, x: wp.array(dtype=vec), v: wp.array(dtype=vec), e: wp.array(dtype=dtype)):
         i = wp.tid()
         dt = dtype(clock[DT])
         if dt == dtype(0.0):
@@ -60,9 +64,16 @@ def integrate_kernels(dim, dtype):
         if t != 0:
             return
         x[i] = wrap(x[i] + dt * v[i], lo, period)
-        vn = v[i] + dt * acc[i]
+        vi = v[i]
+        ai = acc[i]
+        vn = vi + dt * ai
         if total != 0:
-            e[i] = e[i] + dtype(0.5) * wp.dot(v[i], v[i]) + dt * dedt[i] - dtype(0.5) * wp.dot(vn, vn)
+            kn = dtype(0.5) * wp.dot(vn, vn)
+            et = e[i] + dtype(0.5) * wp.dot(vi, vi) + dt * dedt[i] - kn
+            if et < dual * kn:
+                # dual energy: thermal << kinetic, integrate e itself (de/dt = dE/dt - v . a)
+                et = e[i] + dt * (dedt[i] - wp.dot(vi, ai))
+            e[i] = et
         else:
             e[i] = e[i] + dt * dedt[i]
         v[i] = vn
@@ -70,6 +81,7 @@ def integrate_kernels(dim, dtype):
     @wp.kernel(module=mod)
     def stage2(clock: wp.array(dtype=wp.float64), lo: vec, period: vec,
                tag: wp.array(dtype=wp.int32), acc: wp.array(dtype=vec), dedt: wp.array(dtype=dtype), total: int,
+               dual: dtype,
                x0: wp.array(dtype=vec), v0: wp.array(dtype=vec), e0: wp.array(dtype=dtype),
                x: wp.array(dtype=vec), v: wp.array(dtype=vec), e: wp.array(dtype=dtype)):
         i = wp.tid()
@@ -91,10 +103,17 @@ def integrate_kernels(dim, dtype):
         if t == TAG_BUFFER:
             return
         vs = v[i]
-        vn = half * (v0[i] + vs + dt * acc[i])
+        ai = acc[i]
+        vn = half * (v0[i] + vs + dt * ai)
         if total != 0:
+            kn = half * wp.dot(vn, vn)
             En = half * (e0[i] + e[i] + half * wp.dot(vs, vs) + dt * dedt[i])
-            e[i] = En - half * wp.dot(vn, vn)
+            et = En - kn
+            if et < dual * kn:
+                # dual energy (see stage1): e^n = E^n - |v^n|^2 / 2
+                en = e0[i] - half * wp.dot(v0[i], v0[i])
+                et = half * (en + e[i] + dt * (dedt[i] - wp.dot(vs, ai)))
+            e[i] = et
         else:
             e[i] = half * (e0[i] + e[i] + dt * dedt[i])
         v[i] = vn

@@ -56,12 +56,12 @@ def _march(x0, direction, length, rho_of, line_mass, s_far, w):
     return xs
 
 
-def _march_1d(x0, ext, rho_of, m, sL, sR, w):
+def _march_1d(x0, extL, extR, rho_of, m, sL, sR, w):
     """1D: one cumulative-mass march from a far-left cell centre through the smoothed jump. The tanh
     profile's mass deficit left of x0 equals its excess right of x0, so both far lattices land
     exactly on their cell centres x0 -+ (k + 1/2) s."""
-    nL = int(math.ceil((x0 + ext) / sL))
-    nR = int(math.ceil((1.0 - x0 + ext) / sR))
+    nL = int(math.ceil((x0 + extL) / sL))
+    nR = int(math.ceil((1.0 - x0 + extR) / sR))
     span = 40.0 * w + 4.0 * max(sL, sR)
     kz = int(math.ceil(span / sL))            # left particles inside the zone, marched
     a = x0 - kz * sL                          # zone start: a cell face of the left lattice
@@ -102,12 +102,17 @@ def scene(left=(1.0, 0.0, 1.0), right=(0.125, 0.0, 0.1), x0=0.5, gamma=1.4, nx=4
     # cubic spline in 1D/2D: eta = 1.1 (sharper fronts; in 1D it also cuts the lattice density bias
     # from 1.8e-3 to 4e-4); L1(rho) of Sod at nx = 400: 3.4e-3 in 1D, 6.4e-3 in 2D
     eta = float(eta) or (1.1 if (int(dim) < 3 and kernel == "cubic") else DEFAULT_ETA.get(kernel, 1.2))
-    # default smoothing of the jump, in left spacings: 2 in 1D, 1.5 in 2D/3D (measured optima)
-    smooth = (2.0 if dim == 1 else 1.5) if smooth is None else float(smooth)
-    if smooth < 0:
-        raise WarpsphError(f"smooth must be >= 0, got {smooth}")
     rl, ul, pl = left
     rr, ur, pr = right
+    # default smoothing of the jump, in left spacings: 2 in 1D, 1.5 in 2D/3D (measured optima);
+    # none when the spacings differ by more than 50x (e.g. LeBlanc): a zone far narrower than the coarse
+    # spacing would hand one coarse particle an intermediate pressure
+    spacing_ratio = max(rl / rr, rr / rl) ** (1.0 / dim)
+    if smooth is None:
+        smooth = 0.0 if spacing_ratio > 50.0 else (2.0 if dim == 1 else 1.5)
+    smooth = float(smooth)
+    if smooth < 0:
+        raise WarpsphError(f"smooth must be >= 0, got {smooth}")
     sL = 1.0 / nx
     if dim == 1:
         Ly, nyR = 0.0, 1
@@ -123,12 +128,12 @@ def scene(left=(1.0, 0.0, 1.0), right=(0.125, 0.0, 0.1), x0=0.5, gamma=1.4, nx=4
     smax = max_signal_speed(left, right, gamma, t_end)
     # fluid lattice beyond [0, 1]: farther than any wave travels by t_end; then a frozen buffer
     # (tag 3) at least 2.5 kernel supports wide stands for the rest of the infinite tube
-    hmax = eta * max(sL, sxR)
-    ext = 1.2 * t_end * smax + 4.0 * hmax
-    buf = 5.0 * hmax
-    ext_fluid = ext
-    ext = ext_fluid + buf
-    w = float(smooth) * sL  # width of the tanh smoothing of the initial jump (0: sharp)
+    hL, hR = eta * sL, eta * sxR
+    reach = 1.2 * t_end * smax
+    extL_fluid, extR_fluid = reach + 4.0 * hL, reach + 4.0 * hR
+    bufL, bufR = 5.0 * hL, 5.0 * hR
+    extL, extR = extL_fluid + bufL, extR_fluid + bufR
+    w = smooth * sL  # width of the tanh smoothing of the initial jump (0: sharp)
 
     def S(xs):
         if w <= 0:
@@ -141,10 +146,10 @@ def scene(left=(1.0, 0.0, 1.0), right=(0.125, 0.0, 0.1), x0=0.5, gamma=1.4, nx=4
     # left block marches left from x0, right block right; each particle holds mass m (in 1D) or
     # m / s_y^(d-1) per unit length (in 2D/3D), so centres follow from the cumulative mass
     if dim == 1 and w > 0:
-        xl, xr = _march_1d(x0, ext, rho_of, m, sL, sxR, w)
+        xl, xr = _march_1d(x0, extL, extR, rho_of, m, sL, sxR, w)
     else:
-        xl = _march(x0, -1, x0 + ext, rho_of, m / (sL ** (dim - 1)), sL, w)
-        xr = _march(x0, +1, 1.0 - x0 + ext, rho_of, m / (syR ** (dim - 1) if dim > 1 else 1.0), sxR, w)
+        xl = _march(x0, -1, x0 + extL, rho_of, m / (sL ** (dim - 1)), sL, w)
+        xr = _march(x0, +1, 1.0 - x0 + extR, rho_of, m / (syR ** (dim - 1) if dim > 1 else 1.0), sxR, w)
 
     def cross(xs, n_side, s_side):
         if dim == 1:
@@ -165,7 +170,7 @@ def scene(left=(1.0, 0.0, 1.0), right=(0.125, 0.0, 0.1), x0=0.5, gamma=1.4, nx=4
     rho = rl + (rr - rl) * Sx
     u = ul + (ur - ul) * Sx
     p = pl + (pr - pl) * Sx
-    tag = np.where((x[:, 0] < -ext_fluid) | (x[:, 0] > 1.0 + ext_fluid), 3, 0).astype(np.int32)
+    tag = np.where((x[:, 0] < -extL_fluid) | (x[:, 0] > 1.0 + extR_fluid), 3, 0).astype(np.int32)
     v = np.zeros((len(x), dim))
     v[:, 0] = u
     e = p / ((gamma - 1.0) * rho)
@@ -186,5 +191,5 @@ def scene(left=(1.0, 0.0, 1.0), right=(0.125, 0.0, 0.1), x0=0.5, gamma=1.4, nx=4
                  t_end=float(t_end), output_dt=float(output_dt) if output_dt else None,
                  particles={"x": x, "v": v, "m": np.full(len(x), m), "rho": rho, "e": e, "p": p, "tag": tag},
                  options=opts, exact=exact, pressure_from_initial_density=True,
-                 notes=f"{n_l} left and {n_r} right particles; fluid extended by {ext_fluid:.3g} past [0, 1], "
-                       f"then a frozen buffer {buf:.3g} wide")
+                 notes=f"{n_l} left and {n_r} right particles; fluid extended by {extL_fluid:.3g} / {extR_fluid:.3g} "
+                       f"past [0, 1], then frozen buffers {bufL:.3g} / {bufR:.3g} wide")

@@ -135,8 +135,10 @@ def forces(name, dim, x, v, e, m, rho, h, p, cs, alpha, C, dv, de, ddv, dde, per
                     eh = eh + 0.5 * phie * half @ (dde[a] - dde[b]) @ half
                 eh = min(max(eh, 0.0), eab) if eab >= 0 else min(max(eh, eab), 0.0)
             eta2a, eta2b = r[a, b] ** 2 / h[a] ** 2, r[a, b] ** 2 / h[b] ** 2
-            mua = min(0.0, (vh @ (dx / h[a])) / (eta2a + eps ** 2))
-            mub = min(0.0, (vh @ (dx / h[b])) / (eta2b + eps ** 2))
+            mua = mub = 0.0
+            if vab @ dx < 0:  # viscosity on approaching pairs only
+                mua = min(0.0, (vh @ (dx / h[a])) / (eta2a + eps ** 2))
+                mub = min(0.0, (vh @ (dx / h[b])) / (eta2b + eps ** 2))
             Qa = rho[a] * mua * (-alpha[a] * cs[a] + beta * mua)
             Qb = rho[b] * mub * (-alpha[b] * cs[b] + beta * mub)
             Pa = (p[a] + Qa) / rho[a] ** 2

@@ -34,6 +34,7 @@ class SolverOptions:
     decay: float = 30.0            # alpha decays to alpha_min on decay * h / c
     reconstruction: int = 2        # 0: none, 1: linear, 2: quadratic (MAGMA2)
     energy: str = "total"          # integrate E = e + v^2/2 ("total", exactly conservative) or e ("internal")
+    dual_energy: float = 1.0e-2    # with "total": integrate e where e < dual_energy * v^2/2 (0: never)
     skin: float = 1.15             # neighbour-list radius factor over max(R_a, R_b)
     kmax: int = 0                  # neighbours per particle stored (0: chosen from dim)
     reorder_every: int = 10        # steps between reordering particle data by cell

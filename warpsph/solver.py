@@ -245,10 +245,12 @@ class Solver:
         wp.launch(k.save, dim=p.n, inputs=[p.x, p.v, p.e, self._total, self.x0, self.v0, self.e0], device=dev)
         self._evaluate(want_dt=False, switch=True)
         wp.launch(k.stage1, dim=p.n, inputs=[self.clock, self.lo, self.period, p.tag, self.acc, self.dedt,
-                                             self._total, p.x, p.v, p.e], device=dev)
+                                             self._total, self.dtype(self.opts.dual_energy), p.x, p.v, p.e],
+                  device=dev)
         self._evaluate(want_dt=True, switch=False)
         wp.launch(k.stage2, dim=p.n, inputs=[self.clock, self.lo, self.period, p.tag, self.acc, self.dedt,
-                                             self._total, self.x0, self.v0, self.e0, p.x, p.v, p.e],
+                                             self._total, self.dtype(self.opts.dual_energy), self.x0, self.v0,
+                                             self.e0, p.x, p.v, p.e],
                   device=dev)
         wp.launch(k.advance_clock, dim=1, inputs=[self.clock, self.step_dev], device=dev)
         wp.launch(k.health, dim=p.n, inputs=[p.x, p.v, p.e, p.rho, p.tag, self.step_dev, self.fail], device=dev)
