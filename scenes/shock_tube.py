@@ -99,9 +99,11 @@ def scene(left=(1.0, 0.0, 1.0), right=(0.125, 0.0, 0.1), x0=0.5, gamma=1.4, nx=4
         raise WarpsphError(f"dim must be 1, 2 or 3, got {dim}")
     if gamma <= 1:
         raise WarpsphError(f"gamma must be > 1, got {gamma}")
-    # cubic spline in 1D/2D: eta = 1.1 (sharper fronts; in 1D it also cuts the lattice density bias
-    # from 1.8e-3 to 4e-4); L1(rho) of Sod at nx = 400: 3.4e-3 in 1D, 6.4e-3 in 2D
-    eta = float(eta) or (1.1 if (int(dim) < 3 and kernel == "cubic") else DEFAULT_ETA.get(kernel, 1.2))
+    # cubic spline: eta = 1.1 in 1D (sharper fronts, lattice density bias 4e-4 instead of 1.8e-3),
+    # 1.15 in 2D (bias 8e-4; 1.1 gives 1.8e-3); L1(rho) of Sod at nx = 400: 3.3e-3 (1D), 6.4e-3 (2D)
+    if not float(eta):
+        eta = {1: 1.1, 2: 1.15}.get(int(dim), 1.2) if kernel == "cubic" else DEFAULT_ETA.get(kernel, 1.2)
+    eta = float(eta)
     rl, ul, pl = left
     rr, ur, pr = right
     # default smoothing of the jump, in left spacings: 2 in 1D, 1.5 in 2D/3D (measured optima);
