@@ -27,7 +27,8 @@ def density_kernels(dim, dtype, kernel):
     @wp.kernel(module=mod)
     def newton(x: wp.array(dtype=vec), m: wp.array(dtype=dtype), nbr: wp.array2d(dtype=wp.int32),
                count: wp.array(dtype=wp.int32), period: vec, eta: dtype, hlim: wp.array(dtype=dtype),
-               skin: dtype, tol: dtype, final: int, clock: wp.array(dtype=wp.float64),
+               skin: dtype, tol: dtype, final: int, clock: wp.array(dtype=wp.float64), hcap: dtype,
+               ncap: wp.array(dtype=wp.int32),
                h: wp.array(dtype=dtype), rho: wp.array(dtype=dtype), numden: wp.array(dtype=dtype),
                conv: wp.array(dtype=wp.int32), nfail: wp.array(dtype=wp.int32)):
         a = wp.tid()
@@ -67,6 +68,13 @@ def density_kernels(dim, dtype, kernel):
             hn = ha * dtype(0.8)
         # converged only on an unclamped Newton step below tolerance
         done = wp.abs(hn - ha) <= tol * ha
+        if hn >= hcap:
+            # the largest h the domain allows (periodic minimum image): stop there, counted
+            if ha >= hcap * (dtype(1.0) - tol):
+                done = True
+                if final != 0:
+                    wp.atomic_add(ncap, 0, 1)
+            hn = hcap
         hn = wp.clamp(hn, dtype(0.8) * ha, dtype(1.25) * ha)
         hn = wp.min(hn, hlim[a] * skin)
         if clock[0] >= clock[2]:

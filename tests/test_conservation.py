@@ -80,3 +80,21 @@ def test_rk2_is_second_order_in_time():
     r1, r2 = errs[0] / errs[1], errs[1] / errs[2]
     print("time errors", errs, "ratios", r1, r2)
     assert 3.3 < r1 < 4.7 and 3.3 < r2 < 4.7
+
+
+def test_overflowing_lists_are_redone_not_truncated():
+    # start with lists far too short: the chunk is rolled back and redone with longer lists, and the
+    # result is bit for bit the run that had long enough lists from the start
+    def run(kmax):
+        sc = build_scene(os.path.join(TEST_SCENES, "box.py"), {"n": 10, "dim": 2, "amplitude": 0.3, "t_end": 0.02})
+        sc.options.update(kmax=kmax)
+        s = Solver(sc, device="cpu")
+        s.advance_to(sc.t_end)
+        return s, s.particles.to_numpy(("x", "v", "e", "h"))
+
+    small, a = run(6)
+    big, b = run(64)
+    assert small.rollbacks >= 1 and small.nb.kmax > 6
+    assert big.rollbacks == 0
+    for k in a:
+        assert np.array_equal(a[k], b[k]), k

@@ -18,6 +18,7 @@ class SolverOptions:
     eta: float = 0.0               # h = eta * (number density)^(-1/d); 0: the kernel's default
     h_tol: float = 1.0e-5          # Newton tolerance on |dh|/h
     h_iterations: int = 4          # Newton passes per force evaluation (converged particles skip)
+    h_max: float = 0.0             # largest h (0: none; periodic boxes cap h at period / (4.6 skin))
     cfl: float = 0.3
     dt_max: float = math.inf
     dt_floor: float = 1.0e-12      # a time step below this stops the run

@@ -22,7 +22,7 @@ from warpsph.kernels.gradients import gradient_kernels
 from warpsph.kernels.integrate import (DT, DT_FLOOR, DT_MAX, DT_PREV, FAIL_DT, FAIL_E, FAIL_NAN, FAIL_RHO, T,
                                        T_TARGET, integrate_kernels)
 from warpsph.neighbors import NeighborSearch
-from warpsph.particles import Particles
+from warpsph.particles import STATE_FIELDS, Particles
 
 FAIL_TEXT = {FAIL_RHO: "non-positive density", FAIL_E: "non-positive internal energy (pressure)",
              FAIL_NAN: "NaN or infinite value", FAIL_DT: "time step below the floor"}
@@ -87,6 +87,12 @@ class Solver:
         self.fail = wp.zeros(4, dtype=wp.int32, device=self.device)
         self.nsing = wp.zeros(2, dtype=wp.int32, device=self.device)
         self.nfail = wp.zeros(1, dtype=wp.int32, device=self.device)
+        self.ncap = wp.zeros(1, dtype=wp.int32, device=self.device)
+        # periodic axes: the search radius must stay below half the shortest period
+        periods = [L for L in scene.period if L > 0]
+        self.h_cap = min(periods) / (2.0 * SUPPORT * opts.skin) * 0.98 if periods else 1e30
+        if opts.h_max and opts.h_max < self.h_cap:
+            self.h_cap = opts.h_max
         self.dt_min = wp.zeros(1, dtype=self.dtype, device=self.device)
         c = np.zeros(7)
         c[DT_FLOOR] = opts.dt_floor
@@ -97,7 +103,8 @@ class Solver:
         self.step_count = 0
         self.last_reorder = -10 ** 9
         self.dt_last = 0.0
-        self.stats = {"nsing": 0, "h_unconverged": 0}
+        self.stats = {"nsing": 0, "h_unconverged": 0, "h_capped": 0}
+        self.rollbacks = 0
         self._initialised = False
         self._total = 1 if opts.energy == "total" else 0
 
@@ -141,6 +148,8 @@ class Solver:
         p = self.particles
         for _outer in range(max_outer):
             self.nb.update(p.x, p.h, p.n)
+            while self._check_lists():  # never work on truncated lists
+                pass
             self.nfail.zero_()
             self._density(final_all=False)
             if int(self.nfail.numpy()[0]) == 0:
@@ -171,11 +180,12 @@ class Solver:
         p.set_numpy(p.n, e=e)
 
     def _fit_lists(self):
-        """Size the neighbour lists to 1.3x the largest count seen (they grow again if exceeded)."""
+        """Size the neighbour lists to 1.5x the largest count seen; a chunk that overflows them is
+        rolled back and redone with larger lists (see advance_to)."""
         if self.opts.kmax:
             return
         _, mc = self.nb.check()
-        fit = int(mc * 1.3) + 8
+        fit = int(mc * 1.5) + 8
         if fit < self.nb.kmax:
             self.nb.ensure(self.particles.capacity, kmax=fit)
             self.nb.update(self.particles.x, self.particles.h, self.particles.n)
@@ -185,8 +195,9 @@ class Solver:
         if st:
             raise WarpsphError(self.nb.status_message(st))
         if mc > self.nb.kmax:
-            # grow the lists and rebuild; this is rare (set-up or strong compression)
-            self.nb.ensure(self.particles.capacity, kmax=int(mc * 1.3) + 4)
+            # grow the lists and rebuild; this is rare (set-up or strong compression). At most 2x per
+            # retry: once a list has overflowed, later counts in that chunk come from a corrupted state
+            self.nb.ensure(self.particles.capacity, kmax=int(min(mc, 2 * self.nb.kmax) * 1.2) + 8)
             self.nb.update(self.particles.x, self.particles.h, self.particles.n)
             return True
         return False
@@ -200,8 +211,8 @@ class Solver:
             final = 1 if (it == iters - 1) else 0
             wp.launch(self.kd.newton, dim=p.n,
                       inputs=[p.x, p.m, self.nb.nbr, self.nb.count, self.period, self.dtype(o.eta), self.hlim,
-                              self.dtype(o.skin), self.dtype(o.h_tol), final, self.clock,
-                              p.h, p.rho, self.numden, self.conv, self.nfail], device=dev)
+                              self.dtype(o.skin), self.dtype(o.h_tol), final, self.clock, self.dtype(self.h_cap),
+                              self.ncap, p.h, p.rho, self.numden, self.conv, self.nfail], device=dev)
 
     def _gradients(self, switch, init_switch=False):
         p, o = self.particles, self.opts
@@ -272,11 +283,44 @@ class Solver:
                 chunk = int(max(1, min(MAX_CHUNK, math.floor(0.9 * est))))
             else:
                 chunk = 1
-            for _ in range(chunk):
-                self._step()
-            self._sync(progress)
+            self._checkpoint()
+            while True:
+                for _ in range(chunk):
+                    self._step()
+                if self._sync(progress):
+                    break
+                # a neighbour list overflowed inside the chunk: lists were grown; redo the chunk
+                self._rollback()
+
+    def _checkpoint(self):
+        """Copy the step state on the device (cheap next to a chunk of steps), for _rollback."""
+        p = self.particles
+        names = [(p, n) for n in STATE_FIELDS] + [(self, "s_prev"), (self, "clock"), (self, "step_dev"),
+                                                   (self, "dt_min"), (self, "fail"), (self, "nsing")]
+        if not hasattr(self, "_ckpt") or self._ckpt_cap != p.capacity:
+            self._ckpt = [wp.empty_like(getattr(o, n)) for o, n in names]
+            self._ckpt_cap = p.capacity
+        self._ckpt_names = names
+        for i, (o, n) in enumerate(names):
+            wp.copy(self._ckpt[i], getattr(o, n))
+        self._ckpt_host = (self.time, self.step_count, self.dt_last, dict(self.stats))
+        self.nb.maxcount.zero_()
+
+    def _rollback(self):
+        for i, (o, n) in enumerate(self._ckpt_names):
+            wp.copy(getattr(o, n), self._ckpt[i])
+        self.time, self.step_count, self.dt_last, stats = self._ckpt_host
+        self.stats = dict(stats)
+        self.nb.maxcount.zero_()
+        self.nfail.zero_()
+        self.ncap.zero_()
+        self.rollbacks += 1
 
     def _sync(self, progress):
+        """Read the clock and health flags (one host round trip per chunk). Returns False when a
+        neighbour list overflowed during the chunk (its lists are grown; the caller rolls back)."""
+        if self._check_lists():
+            return False
         c = self.clock.numpy()
         self.time = float(c[T])
         step = int(self.step_dev.numpy()[0])
@@ -287,17 +331,17 @@ class Solver:
         ns = self.nsing.numpy()
         self.stats["nsing"] = int(ns[0])
         self.stats["nfit"] = int(ns[1])
+        self.stats["h_capped"] = max(self.stats["h_capped"], int(self.ncap.numpy()[0]))
+        self.ncap.zero_()
         nf = int(self.nfail.numpy()[0])
         if nf:
             self.stats["h_unconverged"] += nf
             self.nfail.zero_()
-        grew = self._check_lists()
         if fail[0]:
             raise self._failure(fail)
-        if grew:
-            pass
         if progress is not None:
             progress(self)
+        return True
 
     def _failure(self, fail):
         step, idx, reason = int(fail[1]), int(fail[2]), int(fail[3])
