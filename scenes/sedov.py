@@ -1,8 +1,8 @@
 """Sedov-Taylor blast: energy E deposited at the centre of a uniform cold gas (2D or 3D).
 
 A lattice of n particles per side fills the periodic box [-L/2, L/2]^dim (the shock stays well
-inside it until t_end). The energy goes into the particles within 2 h of the centre with a
-kernel-shaped weight; the rest of the gas has pressure p0 = E / (V_box * pressure_ratio) so that
+inside it until t_end). The energy goes into the particles near the centre with a
+kernel-shaped weight (`inject`, in spacings, sets that radius); the rest of the gas has pressure p0 = E / (V_box * pressure_ratio) so that
 the pressure ratio between the blast and the background is huge. Exact solution: warpsph.exact.sedov
 (cylindrical in 2D, spherical in 3D).
 """
@@ -15,7 +15,7 @@ from warpsph.scene import Scene, SolverOptions
 
 
 def scene(dim=2, n=100, gamma=5.0 / 3.0, E=1.0, rho0=1.0, L=1.0, t_end=0.1, pressure_ratio=1.0e6, output_dt=0.0,
-          kernel="cubic", eta=0.0, reconstruction=2, precision="float64"):
+          kernel="cubic", eta=0.0, reconstruction=2, precision="float64", inject=1.0):
     dim, n = int(dim), int(n)
     if dim not in (2, 3):
         raise WarpsphError(f"sedov scene: dim must be 2 or 3, got {dim}")
@@ -30,7 +30,8 @@ def scene(dim=2, n=100, gamma=5.0 / 3.0, E=1.0, rho0=1.0, L=1.0, t_end=0.1, pres
     opts = SolverOptions(kernel=kernel, eta=float(eta), reconstruction=int(reconstruction), precision=precision)
     m = np.full(N, rho0 * dx ** dim)
     r = np.linalg.norm(x, axis=1)
-    h0 = opts.eta * dx
+    # the energy goes to the particles within `inject` spacings of the centre, kernel weighted
+    h0 = 0.5 * float(inject) * dx
     W, _ = py_kernel(kernel, dim)
     w = np.array([W(ri, h0) for ri in r])
     if not np.any(w > 0):
