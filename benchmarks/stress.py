@@ -13,6 +13,7 @@ import sys
 import numpy as np
 
 from benchmarks.common import RESULTS, blast_metrics, header, replace_section, run_case, tube_errors
+from warpsph.exact.noh import noh_shock_radius
 from warpsph.exact.riemann import TORO_TESTS
 
 G53 = 5.0 / 3.0
@@ -32,6 +33,15 @@ def cases(nx):
     out.append(("Noh 2D", "noh.py", {"n": 100, "dim": 2}))
     out.append(("Sedov 2D, p ratio 1e6", "sedov.py", {"n": 100, "dim": 2, "pressure_ratio": 1.0e6}))
     return out
+
+
+def noh_post_shock(r):
+    """Mean density between 0.3 and 0.8 shock radii: the post-shock state away from the centre."""
+    d = r["data"]
+    rr = np.linalg.norm(d["x"], axis=1)
+    rs = noh_shock_radius(r["t"], r["scene"].gamma)
+    sel = (rr > 0.3 * rs) & (rr < 0.8 * rs) & (d["tag"] == 0)
+    return float(d["rho"][sel].mean())
 
 
 def energy_error(name, r):
@@ -68,6 +78,9 @@ def main(argv=None):
         elif r["completed"]:
             b = blast_metrics(r["scene"], r["data"], r["t"], 2.0 / params["n"] if scene == "noh.py" else 1.0 / params["n"])
             l1 = f"{b['rho_L1']:.3e} (peak {b['peak_rho']:.2f})"
+            if scene == "noh.py":
+                post = noh_post_shock(r)
+                l1 += f"; post-shock rho {post:.2f} ({100 * (post / 16.0 - 1):+.1f} % of 16)"
         else:
             l1 = "-"
         ee = energy_error(name, r)
