@@ -34,6 +34,10 @@ def density_kernels(dim, dtype, kernel):
         a = wp.tid()
         if conv[a] != 0:
             return
+        if clock[0] >= clock[2]:
+            # the run sits on its output time (a no-op step of a chunk): touch nothing
+            conv[a] = 1
+            return
         xa = x[a]
         ha = h[a]
         R = dtype(SUPPORT) * ha
@@ -77,10 +81,7 @@ def density_kernels(dim, dtype, kernel):
             hn = hcap
         hn = wp.clamp(hn, dtype(0.8) * ha, dtype(1.25) * ha)
         hn = wp.min(hn, hlim[a] * skin)
-        if clock[0] >= clock[2]:
-            # the run sits on its output time (a no-op step of a chunk): change nothing
-            conv[a] = 1
-        elif done:
+        if done:
             # take the last (small) Newton step too, so h never lags the flow by up to tol * h,
             # and carry rho and n to the new h to first order (the residual is O(dh^2))
             conv[a] = 1

@@ -130,7 +130,7 @@ def force_kernels(dim, dtype, kernel, order):
             ddv: wp.array2d(dtype=mat), dde: wp.array(dtype=mat),
             nbr: wp.array2d(dtype=wp.int32), count: wp.array(dtype=wp.int32), period: vec,
             beta: dtype, alpha_u: dtype, eps: dtype, eta_crit: dtype, eta_fold: dtype,
-            cfl: dtype, want_dt: int, total: int,
+            cfl: dtype, want_dt: int, total: int, clock: wp.array(dtype=wp.float64),
             acc: wp.array(dtype=vec), dedt: wp.array(dtype=dtype), dt_min: wp.array(dtype=dtype)):
         a = wp.tid()
         xa = x[a]
@@ -208,7 +208,7 @@ def force_kernels(dim, dtype, kernel, order):
             dedt[a] = ae + wp.dot(va, av)  # dE/dt for E = e + v^2/2
         else:
             dedt[a] = ae
-        if want_dt != 0:
+        if want_dt != 0 and clock[0] < clock[2]:
             dta = cfl * ha / vsmax
             amag = wp.length(av)
             if amag > dtype(0.0):

@@ -203,22 +203,27 @@ def gradient_kernels(dim, dtype, kernel, order=2):
         p[a] = pa
         cs[a] = ca
         if do_switch != 0:
+            # do_switch 1: one update over the last real step (dt in clock[DT_SWITCH], 0 for none);
+            # 2: only record the entropy (initialisation)
             snew = pa / wp.pow(ra, gamma)
             dtp = dtype(clock[DT_SWITCH])
             sp = s_prev[a]
-            if dtp > dtype(0.0) and sp > dtype(0.0) and ca > dtype(0.0):
-                tau_a = ha / ca
-                rate = wp.abs(sp - snew) * tau_a / (sp * dtp)
-                xs = wp.clamp((wp.log(rate) - l0) / (l1 - l0), dtype(0.0), dtype(1.0))
-                S = ((dtype(6.0) * xs - dtype(15.0)) * xs + dtype(10.0)) * xs * xs * xs
-                ades = alpha_max * S
-                al = alpha[a]
-                if al > ades:
-                    al = alpha_min + (al - alpha_min) * wp.exp(-dtp / (decay * tau_a))
-                    al = wp.max(al, ades)
-                else:
-                    al = ades
-                alpha[a] = wp.max(al, alpha_min)
-            s_prev[a] = snew
+            if do_switch == 2:
+                s_prev[a] = snew
+            elif dtp > dtype(0.0):
+                if sp > dtype(0.0) and ca > dtype(0.0):
+                    tau_a = ha / ca
+                    rate = wp.abs(sp - snew) * tau_a / (sp * dtp)
+                    xs = wp.clamp((wp.log(rate) - l0) / (l1 - l0), dtype(0.0), dtype(1.0))
+                    S = ((dtype(6.0) * xs - dtype(15.0)) * xs + dtype(10.0)) * xs * xs * xs
+                    ades = alpha_max * S
+                    al = alpha[a]
+                    if al > ades:
+                        al = alpha_min + (al - alpha_min) * wp.exp(-dtp / (decay * tau_a))
+                        al = wp.max(al, ades)
+                    else:
+                        al = ades
+                    alpha[a] = wp.max(al, alpha_min)
+                s_prev[a] = snew
 
     return SimpleNamespace(first=first)

@@ -119,21 +119,24 @@ def integrate_kernels(dim, dtype):
         v[i] = vn
 
     @wp.kernel(module=mod)
-    def reset_dt(dt_min: wp.array(dtype=dtype)):
-        dt_min[0] = dtype(1.0e30)
+    def reset_dt(dt_min: wp.array(dtype=dtype), clock: wp.array(dtype=wp.float64)):
+        if clock[T] < clock[T_TARGET]:
+            dt_min[0] = dtype(1.0e30)
 
     @wp.kernel(module=mod)
     def choose_dt(dt_min: wp.array(dtype=dtype), clock: wp.array(dtype=wp.float64),
                   fail: wp.array(dtype=wp.int32), step: wp.array(dtype=wp.int64)):
-        # the dissipation switch of this step measures the change over the last real step, once
-        clock[DT_SWITCH] = clock[DT_PREV]
-        clock[DT_PREV] = wp.float64(0.0)
         dt = wp.float64(dt_min[0])
         dt = wp.min(dt, clock[DT_MAX])
         remaining = clock[T_TARGET] - clock[T]
         if remaining <= wp.float64(0.0) or fail[0] != 0:
+            # a no-op step: nothing advances, the switch update waits for the next real step
             clock[DT] = wp.float64(0.0)
+            clock[DT_SWITCH] = wp.float64(0.0)
             return
+        # the dissipation switch of this step measures the change over the last real step, once
+        clock[DT_SWITCH] = clock[DT_PREV]
+        clock[DT_PREV] = wp.float64(0.0)
         if dt < clock[DT_FLOOR] and dt < remaining:
             fail[0] = 1
             fail[1] = int(step[0])

@@ -76,3 +76,24 @@ def test_interrupted_write_leaves_no_final_file(tmp_path, monkeypatch):
 def test_load_missing_file():
     with pytest.raises(WarpsphError, match="does not exist"):
         io.load("/nonexistent/x.h5")
+
+
+def test_results_do_not_depend_on_chunking():
+    # a chunk may run past an output time; those no-op steps must change nothing at all
+    from warpsph.solver import Solver
+
+    def run(extra):
+        sc = build_scene(BOX, {"n": 10, "dim": 2, "amplitude": 0.2, "t_end": 0.03, "output_dt": 0.01})
+        s = Solver(sc, device="cpu")
+        for t in sc.output_times():
+            s.advance_to(t)
+            for _ in range(extra):  # steps with nothing left to do before the output
+                s._step()
+            s._sync(None)
+        assert abs(s.time - 0.03) < 1e-15
+        return s.particles.to_numpy(("x", "v", "e", "h", "alpha", "rho")), s.step_count
+
+    (a, na), (b, nb) = run(0), run(50)
+    assert na == nb
+    for k in a:
+        assert np.array_equal(a[k], b[k]), k

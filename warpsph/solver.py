@@ -5,7 +5,9 @@ One step (every stage below is a Warp launch; nothing is copied to the host):
   evaluate = neighbours (cell sort + lists) -> density (Newton for h, summation density)
              -> gradients (MI1 C, dv, de; EOS; dissipation switch; Hessians by a quadratic fit when
              the reconstruction is quadratic) -> forces (MI1 momentum/energy, dissipation, dt limit)
-Steps run in chunks; the host reads the clock and the health flags once per chunk.
+Steps run in chunks; the host reads the clock and the health flags once per chunk (chunks grow up
+to 1024 steps while they take under half a second, so on a GPU there is about one round trip per
+second of work, plus one at each output time).
 """
 import math
 import sys
@@ -26,7 +28,7 @@ from warpsph.particles import STATE_FIELDS, Particles
 
 FAIL_TEXT = {FAIL_RHO: "non-positive density", FAIL_E: "non-positive internal energy (pressure)",
              FAIL_NAN: "NaN or infinite value", FAIL_DT: "time step below the floor"}
-MAX_CHUNK = 32
+MAX_CHUNK = 1024  # steps between host round trips, at most (the cap doubles from 8 while chunks are fast)
 
 
 def resolve_device(device):
@@ -105,6 +107,7 @@ class Solver:
         self.dt_last = 0.0
         self.stats = {"nsing": 0, "h_unconverged": 0, "h_capped": 0}
         self.rollbacks = 0
+        self._chunk_cap = 8
         self._initialised = False
         self._total = 1 if opts.energy == "total" else 0
 
@@ -216,7 +219,7 @@ class Solver:
 
     def _gradients(self, switch, init_switch=False):
         p, o = self.particles, self.opts
-        do_sw = 1 if ((switch and o.switch) or init_switch) else 0
+        do_sw = 2 if init_switch else (1 if (switch and o.switch) else 0)
         wp.launch(self.kg.first, dim=p.n,
                   inputs=[p.x, p.v, p.e, p.m, p.rho, p.h, self.nb.nbr, self.nb.count, self.period,
                           self.dtype(self.scene.gamma), self.C, self.dv, self.de, p.div_v, p.p, p.cs, self.ddv,
@@ -228,12 +231,12 @@ class Solver:
     def _forces(self, want_dt):
         p, o = self.particles, self.opts
         if want_dt:
-            wp.launch(self.ki.reset_dt, dim=1, inputs=[self.dt_min], device=self.device)
+            wp.launch(self.ki.reset_dt, dim=1, inputs=[self.dt_min, self.clock], device=self.device)
         wp.launch(self.kf.mi1, dim=p.n,
                   inputs=[p.x, p.v, p.e, p.m, p.rho, p.h, p.p, p.cs, p.alpha, self.C, self.dv, self.de,
                           self.ddv, self.dde, self.nb.nbr, self.nb.count, self.period,
                           self.dtype(o.beta), self.dtype(o.alpha_u), self.dtype(o.eps), self.dtype(o.eta_crit),
-                          self.dtype(o.eta_fold), self.dtype(o.cfl), 1 if want_dt else 0, self._total,
+                          self.dtype(o.eta_fold), self.dtype(o.cfl), 1 if want_dt else 0, self._total, self.clock,
                           self.acc, self.dedt, self.dt_min], device=self.device)
 
     def _evaluate(self, want_dt, switch, rebuild=True, init_switch=False):
@@ -280,14 +283,18 @@ class Solver:
                 self.last_reorder = self.step_count
             if self.dt_last > 0:
                 est = (t_target - self.time) / self.dt_last
-                chunk = int(max(1, min(MAX_CHUNK, math.floor(0.9 * est))))
+                chunk = int(max(1, min(self._chunk_cap, math.floor(0.9 * est))))
             else:
                 chunk = 1
             self._checkpoint()
             while True:
+                w0 = _time.perf_counter()
                 for _ in range(chunk):
                     self._step()
                 if self._sync(progress):
+                    # about one host round trip per second of work: longer chunks while they are quick
+                    if _time.perf_counter() - w0 < 0.5 and chunk >= self._chunk_cap:
+                        self._chunk_cap = min(MAX_CHUNK, 2 * self._chunk_cap)
                     break
                 # a neighbour list overflowed inside the chunk: lists were grown; redo the chunk
                 self._rollback()
