@@ -98,3 +98,21 @@ def test_overflowing_lists_are_redone_not_truncated():
     assert big.rollbacks == 0
     for k in a:
         assert np.array_equal(a[k], b[k]), k
+
+
+def test_3d_box_conserves_over_200_steps():
+    sc = build_scene(os.path.join(TEST_SCENES, "box.py"), {"n": 8, "dim": 3, "amplitude": 0.3, "t_end": 10.0})
+    s = Solver(sc, device="cpu")
+    s.initialise()
+    t0 = s.totals()
+    c = s.clock.numpy()
+    c[2] = 1e9
+    s.clock.assign(c)
+    for _ in range(200):
+        s._step()
+    s._sync(None)
+    t1 = s.totals()
+    pscale = np.sqrt(t0["mass"] * 2 * t0["energy"])
+    assert np.max(np.abs(t1["momentum"] - t0["momentum"])) < 1e-12 * pscale
+    assert abs(t1["energy"] - t0["energy"]) < 1e-12 * abs(t0["energy"])
+    assert s.stats["h_unconverged"] == 0

@@ -65,3 +65,22 @@ def test_moving_states_behave_as_infinite_tube():
     print("moving states L1:", err)
     assert err["rho"] < 0.25 and err["u"] < 0.35
     assert np.all(d["rho"] > 0) and np.all(d["p"] > 0)
+
+
+def test_sod_float32_matches_float64():
+    e32, _, _ = _errors_with_precision("float32")
+    e64, _, _ = _errors_with_precision("float64")
+    for k in e32:
+        assert abs(e32[k] - e64[k]) < 0.02 * e64[k], (k, e32[k], e64[k])
+
+
+def _errors_with_precision(precision, nx=200):
+    sc = build_scene(TUBE, {"nx": nx})
+    s = Solver(sc, device="cpu", precision=precision)
+    s.advance_to(sc.t_end)
+    d = s.particles.to_numpy()
+    x = d["x"][:, 0].astype(np.float64)
+    sel = (x > 0.1) & (x < 0.9) & (d["tag"] == 0)
+    ex = sc.exact(x[sel], sc.t_end)
+    return ({"rho": np.mean(np.abs(d["rho"][sel] - ex["rho"])), "u": np.mean(np.abs(d["v"][sel, 0] - ex["u"])),
+             "p": np.mean(np.abs(d["p"][sel] - ex["p"]))}, s, d)
