@@ -41,19 +41,27 @@ def force_kernels(dim, dtype, kernel, order):
         return wp.dot(d, M * d)
 
     @wp.func
-    def limiter(ga: mat, gb: mat, dx: vec, r2: dtype, ha: dtype, hb: dtype, eta_crit: dtype, eta_fold: dtype):
-        """phi = max(0, min(1, 4A/(1+A)^2)), A the ratio of projected gradients; 0 when A is 0/0."""
+    def slope_ratio_phi(num: dtype, den: dtype):
+        """phi = max(0, min(1, 4A/(1+A)^2)) for the slope ratio A = num/den; 0 when A is 0/0."""
         phi = dtype(0.0)
-        num = quad(ga, dx)
-        den = quad(gb, dx)
         if den != dtype(0.0):
             A = num / den
             phi = wp.clamp(dtype(4.0) * A / ((dtype(1.0) + A) * (dtype(1.0) + A)), dtype(0.0), dtype(1.0))
+        return phi
+
+    @wp.func
+    def damp_close(phi: dtype, r2: dtype, ha: dtype, hb: dtype, eta_crit: dtype, eta_fold: dtype):
+        """MAGMA2's noise trigger: pairs closer than eta_crit (in h) reconstruct less."""
         etab = wp.sqrt(wp.min(r2 / (ha * ha), r2 / (hb * hb)))
         if etab < eta_crit:
             z = (etab - eta_crit) / eta_fold
             phi = phi * wp.exp(-z * z)
         return phi
+
+    @wp.func
+    def limiter(ga: mat, gb: mat, dx: vec, r2: dtype, ha: dtype, hb: dtype, eta_crit: dtype, eta_fold: dtype):
+        """The velocity limiter, from the ratio of projected gradients (x_ab . dv_a x_ab)/(x_ab . dv_b x_ab)."""
+        return damp_close(slope_ratio_phi(quad(ga, dx), quad(gb, dx)), r2, ha, hb, eta_crit, eta_fold)
 
     @wp.func
     def jump_v(a: int, b: int, vab: vec, ga: mat, gb: mat, ddv: wp.array2d(dtype=mat), dx: vec, phi: dtype):
@@ -71,16 +79,7 @@ def force_kernels(dim, dtype, kernel, order):
     def limiter_e(gea: vec, geb: vec, dx: vec, r2: dtype, ha: dtype, hb: dtype, eta_crit: dtype,
                   eta_fold: dtype):
         """The same limiter on e's own slope ratio (de_a . x_ab) / (de_b . x_ab)."""
-        phi = dtype(0.0)
-        den = wp.dot(geb, dx)
-        if den != dtype(0.0):
-            A = wp.dot(gea, dx) / den
-            phi = wp.clamp(dtype(4.0) * A / ((dtype(1.0) + A) * (dtype(1.0) + A)), dtype(0.0), dtype(1.0))
-        etab = wp.sqrt(wp.min(r2 / (ha * ha), r2 / (hb * hb)))
-        if etab < eta_crit:
-            z = (etab - eta_crit) / eta_fold
-            phi = phi * wp.exp(-z * z)
-        return phi
+        return damp_close(slope_ratio_phi(wp.dot(gea, dx), wp.dot(geb, dx)), r2, ha, hb, eta_crit, eta_fold)
 
     @wp.func
     def jump_e(eab: dtype, gea: vec, geb: vec, ddea: mat, ddeb: mat, dx: vec, phi: dtype):

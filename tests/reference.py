@@ -30,12 +30,17 @@ def density(name, dim, x, m, h, period):
     return n, rho
 
 
-def gradients(name, dim, x, v, e, m, rho, h, period):
+def _gather_weights(name, dim, x, m, rho, h, period):
+    """Separations and the weights V_b W(r_ab, h_a) of the MI1 sums (self excluded)."""
     d = separations(x, period)
     r = np.sqrt((d ** 2).sum(-1))
     Wa = kernel_matrix(name, dim, r, h)
     np.fill_diagonal(Wa, 0.0)
-    V = m / rho
+    return d, Wa, m / rho
+
+
+def gradients(name, dim, x, v, e, m, rho, h, period):
+    d, Wa, V = _gather_weights(name, dim, x, m, rho, h, period)
     N = len(x)
     C = np.zeros((N, dim, dim))
     dv = np.zeros((N, dim, dim))
@@ -53,11 +58,7 @@ def gradients(name, dim, x, v, e, m, rho, h, period):
 
 def hessians(name, dim, x, m, rho, h, v, e, period):
     """Weighted least-squares quadratic fit of v and e around each particle (weights V_b W_a)."""
-    d = separations(x, period)
-    r = np.sqrt((d ** 2).sum(-1))
-    Wa = kernel_matrix(name, dim, r, h)
-    np.fill_diagonal(Wa, 0.0)
-    V = m / rho
+    d, Wa, V = _gather_weights(name, dim, x, m, rho, h, period)
     N = len(x)
     pairs = [(i, j) for i in range(dim) for j in range(i + 1, dim)]
     ddv = np.zeros((N, dim, dim, dim))

@@ -10,20 +10,24 @@ from warpsph.solver import Solver
 import os
 
 
-def test_periodic_box_conserves_mass_momentum_energy_over_1000_steps():
-    sc = build_scene(os.path.join(TEST_SCENES, "box.py"), {"n": 12, "dim": 2, "amplitude": 0.3, "t_end": 10.0})
+def _box_steps(n, dim, steps):
+    """A periodic box of gas with a random velocity field, advanced exactly `steps` steps."""
+    sc = build_scene(os.path.join(TEST_SCENES, "box.py"), {"n": n, "dim": dim, "amplitude": 0.3, "t_end": 10.0})
     s = Solver(sc, device="cpu")
     s.initialise()
     t0 = s.totals()
-    # run exactly 1000 steps
     c = s.clock.numpy()
     c[2] = 1e9
     s.clock.assign(c)
-    for _ in range(1000):
+    for _ in range(steps):
         s._step()
     s._sync(None)
-    assert s.step_count == 1000
-    t1 = s.totals()
+    assert s.step_count == steps
+    return sc, s, t0, s.totals()
+
+
+def test_periodic_box_conserves_mass_momentum_energy_over_1000_steps():
+    sc, s, t0, t1 = _box_steps(12, 2, 1000)
     m0 = t0["mass"]
     assert abs(t1["mass"] - m0) <= 1e-14 * m0
     pscale = np.sqrt(m0 * 2 * t0["energy"])  # momentum scale
@@ -101,17 +105,7 @@ def test_overflowing_lists_are_redone_not_truncated():
 
 
 def test_3d_box_conserves_over_200_steps():
-    sc = build_scene(os.path.join(TEST_SCENES, "box.py"), {"n": 8, "dim": 3, "amplitude": 0.3, "t_end": 10.0})
-    s = Solver(sc, device="cpu")
-    s.initialise()
-    t0 = s.totals()
-    c = s.clock.numpy()
-    c[2] = 1e9
-    s.clock.assign(c)
-    for _ in range(200):
-        s._step()
-    s._sync(None)
-    t1 = s.totals()
+    sc, s, t0, t1 = _box_steps(8, 3, 200)
     pscale = np.sqrt(t0["mass"] * 2 * t0["energy"])
     assert np.max(np.abs(t1["momentum"] - t0["momentum"])) < 1e-12 * pscale
     assert abs(t1["energy"] - t0["energy"]) < 1e-12 * abs(t0["energy"])
