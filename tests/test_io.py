@@ -56,10 +56,7 @@ def test_interrupted_write_leaves_no_final_file(tmp_path, monkeypatch):
     path = os.path.join(tmp_path, "s_00000.h5")
     fields = {"x": np.zeros((3, 2)), "v": np.zeros((3, 2)), "m": np.ones(3)}
 
-    class Boom(Exception):
-        pass
-
-    real = io.h5py.File.create_dataset if hasattr(io.h5py.File, "create_dataset") else None
+    real = io.h5py.Group.create_dataset
 
     def boom(self, name, data=None, **kw):
         if name == "v":

@@ -117,5 +117,5 @@ class Particles:
             setattr(obj, name, dst)
 
     def nbytes(self):
-        return sum(getattr(self, name).capacity for name in FIELDS) if False else sum(
-            getattr(self, name).size * wp.types.type_size_in_bytes(getattr(self, name).dtype) for name in FIELDS)
+        """Device bytes held by the particle fields."""
+        return sum(getattr(self, name).capacity for name in FIELDS)

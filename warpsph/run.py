@@ -169,7 +169,3 @@ def _write(solver, scene, out_dir, index, entries):
     entries.append((os.path.basename(path), solver.time, solver.particles.n))
     io.write_xdmf(out_dir, scene.name, entries, scene.dim, solver.opts.precision)
     return path
-
-
-def params_json(scene):
-    return json.dumps(scene.params, sort_keys=True)

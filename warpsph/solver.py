@@ -154,7 +154,7 @@ class Solver:
             while self._check_lists():  # never work on truncated lists
                 pass
             self.nfail.zero_()
-            self._density(final_all=False)
+            self._density()
             if int(self.nfail.numpy()[0]) == 0:
                 break
         else:
@@ -206,7 +206,7 @@ class Solver:
         return False
 
     # ------------------------------------------------------------------ stages
-    def _density(self, final_all=True):
+    def _density(self):
         p, o, dev = self.particles, self.opts, self.device
         wp.launch(self.kd.copy_h, dim=p.n, inputs=[p.h, p.tag, self.hlim, self.conv], device=dev)
         iters = o.h_iterations
