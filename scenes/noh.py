@@ -37,4 +37,4 @@ def scene(dim=2, n=100, gamma=5.0 / 3.0, rho0=1.0, p0=1.0e-6, t_end=0.6, output_
     return Scene(name="noh", dim=dim, domain=tuple((-1.0, 1.0) for _ in range(dim)), periodic=(False,) * dim,
                  gamma=float(gamma), t_end=float(t_end), output_dt=float(output_dt) or None,
                  particles={"x": x, "v": v, "m": np.full(N, rho0 * dx ** dim), "e": e, "rho": np.full(N, rho0)},
-                 options=opts, exact=exact)
+                 options=opts, exact=exact, params={"eta": opts.eta})

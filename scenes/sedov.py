@@ -50,5 +50,5 @@ def scene(dim=2, n=100, gamma=5.0 / 3.0, E=1.0, rho0=1.0, L=1.0, t_end=0.1, pres
     return Scene(name="sedov", dim=dim, domain=tuple((-0.5 * L, 0.5 * L) for _ in range(dim)), periodic=(True,) * dim,
                  gamma=float(gamma), t_end=float(t_end), output_dt=float(output_dt) or None,
                  particles={"x": x, "v": np.zeros((N, dim)), "m": m, "e": e, "rho": np.full(N, rho0)},
-                 options=opts, exact=exact,
+                 options=opts, exact=exact, params={"eta": opts.eta},
                  notes=f"shock radius at t_end: {sol.shock_radius(t_end, E, rho0):.4f} (xi0 = {sol.xi0:.5f})")

@@ -193,5 +193,6 @@ def scene(left=(1.0, 0.0, 1.0), right=(0.125, 0.0, 0.1), x0=0.5, gamma=1.4, nx=4
                  t_end=float(t_end), output_dt=float(output_dt) if output_dt else None,
                  particles={"x": x, "v": v, "m": np.full(len(x), m), "rho": rho, "e": e, "p": p, "tag": tag},
                  options=opts, exact=exact, pressure_from_initial_density=True,
+                 params={"eta": eta, "smooth": smooth},
                  notes=f"{n_l} left and {n_r} right particles; fluid extended by {extL_fluid:.3g} / {extR_fluid:.3g} "
                        f"past [0, 1], then frozen buffers {bufL:.3g} / {bufR:.3g} wide")

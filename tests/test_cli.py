@@ -70,6 +70,15 @@ def test_run_writes_snapshots_and_progress(tmp_path):
     assert rc == 0, err
     assert sorted(os.listdir(tmp_path)) == ["box.xdmf", "box_00000.h5", "box_00001.h5", "box_00002.h5"]
     assert "step" in err and "ETA" in err and "done:" in err
+    from warpsph import io
+    a = io.load(os.path.join(tmp_path, "box_00002.h5"))["attrs"]
+    assert a["params"]["output_dt"] == 0.005 and a["params"]["t_end"] == 0.01 and a["params"]["n"] == 6
+
+
+def test_params_record_resolved_values():
+    from warpsph.run import build_scene
+    sc = build_scene(TUBE, {"nx": 50})
+    assert sc.params["eta"] == 1.1 and sc.params["smooth"] == 2.0 and sc.params["nx"] == 50
 
 
 def test_info():

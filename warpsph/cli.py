@@ -64,8 +64,10 @@ def _run(args):
     scene = build_scene(args.scene, params)
     if args.t_end is not None:
         scene.t_end = args.t_end
+        scene.params["t_end"] = args.t_end
     if args.output_dt is not None:
         scene.output_dt = args.output_dt
+        scene.params["output_dt"] = args.output_dt
     out = args.out or os.path.join("out", scene.name)
     run_scene(scene, out, device=args.device, precision=args.precision, restart=args.restart,
               dry_run=args.dry_run, progress=not args.quiet)

@@ -106,6 +106,9 @@ def build_scene(path, params):
     except Exception as exc:
         raise WarpsphError(f"scene {os.path.basename(path)} failed with parameters "
                            f"{json.dumps(params, default=str)}: {type(exc).__name__}: {exc}") from exc
+    # the values used: what was given, the defaults, and what the scene resolved itself (scenes
+    # put automatic choices, e.g. eta = 0 meaning "the kernel's default", into Scene.params)
+    used.update(sc.params or {})
     sc.params = {k: (list(v) if isinstance(v, tuple) else v) for k, v in used.items()}
     return sc
 
