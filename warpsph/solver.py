@@ -43,7 +43,7 @@ def resolve_device(device):
 
 
 class Solver:
-    def __init__(self, scene, device=None, precision=None, quiet=False):
+    def __init__(self, scene, device=None, precision=None):
         scene.validate()
         self.scene = scene
         self.opts = opts = scene.options
@@ -51,7 +51,6 @@ class Solver:
             opts.precision = precision
             opts.validate()
         self.device = resolve_device(device)
-        self.quiet = quiet
         self.dim = dim = scene.dim
         P = scene.particles
         n = len(np.asarray(P["m"]))
@@ -160,7 +159,6 @@ class Solver:
         else:
             raise WarpsphError(f"smoothing length did not converge on the initial particles "
                                f"({int(self.nfail.numpy()[0])} particles left): check spacing and masses")
-        self._check_lists()
         self._fit_lists()
         if self.scene.pressure_from_initial_density and "p" in self.scene.particles:
             self._set_energy_from_pressure()
