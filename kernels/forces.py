@@ -82,13 +82,13 @@ def force_kernels(dim, dtype, kernel, order):
         return damp_close(slope_ratio_phi(wp.dot(gea, dx), wp.dot(geb, dx)), r2, ha, hb, eta_crit, eta_fold)
 
     @wp.func
-    def jump_e(eab: dtype, gea: vec, geb: vec, ddea: mat, ddeb: mat, dx: vec, phi: dtype):
+    def jump_e(a: int, b: int, eab: dtype, gea: vec, geb: vec, dde: wp.array(dtype=mat), dx: vec, phi: dtype):
         """e_a^rec - e_b^rec at the midpoint, kept between 0 and the raw jump e_ab: the conductivity it
         drives can smooth less than the raw difference would, but never against the gradient."""
         half = dtype(0.5) * dx
         eh = eab - phi * wp.dot(gea + geb, half)
         if wp.static(order > 1):
-            eh = eh + dtype(0.5) * phi * quad(ddea - ddeb, half)
+            eh = eh + dtype(0.5) * phi * quad(dde[a] - dde[b], half)
         if eab >= dtype(0.0):
             eh = wp.clamp(eh, dtype(0.0), eab)
         else:
@@ -111,15 +111,10 @@ def force_kernels(dim, dtype, kernel, order):
         if phi_force >= dtype(0.0):
             phi = phi_force
         vh_out[k] = jump_v(a, b, v[a] - v[b], dv[a], dv[b], ddv, dx, phi)
-        ddb = mat()
-        dda = mat()
-        if wp.static(order > 1):
-            dda = dde[a]
-            ddb = dde[b]
         phie = limiter_e(de[a], de[b], dx, wp.dot(dx, dx), h[a], h[b], eta_crit, eta_fold)
         if phi_force >= dtype(0.0):
             phie = phi_force
-        eh_out[k] = jump_e(e[a] - e[b], de[a], de[b], dda, ddb, dx, phie)
+        eh_out[k] = jump_e(a, b, e[a] - e[b], de[a], de[b], dde, dx, phie)
 
     @wp.kernel(module=mod)
     def mi1(x: wp.array(dtype=vec), v: wp.array(dtype=vec), e: wp.array(dtype=dtype),
@@ -173,14 +168,9 @@ def force_kernels(dim, dtype, kernel, order):
                 gb = dv[b]
                 phi = limiter(ga, gb, dx, r2, ha, hb, eta_crit, eta_fold)
                 vh = jump_v(a, b, vab, ga, gb, ddv, dx, phi)
-                dda = mat()
-                ddb = mat()
-                if wp.static(order > 1):
-                    dda = dde[a]
-                    ddb = dde[b]
                 geb = de[b]
                 phie = limiter_e(gea, geb, dx, r2, ha, hb, eta_crit, eta_fold)
-                eh = jump_e(eh, gea, geb, dda, ddb, dx, phie)
+                eh = jump_e(a, b, eh, gea, geb, dde, dx, phie)
             # artificial viscosity (MAGMA2), on approaching pairs only: the heating it does,
             # (Q_a / rho_a^2) v_ab . G_a, is then never negative
             mua = dtype(0.0)

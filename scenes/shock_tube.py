@@ -47,7 +47,7 @@ def _march(x0, direction, length, rho_of, line_mass, s_far, w):
     targets = (np.arange(n) + 0.5) * line_mass
     inside = targets <= cum[-1]
     xs = np.empty(n)
-    xs[inside] = np.interp(targets[inside], cum, grid if direction > 0 else grid)
+    xs[inside] = np.interp(targets[inside], cum, grid)
     # beyond the smoothing zone the state is uniform: continue the lattice at the far spacing
     k_out = np.nonzero(~inside)[0]
     if k_out.size:
