@@ -21,12 +21,14 @@ from .common import vec_t
 T, DT, T_TARGET, DT_PREV, DT_FLOOR, DT_MAX, DT_SWITCH = range(7)
 # fail record (int32): flag, step, particle index, reason
 FAIL_NONE, FAIL_RHO, FAIL_E, FAIL_NAN, FAIL_DT = 0, 1, 2, 3, 4
-TAG_BUFFER = 3  # same value as warpsph.particles.TAG_BUFFER
+TAG_BUFFER = 3  # same values as warpsph.particles.TAG_BUFFER / TAG_INLET
+TAG_INLET = 4
 
 
 @functools.lru_cache(maxsize=None)
 def integrate_kernels(dim, dtype):
     vec = vec_t(dim, dtype)
+    inv_dim = 1.0 / dim  # hoisted: in-kernel literal arithmetic is float32
     mod = f"warpsph_integrate_{dim}d_{dtype.__name__}"
 
     @wp.func
@@ -36,6 +38,25 @@ def integrate_kernels(dim, dtype):
             if L > dtype(0.0):
                 xi[k] = xi[k] - L * wp.floor((xi[k] - lo[k]) / L)
         return xi
+
+    @wp.func
+    def shielded(vi: vec, dt: dtype, shield: dtype, wn: wp.array(dtype=vec), wd: wp.array(dtype=dtype),
+                 m: wp.array(dtype=dtype), rho: wp.array(dtype=dtype), i: int):
+        """Transport velocity with the wall shield: the approach towards the nearest wall point is
+        cut so that the particle ends this stage no closer than `shield` local spacings to it (or
+        stops approaching if it already is). Positions only: momentum and energy are untouched."""
+        d = wd[i]
+        if d >= dtype(1.0e29):
+            return vi
+        nrm = wn[i]
+        vn = wp.dot(vi, nrm)
+        if vn >= dtype(0.0):
+            return vi
+        spacing = wp.pow(m[i] / rho[i], dtype(inv_dim))
+        allow = wp.max(d - shield * spacing, dtype(0.0)) / dt
+        if -vn > allow:
+            return vi - (vn + allow) * nrm
+        return vi
 
     @wp.kernel(module=mod)
     def save(x: wp.array(dtype=vec), v: wp.array(dtype=vec), e: wp.array(dtype=dtype), total: int,
@@ -52,18 +73,23 @@ def integrate_kernels(dim, dtype):
     @wp.kernel(module=mod)
     def stage1(clock: wp.array(dtype=wp.float64), lo: vec, period: vec,
                tag: wp.array(dtype=wp.int32), acc: wp.array(dtype=vec), dedt: wp.array(dtype=dtype), total: int,
-               dual: dtype, x: wp.array(dtype=vec), v: wp.array(dtype=vec), e: wp.array(dtype=dtype)):
+               dual: dtype, shield: dtype, wn: wp.array(dtype=vec), wd: wp.array(dtype=dtype),
+               m: wp.array(dtype=dtype), rho: wp.array(dtype=dtype),
+               x: wp.array(dtype=vec), v: wp.array(dtype=vec), e: wp.array(dtype=dtype)):
         i = wp.tid()
         dt = dtype(clock[DT])
         if dt == dtype(0.0):
             return
         t = tag[i]
-        if t == TAG_BUFFER:
+        if t == TAG_BUFFER or t == TAG_INLET:
             x[i] = wrap(x[i] + dt * v[i], lo, period)
             return
         if t != 0:
             return
-        x[i] = wrap(x[i] + dt * v[i], lo, period)
+        vt = v[i]
+        if shield > dtype(0.0):
+            vt = shielded(vt, dt, shield, wn, wd, m, rho, i)
+        x[i] = wrap(x[i] + dt * vt, lo, period)
         vi = v[i]
         ai = acc[i]
         vn = vi + dt * ai
@@ -81,7 +107,8 @@ def integrate_kernels(dim, dtype):
     @wp.kernel(module=mod)
     def stage2(clock: wp.array(dtype=wp.float64), lo: vec, period: vec,
                tag: wp.array(dtype=wp.int32), acc: wp.array(dtype=vec), dedt: wp.array(dtype=dtype), total: int,
-               dual: dtype,
+               dual: dtype, shield: dtype, wn: wp.array(dtype=vec), wd: wp.array(dtype=dtype),
+               m: wp.array(dtype=dtype), rho: wp.array(dtype=dtype),
                x0: wp.array(dtype=vec), v0: wp.array(dtype=vec), e0: wp.array(dtype=dtype),
                x: wp.array(dtype=vec), v: wp.array(dtype=vec), e: wp.array(dtype=dtype)):
         i = wp.tid()
@@ -89,7 +116,7 @@ def integrate_kernels(dim, dtype):
         if dt == dtype(0.0):
             return
         t = tag[i]
-        if t != 0 and t != TAG_BUFFER:
+        if t != 0 and t != TAG_BUFFER and t != TAG_INLET:
             return
         half = dtype(0.5)
         # x* may have been wrapped across a period: rebuild it next to x0 before averaging
@@ -99,8 +126,13 @@ def integrate_kernels(dim, dtype):
             L = period[k]
             if L > dtype(0.0):
                 xs[k] = xs[k] - L * wp.round((xs[k] - xo[k]) / L)
-        x[i] = wrap(half * (xo + xs + dt * v[i]), lo, period)
-        if t == TAG_BUFFER:
+        vt = v[i]
+        if t == 0 and shield > dtype(0.0):
+            # the shield keeps x* + dt v_t out of the wall; the average with x^n (also outside) is
+            # then outside too for a locally flat wall
+            vt = shielded(vt, dt, shield, wn, wd, m, rho, i)
+        x[i] = wrap(half * (xo + xs + dt * vt), lo, period)
+        if t != 0:
             return
         vs = v[i]
         ai = acc[i]

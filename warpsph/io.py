@@ -18,7 +18,7 @@ from warpsph import __version__
 from warpsph.errors import WarpsphError
 
 CORE_FIELDS = ("x", "v", "m", "rho", "p", "e", "h", "id", "tag")
-EXTRA_FIELDS = ("alpha", "cs", "div_v", "shock", "ds", "entropy_prev")
+EXTRA_FIELDS = ("alpha", "cs", "div_v", "shock", "ds", "entropy_prev", "wn", "wd", "vol")
 
 
 def snapshot_path(out_dir, scene_name, index):

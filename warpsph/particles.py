@@ -8,15 +8,21 @@ from warpsph.kernels.grid import permute_kernel
 TAG_FLUID = 0
 TAG_GHOST = 1
 TAG_WALL = 2
-TAG_BUFFER = 3  # moves with its constant velocity, state frozen (infinite-medium ends)
+TAG_BUFFER = 3  # moves with its constant velocity, state frozen (infinite-medium ends, outlets)
+TAG_INLET = 4   # like a buffer, but turns into fluid once it crosses the inlet plane
 
 # name -> kind; "f" scalar float, "v" dim-vector, "i" int32, "l" int64
 FIELDS = {
     "x": "v", "v": "v", "m": "f", "rho": "f", "h": "f", "e": "f", "p": "f", "cs": "f",
     "div_v": "f", "shock": "f", "ds": "f", "alpha": "f", "tag": "i", "id": "l",
+    # walls: for a ghost its outward wall normal, depth below the surface and fixed volume; for a
+    # fluid particle next to a wall the normal and distance of the nearest surface point (shield)
+    "wn": "v", "wd": "f", "vol": "f",
 }
 # fields that carry state from one step to the next; the rest are recomputed every evaluation
-STATE_FIELDS = ("x", "v", "m", "rho", "h", "e", "p", "cs", "div_v", "shock", "ds", "alpha", "tag", "id")
+STATE_FIELDS = ("x", "v", "m", "rho", "h", "e", "p", "cs", "div_v", "shock", "ds", "alpha", "tag", "id",
+                "wn", "wd", "vol")
+WALL_FIELDS = ("wn", "wd", "vol")  # allocated only when the scene has walls
 
 
 class Particles:
@@ -26,7 +32,7 @@ class Particles:
     (`n_dev`), so device-side split/merge and compaction never need a host round trip.
     """
 
-    def __init__(self, dim, precision="float64", capacity=16, device=None):
+    def __init__(self, dim, precision="float64", capacity=16, device=None, walls=False):
         if dim not in (1, 2, 3):
             raise ValueError(f"dim must be 1, 2 or 3, got {dim!r}")
         self.dim = dim
@@ -37,8 +43,13 @@ class Particles:
         self.capacity = int(capacity)
         self.n = 0
         self.n_dev = wp.zeros(1, dtype=wp.int32, device=self.device)
+        self.walls = bool(walls)
+        # the fields held per particle; without walls the wall fields are 1-long placeholders
+        self.fields = [f for f in FIELDS if self.walls or f not in WALL_FIELDS]
+        self.state_fields = [f for f in STATE_FIELDS if f in self.fields]
         for name, kind in FIELDS.items():
-            setattr(self, name, wp.zeros(self.capacity, dtype=self._wp_type(kind), device=self.device))
+            size = self.capacity if name in self.fields else 1
+            setattr(self, name, wp.zeros(size, dtype=self._wp_type(kind), device=self.device))
 
     def _wp_type(self, kind):
         return {"f": self.dtype, "v": self.vec, "i": wp.int32, "l": wp.int64}[kind]
@@ -49,7 +60,7 @@ class Particles:
                 "i": np.int32, "l": np.int64}[kind]
 
     @classmethod
-    def from_numpy(cls, dim, precision="float64", device=None, capacity=None, **fields):
+    def from_numpy(cls, dim, precision="float64", device=None, capacity=None, walls=None, **fields):
         x = np.asarray(fields["x"], dtype=np.float64)
         if x.ndim == 1:
             x = x[:, None]
@@ -57,7 +68,9 @@ class Particles:
         cap = capacity if capacity is not None else max(16, int(n * 1.25) + 16)
         if cap < n:
             raise ValueError(f"capacity {cap} is smaller than the particle count {n}")
-        p = cls(dim, precision, cap, device)
+        if walls is None:
+            walls = any(k in fields for k in WALL_FIELDS)
+        p = cls(dim, precision, cap, device, walls=walls)
         fields = dict(fields)
         fields["x"] = x
         if "id" not in fields:
@@ -74,6 +87,8 @@ class Particles:
         for name, arr in fields.items():
             if name not in FIELDS:
                 raise KeyError(f"unknown particle field {name!r}; fields are {sorted(FIELDS)}")
+            if name not in self.fields:
+                continue  # a wall field in a wall-less set
             kind = FIELDS[name]
             a = np.asarray(arr, dtype=self._np_type(kind))
             if kind == "v":
@@ -87,9 +102,11 @@ class Particles:
             getattr(self, name).assign(full)
 
     def to_numpy(self, fields=None):
-        fields = FIELDS if fields is None else fields
+        fields = self.fields if fields is None else fields
         out = {}
         for name in fields:
+            if name not in self.fields:
+                continue
             a = getattr(self, name).numpy()[: self.n]
             out[name] = np.array(a)
         return out
@@ -99,7 +116,8 @@ class Particles:
         capacity = int(capacity)
         if capacity <= self.capacity:
             return
-        for name, kind in FIELDS.items():
+        for name in self.fields:
+            kind = FIELDS[name]
             old = getattr(self, name)
             new = wp.zeros(capacity, dtype=self._wp_type(kind), device=self.device)
             wp.copy(new, old, count=self.capacity)
@@ -109,7 +127,7 @@ class Particles:
     def permute(self, idx, extra=()):
         """Reorder the live particles: new[s] = old[idx[s]] for every state field (and `extra`
         objects' listed arrays, given as (object, attribute-name) pairs)."""
-        targets = [(self, name) for name in STATE_FIELDS] + list(extra)
+        targets = [(self, name) for name in self.state_fields] + list(extra)
         for obj, name in targets:
             src = getattr(obj, name)
             dst = wp.empty_like(src)
@@ -118,4 +136,4 @@ class Particles:
 
     def nbytes(self):
         """Device bytes held by the particle fields."""
-        return sum(getattr(self, name).capacity for name in FIELDS)
+        return sum(getattr(self, name).capacity for name in self.fields)

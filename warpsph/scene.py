@@ -39,6 +39,7 @@ class SolverOptions:
     skin: float = 1.15             # neighbour-list radius factor over max(R_a, R_b)
     kmax: int = 0                  # neighbours per particle stored (0: chosen from dim)
     reorder_every: int = 10        # steps between reordering particle data by cell
+    shield: float = 0.25           # walls: closest approach to a wall, in local spacings (0: no shield)
     precision: str = "float64"
 
     def __post_init__(self):
@@ -61,6 +62,8 @@ class SolverOptions:
             self.eta = DEFAULT_ETA[self.kernel]
         if self.precision not in ("float32", "float64"):
             raise WarpsphError(f"precision={self.precision!r}: use float32 or float64")
+        if not self.shield >= 0:
+            raise WarpsphError(f"solver option shield={self.shield!r} must be >= 0")
         for name in ("eta", "cfl", "h_tol", "skin", "beta", "decay"):
             if not getattr(self, name) > 0:
                 raise WarpsphError(f"solver option {name}={getattr(self, name)!r} must be positive")
@@ -97,6 +100,7 @@ class Scene:
     # when the particles carry an intended pressure "p": after the initial density solve set
     # e = p / ((gamma - 1) rho_SPH), so the smoothed density of a jump leaves no pressure blip
     pressure_from_initial_density: bool = False
+    walls: object = None          # warpsph.bodies.Walls (ghost particles tagged 1 in `particles`)
     notes: str = ""
 
     def __post_init__(self):
@@ -159,6 +163,15 @@ class Scene:
                 raise WarpsphError(
                     f"{bad.size} particle(s) lie outside the non-periodic domain on axis {k} "
                     f"[{lo}, {hi}]; first: index {i} at x[{k}] = {float(x[i, k])!r}")
+        tag = np.asarray(P.get("tag", np.zeros(n, dtype=np.int32)))
+        if np.any(tag == 1):
+            if self.walls is None:
+                raise WarpsphError(f"scene {self.name!r} has ghost particles (tag 1) but no walls")
+            for key in ("wn", "vol"):
+                if key not in P:
+                    raise WarpsphError(f"scene {self.name!r}: ghost particles need field {key!r}")
+        elif self.walls is not None:
+            raise WarpsphError(f"scene {self.name!r} has walls but no ghost particles (tag 1)")
         self.options.validate()
 
 

@@ -21,6 +21,7 @@ from warpsph.kernels.common import SUPPORT, mat_t, vec_t
 from warpsph.kernels.density import density_kernels
 from warpsph.kernels.forces import force_kernels
 from warpsph.kernels.gradients import gradient_kernels
+from warpsph.kernels.walls import FAR, wall_kernels
 from warpsph.kernels.integrate import (DT, DT_FLOOR, DT_MAX, DT_PREV, FAIL_DT, FAIL_E, FAIL_NAN, FAIL_RHO, T,
                                        T_TARGET, integrate_kernels)
 from warpsph.neighbors import NeighborSearch
@@ -55,7 +56,7 @@ class Solver:
         P = scene.particles
         n = len(np.asarray(P["m"]))
         cap = int(n * 1.02) + 32  # no adaptivity yet: the count is fixed
-        fields = {k: P[k] for k in ("x", "v", "m", "e", "id", "tag", "alpha", "ds") if k in P}
+        fields = {k: P[k] for k in ("x", "v", "m", "e", "id", "tag", "alpha", "ds", "wn", "wd", "vol") if k in P}
         fields["x"] = np.asarray(P["x"], dtype=np.float64).reshape(n, dim)
         fields["v"] = np.asarray(P["v"], dtype=np.float64).reshape(n, dim)
         if "h" in P:
@@ -68,7 +69,15 @@ class Solver:
             fields["rho"] = P["rho"]
         if "alpha" not in fields:
             fields["alpha"] = opts.alpha_min if opts.switch else opts.alpha_max
-        self.particles = Particles.from_numpy(dim, opts.precision, self.device, capacity=cap, **fields)
+        self.walls = scene.walls
+        if self.walls is not None:
+            tag = np.asarray(P.get("tag", np.zeros(n, dtype=np.int32)))
+            wd = np.asarray(P.get("wd", np.zeros(n)), dtype=np.float64).copy()
+            wd[tag != 1] = FAR
+            fields["wd"] = wd
+            fields.setdefault("vol", np.zeros(n))
+        self.particles = Particles.from_numpy(dim, opts.precision, self.device, capacity=cap,
+                                              walls=self.walls is not None, **fields)
         self.dtype = self.particles.dtype
         self.vec = vec_t(dim, self.dtype)
         self.mat = mat_t(dim, self.dtype)
@@ -83,6 +92,11 @@ class Solver:
         self.kg = gradient_kernels(dim, self.dtype, opts.kernel, opts.reconstruction)
         self.kf = force_kernels(dim, self.dtype, opts.kernel, opts.reconstruction)
         self.ki = integrate_kernels(dim, self.dtype)
+        if self.walls is not None:
+            self.kw = wall_kernels(dim, self.dtype, opts.kernel)
+            self._wall_geo = self.walls.device_data(self.device)
+        self._shield = self.dtype(opts.shield if self.walls is not None else 0.0)
+        self.npen = wp.zeros(1, dtype=wp.int32, device=self.device)
         self.clock = wp.zeros(7, dtype=wp.float64, device=self.device)
         self.step_dev = wp.zeros(1, dtype=wp.int64, device=self.device)
         self.fail = wp.zeros(4, dtype=wp.int32, device=self.device)
@@ -104,7 +118,7 @@ class Solver:
         self.step_count = 0
         self.last_reorder = -10 ** 9
         self.dt_last = 0.0
-        self.stats = {"nsing": 0, "h_unconverged": 0, "h_capped": 0}
+        self.stats = {"nsing": 0, "h_unconverged": 0, "h_capped": 0, "penetrations": 0}
         self.rollbacks = 0
         self._chunk_cap = 8
         self._initialised = False
@@ -130,8 +144,8 @@ class Solver:
         self.s_prev = wp.zeros(cap, dtype=dt, device=dev)
 
     def stage_names(self):
-        ev = ["neighbours", "density", "gradients+hessian" if self.opts.reconstruction > 1 else "gradients",
-              "forces"]
+        ev = ["neighbours", "density"] + (["walls (ghosts, wall distance)"] if self.walls is not None else []) + \
+            ["gradients+hessian" if self.opts.reconstruction > 1 else "gradients", "forces"]
         return ["choose_dt", "save"] + ev + ["rk2_stage1"] + ev + ["rk2_stage2", "clock", "health"]
 
     def describe(self):
@@ -242,8 +256,18 @@ class Solver:
         if rebuild:
             self.nb.update(p.x, p.h, p.n)
         self._density()
+        if self.walls is not None:
+            self._walls()
         self._gradients(switch, init_switch)
         self._forces(want_dt)
+
+    def _walls(self):
+        p, o = self.particles, self.opts
+        seg, nseg, mesh, _ = self._wall_geo
+        wp.launch(self.kw.update, dim=p.n,
+                  inputs=[p.x, p.tag, self.nb.nbr, self.nb.count, self.period, self.dtype(self.scene.gamma - 1.0),
+                          0 if self.walls.slip else 1, self.hlim, self.dtype(o.skin), seg, nseg, mesh, self.clock,
+                          p.v, p.e, p.m, p.rho, p.h, p.vol, p.wn, p.wd, self.npen], device=self.device)
 
     def _reorder(self):
         p = self.particles
@@ -256,13 +280,14 @@ class Solver:
         wp.launch(k.choose_dt, dim=1, inputs=[self.dt_min, self.clock, self.fail, self.step_dev], device=dev)
         wp.launch(k.save, dim=p.n, inputs=[p.x, p.v, p.e, self._total, self.x0, self.v0, self.e0], device=dev)
         self._evaluate(want_dt=False, switch=True)
+        sh = [self._shield, p.wn, p.wd, p.m, p.rho]
         wp.launch(k.stage1, dim=p.n, inputs=[self.clock, self.lo, self.period, p.tag, self.acc, self.dedt,
-                                             self._total, self.dtype(self.opts.dual_energy), p.x, p.v, p.e],
+                                             self._total, self.dtype(self.opts.dual_energy)] + sh + [p.x, p.v, p.e],
                   device=dev)
         self._evaluate(want_dt=True, switch=False)
         wp.launch(k.stage2, dim=p.n, inputs=[self.clock, self.lo, self.period, p.tag, self.acc, self.dedt,
-                                             self._total, self.dtype(self.opts.dual_energy), self.x0, self.v0,
-                                             self.e0, p.x, p.v, p.e],
+                                             self._total, self.dtype(self.opts.dual_energy)] + sh +
+                  [self.x0, self.v0, self.e0, p.x, p.v, p.e],
                   device=dev)
         wp.launch(k.advance_clock, dim=1, inputs=[self.clock, self.step_dev], device=dev)
         wp.launch(k.health, dim=p.n, inputs=[p.x, p.v, p.e, p.rho, p.tag, self.step_dev, self.fail], device=dev)
@@ -300,8 +325,8 @@ class Solver:
     def _checkpoint(self):
         """Copy the step state on the device (cheap next to a chunk of steps), for _rollback."""
         p = self.particles
-        names = [(p, n) for n in STATE_FIELDS] + [(self, "s_prev"), (self, "clock"), (self, "step_dev"),
-                                                   (self, "dt_min"), (self, "fail"), (self, "nsing")]
+        names = [(p, n) for n in p.state_fields] + [(self, "s_prev"), (self, "clock"), (self, "step_dev"),
+                                                   (self, "dt_min"), (self, "fail"), (self, "nsing"), (self, "npen")]
         if not hasattr(self, "_ckpt") or self._ckpt_cap != p.capacity:
             self._ckpt = [wp.empty_like(getattr(o, n)) for o, n in names]
             self._ckpt_cap = p.capacity
@@ -337,6 +362,8 @@ class Solver:
         self.stats["nsing"] = int(ns[0])
         self.stats["nfit"] = int(ns[1])
         self.stats["h_capped"] = max(self.stats["h_capped"], int(self.ncap.numpy()[0]))
+        if self.walls is not None:
+            self.stats["penetrations"] = int(self.npen.numpy()[0])
         self.ncap.zero_()
         nf = int(self.nfail.numpy()[0])
         if nf:
@@ -381,7 +408,7 @@ class Solver:
         if n > p.capacity:
             p.grow(int(n * 1.25) + 32)
         fields = {k: data[k] for k in ("x", "v", "m", "rho", "h", "e", "p", "cs", "alpha", "id", "tag",
-                                         "div_v", "ds", "shock") if k in data}
+                                         "div_v", "ds", "shock", "wn", "wd", "vol") if k in data}
         p.set_numpy(n, **fields)
         cap = p.capacity
         self.nb.ensure(cap)

@@ -1,0 +1,228 @@
+"""Solid walls: wall geometry queries, the ghost-particle update and the fluid's wall distance.
+
+Geometry. Bodies are closed sets: in 1D intervals, in 2D closed polygons (counter-clockwise edges,
+so the outward normal of edge a -> b is (b - a) rotated by -90 degrees), in 3D a closed triangle
+mesh (a `wp.Mesh`, sign from the angle-weighted pseudo normal). A query returns the signed
+distance to the nearest surface point (negative inside a body) and the outward unit normal there.
+In 2D the query loops over the edges (brute force: bodies have at most a few thousand edges and
+only particles with a ghost neighbour ask), in 3D Warp's BVH answers.
+
+Ghosts (Adami et al. 2012, with the compressible extensions of Villodi & Ramachandran 2024).
+Ghost particles sit at fixed places inside the bodies, filling a layer at least one kernel support
+deep. Before every force evaluation each ghost takes Shepard averages over its fluid neighbours
+(weights W(r, h_fluid)) of p, e and h; its velocity is the averaged fluid velocity with the normal
+component flipped (slip) or all of it flipped (no-slip); its density follows from the EOS with the
+averaged e and p, and its mass from its fixed volume, m = rho V. A ghost without fluid neighbours
+keeps its last state.
+
+Fluid particles with a ghost neighbour store the distance and outward normal of the nearest wall
+point (`wd`, `wn`); the time integrator's shield uses them, and a negative distance (a fluid
+particle inside a body) is counted in `npen`.
+"""
+import functools
+from types import SimpleNamespace
+
+import warp as wp
+
+from .common import SUPPORT, geometry, sph_kernel, vec_t
+
+FAR = 1.0e30  # "no wall nearby"
+QUERY_RANGE = 4.0 * SUPPORT  # wall queries look this many h far (hoisted: in-kernel literal arithmetic is float32)
+
+
+@functools.lru_cache(maxsize=None)
+def geometry_query(dim, dtype):
+    """wp.func query(x, seg, nseg, mesh, max_dist) -> vector(d, n_0, .., n_{dim-1})."""
+    vec = vec_t(dim, dtype)
+    out_t = wp.types.vector(dim + 1, dtype)
+
+    @wp.func
+    def query(x: vec, seg: wp.array(dtype=wp.vec4d), nseg: int, mesh: wp.uint64, max_dist: dtype):
+        res = out_t()
+        res[0] = dtype(FAR)
+        if wp.static(dim == 1):
+            p = wp.float64(x[0])
+            best = wp.float64(FAR)
+            sgn = wp.float64(1.0)
+            nrm = wp.float64(1.0)
+            for k in range(nseg):
+                a = seg[k][0]
+                b = seg[k][1]
+                if p > a and p < b:
+                    if p - a < b - p:
+                        if p - a < best:
+                            best = p - a
+                            sgn = wp.float64(-1.0)
+                            nrm = wp.float64(-1.0)
+                    elif b - p < best:
+                        best = b - p
+                        sgn = wp.float64(-1.0)
+                        nrm = wp.float64(1.0)
+                elif p <= a:
+                    if a - p < best:
+                        best = a - p
+                        sgn = wp.float64(1.0)
+                        nrm = wp.float64(-1.0)
+                elif p - b < best:
+                    best = p - b
+                    sgn = wp.float64(1.0)
+                    nrm = wp.float64(1.0)
+            if nseg > 0:
+                res[0] = dtype(sgn * best)
+                res[1] = dtype(nrm)
+        elif wp.static(dim == 2):
+            px = wp.float64(x[0])
+            py = wp.float64(x[1])
+            best = wp.float64(1.0e300)
+            cx = wp.float64(0.0)
+            cy = wp.float64(0.0)
+            ex = wp.float64(0.0)
+            ey = wp.float64(0.0)
+            inside = int(0)
+            for k in range(nseg):
+                s = seg[k]
+                ax = s[0]
+                ay = s[1]
+                bx = s[2]
+                by = s[3]
+                dx = bx - ax
+                dy = by - ay
+                L2 = dx * dx + dy * dy
+                t = wp.float64(0.0)
+                if L2 > wp.float64(0.0):
+                    t = wp.clamp(((px - ax) * dx + (py - ay) * dy) / L2, wp.float64(0.0), wp.float64(1.0))
+                qx = ax + t * dx
+                qy = ay + t * dy
+                d2 = (px - qx) * (px - qx) + (py - qy) * (py - qy)
+                if d2 < best:
+                    best = d2
+                    cx = qx
+                    cy = qy
+                    ex = dx
+                    ey = dy
+                # even-odd rule with a ray towards +x
+                if (ay > py) != (by > py):
+                    xc = ax + (py - ay) * dx / dy
+                    if px < xc:
+                        inside = 1 - inside
+            if nseg > 0:
+                d = wp.sqrt(best)
+                sgn = wp.float64(1.0)
+                if inside == 1:
+                    sgn = wp.float64(-1.0)
+                nx = ey
+                ny = -ex
+                if d > wp.float64(1.0e-12) * wp.sqrt(ex * ex + ey * ey):
+                    nx = sgn * (px - cx)
+                    ny = sgn * (py - cy)
+                ln = wp.sqrt(nx * nx + ny * ny)
+                res[0] = dtype(sgn * d)
+                res[1] = dtype(nx / ln)
+                res[2] = dtype(ny / ln)
+        else:
+            if mesh != wp.uint64(0):
+                p3 = wp.vec3(float(x[0]), float(x[1]), float(x[2]))
+                q = wp.mesh_query_point_sign_normal(mesh, p3, float(max_dist))
+                if q.result:
+                    cp = wp.mesh_eval_position(mesh, q.face, q.u, q.v)
+                    r = p3 - cp
+                    d = wp.length(r)
+                    nv = wp.mesh_eval_face_normal(mesh, q.face)
+                    if d > 1.0e-9:
+                        nv = r * (q.sign / d)
+                    res[0] = dtype(q.sign * d)
+                    res[1] = dtype(nv[0])
+                    res[2] = dtype(nv[1])
+                    res[3] = dtype(nv[2])
+        return res
+
+    return query
+
+
+@functools.lru_cache(maxsize=None)
+def wall_kernels(dim, dtype, kernel):
+    K = sph_kernel(kernel, dim, dtype)
+    sep = geometry(dim, dtype).separation
+    vec = vec_t(dim, dtype)
+    query = geometry_query(dim, dtype)
+    mod = f"warpsph_walls_{dim}d_{dtype.__name__}_{kernel}"
+
+    @wp.kernel(module=mod)
+    def classify(x: wp.array(dtype=vec), seg: wp.array(dtype=wp.vec4d), nseg: int, mesh: wp.uint64,
+                 max_dist: dtype, dist: wp.array(dtype=dtype), normal: wp.array(dtype=vec)):
+        i = wp.tid()
+        r = query(x[i], seg, nseg, mesh, max_dist)
+        dist[i] = r[0]
+        nv = vec()
+        for k in range(wp.static(dim)):
+            nv[k] = r[k + 1]
+        normal[i] = nv
+
+    @wp.kernel(module=mod)
+    def update(x: wp.array(dtype=vec), tag: wp.array(dtype=wp.int32), nbr: wp.array2d(dtype=wp.int32),
+               count: wp.array(dtype=wp.int32), period: vec, gm1: dtype, noslip: int,
+               hlim: wp.array(dtype=dtype), skin: dtype,
+               seg: wp.array(dtype=wp.vec4d), nseg: int, mesh: wp.uint64, clock: wp.array(dtype=wp.float64),
+               v: wp.array(dtype=vec), e: wp.array(dtype=dtype), m: wp.array(dtype=dtype),
+               rho: wp.array(dtype=dtype), h: wp.array(dtype=dtype), vol: wp.array(dtype=dtype),
+               wn: wp.array(dtype=vec), wd: wp.array(dtype=dtype), npen: wp.array(dtype=wp.int32)):
+        a = wp.tid()
+        if clock[0] >= clock[2]:
+            return  # a no-op step past the output time: touch nothing
+        t = tag[a]
+        xa = x[a]
+        if t == 1:
+            sw = dtype(0.0)
+            sp = dtype(0.0)
+            se = dtype(0.0)
+            sh = dtype(0.0)
+            sv = vec()
+            for k in range(count[a]):
+                b = nbr[k, a]
+                if tag[b] == 0:
+                    dx = sep(xa, x[b], period)
+                    rr = wp.length(dx)
+                    hb = h[b]
+                    if rr < dtype(SUPPORT) * hb:
+                        w = K.W(rr, hb)
+                        sw += w
+                        sp += w * gm1 * rho[b] * e[b]
+                        se += w * e[b]
+                        sh += w * hb
+                        sv += w * v[b]
+            if sw > dtype(0.0):
+                inv = dtype(1.0) / sw
+                pg = sp * inv
+                eg = se * inv
+                vg = sv * inv
+                nrm = wn[a]
+                if noslip != 0:
+                    vg = -vg
+                else:
+                    vg = vg - dtype(2.0) * wp.dot(vg, nrm) * nrm
+                rg = pg / (gm1 * eg)
+                v[a] = vg
+                e[a] = eg
+                rho[a] = rg
+                m[a] = rg * vol[a]
+                # stay inside the radius the neighbour lists were built for
+                h[a] = wp.min(sh * inv, hlim[a] * skin)
+        elif t == 0:
+            near = int(0)
+            for k in range(count[a]):
+                if tag[nbr[k, a]] == 1:
+                    near = 1
+                    break
+            if near == 0:
+                wd[a] = dtype(FAR)
+                return
+            r = query(xa, seg, nseg, mesh, dtype(QUERY_RANGE) * h[a])
+            nv = vec()
+            for k in range(wp.static(dim)):
+                nv[k] = r[k + 1]
+            wd[a] = r[0]
+            wn[a] = nv
+            if r[0] < dtype(0.0):
+                wp.atomic_add(npen, 0, 1)
+
+    return SimpleNamespace(classify=classify, update=update, query=query)
