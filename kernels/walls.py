@@ -10,7 +10,7 @@ only particles with a ghost neighbour ask), in 3D Warp's BVH answers.
 Ghosts (Adami et al. 2012, with the compressible extensions of Villodi & Ramachandran 2024).
 Ghost particles sit at fixed places inside the bodies, filling a layer at least one kernel support
 deep. Before every force evaluation each ghost takes Shepard averages over its fluid neighbours
-(weights W(r, h_fluid)) of p, e and h; its velocity is the averaged fluid velocity with the normal
+(weights W(r, h_fluid); frozen buffer and inlet particles count as fluid) of p, e and h; its velocity is the averaged fluid velocity with the normal
 component flipped (slip) or all of it flipped (no-slip); its density follows from the EOS with the
 averaged e and p, and its mass from its fixed volume, m = rho V. A ghost without fluid neighbours
 keeps its last state.
@@ -179,7 +179,8 @@ def wall_kernels(dim, dtype, kernel):
             sv = vec()
             for k in range(count[a]):
                 b = nbr[k, a]
-                if tag[b] == 0:
+                tb = tag[b]
+                if tb != 1 and tb != 2:  # fluid, and frozen buffer or inlet particles
                     dx = sep(xa, x[b], period)
                     rr = wp.length(dx)
                     hb = h[b]

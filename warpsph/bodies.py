@@ -222,3 +222,38 @@ def ghost_fields(x, dist, normal, spacing, dim, rho, e, eta):
     return {"x": x, "v": np.zeros((n, dim)), "m": rho * vol, "rho": np.full(n, rho), "e": np.full(n, e),
             "h": np.full(n, eta * spacing), "tag": np.full(n, 1, dtype=np.int32), "wn": normal,
             "wd": -dist, "vol": vol}
+
+
+def particles_with_walls(walls, fluid_lo, fluid_hi, dx, eta, rho, e, v=None, ghost_lo=None, ghost_hi=None,
+                         ghost_refine=1):
+    """Fluid particles on the cell-centred lattice of [fluid_lo, fluid_hi] outside every body, plus
+    ghost particles on the same lattice inside the bodies within the ghost depth (searched over
+    [ghost_lo, ghost_hi], by default the fluid box widened by that depth). rho, e: the uniform
+    initial state; v: its velocity (default at rest). ghost_refine > 1 puts the ghosts on a lattice
+    that many times finer (for flows compressed strongly against a wall, where the fluid's kernel
+    would otherwise be narrower than the ghost spacing). Returns the particle dict of a Scene."""
+    dim = walls.dim
+    depth = ghost_depth(dx, eta)
+    fl = np.asarray(fluid_lo, dtype=np.float64)
+    fh = np.asarray(fluid_hi, dtype=np.float64)
+    pts = lattice(fl, fh, dx)
+    # the ghost search box: whole spacings around the fluid box, so both lattices coincide
+    k = int(np.ceil(depth / dx))
+    gl = fl - k * dx if ghost_lo is None else fl - np.ceil((fl - np.asarray(ghost_lo)) / dx) * dx
+    gh_ = fh + k * dx if ghost_hi is None else fh + np.ceil((np.asarray(ghost_hi) - fh) / dx) * dx
+    dg = dx / int(ghost_refine)
+    gpts = lattice(gl, gh_, dg)
+    fluid, _, _, _ = walls.split(pts, dx, depth)
+    _, ghost, gd, gn = walls.split(gpts, dg, depth)
+    F, G = pts[fluid], gpts[ghost]
+    nf = len(F)
+    vel = np.zeros((nf, dim)) if v is None else np.broadcast_to(np.asarray(v, dtype=np.float64), (nf, dim)).copy()
+    g = ghost_fields(G, gd[ghost], gn[ghost], dg, dim, rho, e, eta)
+    vol = dx ** dim
+    return {"x": np.vstack([F, G]), "v": np.vstack([vel, g["v"]]),
+            "m": np.concatenate([np.full(nf, rho * vol), g["m"]]),
+            "rho": np.concatenate([np.full(nf, rho), g["rho"]]), "e": np.concatenate([np.full(nf, e), g["e"]]),
+            "h": np.concatenate([np.full(nf, eta * dx), g["h"]]),
+            "tag": np.concatenate([np.zeros(nf, dtype=np.int32), g["tag"]]),
+            "wn": np.vstack([np.zeros((nf, dim)), g["wn"]]), "wd": np.concatenate([np.zeros(nf), g["wd"]]),
+            "vol": np.concatenate([np.full(nf, vol), g["vol"]])}

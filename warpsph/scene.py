@@ -101,6 +101,7 @@ class Scene:
     # e = p / ((gamma - 1) rho_SPH), so the smoothed density of a jump leaves no pressure blip
     pressure_from_initial_density: bool = False
     walls: object = None          # warpsph.bodies.Walls (ghost particles tagged 1 in `particles`)
+    open: object = None           # warpsph.boundaries.OpenBoundaries (inlet particles tagged 4)
     notes: str = ""
 
     def __post_init__(self):
@@ -172,6 +173,8 @@ class Scene:
                     raise WarpsphError(f"scene {self.name!r}: ghost particles need field {key!r}")
         elif self.walls is not None:
             raise WarpsphError(f"scene {self.name!r} has walls but no ghost particles (tag 1)")
+        if self.open is not None:
+            self.open.validate(self.dim)
         self.options.validate()
 
 

@@ -21,6 +21,7 @@ from warpsph.kernels.common import SUPPORT, mat_t, vec_t
 from warpsph.kernels.density import density_kernels
 from warpsph.kernels.forces import force_kernels
 from warpsph.kernels.gradients import gradient_kernels
+from warpsph.kernels.open import open_kernels
 from warpsph.kernels.walls import FAR, wall_kernels
 from warpsph.kernels.integrate import (DT, DT_FLOOR, DT_MAX, DT_PREV, FAIL_DT, FAIL_E, FAIL_NAN, FAIL_RHO, T,
                                        T_TARGET, integrate_kernels)
@@ -55,7 +56,8 @@ class Solver:
         self.dim = dim = scene.dim
         P = scene.particles
         n = len(np.asarray(P["m"]))
-        cap = int(n * 1.02) + 32  # no adaptivity yet: the count is fixed
+        # the count is fixed unless particles flow in and out (then the arrays grow when needed)
+        cap = int(n * (1.3 if scene.open is not None else 1.02)) + 32
         fields = {k: P[k] for k in ("x", "v", "m", "e", "id", "tag", "alpha", "ds", "wn", "wd", "vol") if k in P}
         fields["x"] = np.asarray(P["x"], dtype=np.float64).reshape(n, dim)
         fields["v"] = np.asarray(P["v"], dtype=np.float64).reshape(n, dim)
@@ -97,6 +99,24 @@ class Solver:
             self._wall_geo = self.walls.device_data(self.device)
         self._shield = self.dtype(opts.shield if self.walls is not None else 0.0)
         self.npen = wp.zeros(1, dtype=wp.int32, device=self.device)
+        self.stats = {"nsing": 0, "h_unconverged": 0, "h_capped": 0, "penetrations": 0}
+        self.open = scene.open
+        if self.open is not None:
+            self.ko = open_kernels(dim, self.dtype)
+            lo, hi = self.open.planes(dim)
+            self._out_lo, self._out_hi = self.vec(*lo), self.vec(*hi)
+            ra = self.open.remove_after
+            self._rm_lo = self.vec(*[v - ra for v in lo])
+            self._rm_hi = self.vec(*[v + ra for v in hi])
+            inl = self.open.inlet
+            self._x_in = self.dtype(inl.x if inl is not None else -1e30)
+            if inl is not None:
+                self._template = wp.array(np.asarray(inl.template, dtype=np.float64), dtype=self.vec,
+                                          device=self.device)
+            self._tail = wp.zeros(1, dtype=self.dtype, device=self.device)
+            self._kept = wp.zeros(1, dtype=wp.int32, device=self.device)
+            self.next_id = int(np.max(np.asarray(self.particles.id.numpy()[:n]))) + 1
+            self.stats.update({"inflow": 0, "outflow": 0})
         self.clock = wp.zeros(7, dtype=wp.float64, device=self.device)
         self.step_dev = wp.zeros(1, dtype=wp.int64, device=self.device)
         self.fail = wp.zeros(4, dtype=wp.int32, device=self.device)
@@ -118,7 +138,6 @@ class Solver:
         self.step_count = 0
         self.last_reorder = -10 ** 9
         self.dt_last = 0.0
-        self.stats = {"nsing": 0, "h_unconverged": 0, "h_capped": 0, "penetrations": 0}
         self.rollbacks = 0
         self._chunk_cap = 8
         self._initialised = False
@@ -146,7 +165,11 @@ class Solver:
     def stage_names(self):
         ev = ["neighbours", "density"] + (["walls (ghosts, wall distance)"] if self.walls is not None else []) + \
             ["gradients+hessian" if self.opts.reconstruction > 1 else "gradients", "forces"]
-        return ["choose_dt", "save"] + ev + ["rk2_stage1"] + ev + ["rk2_stage2", "clock", "health"]
+        tail = ["open boundaries (inlet -> fluid, fluid -> outlet)"] if self.open is not None else []
+        steps = ["choose_dt", "save"] + ev + ["rk2_stage1"] + ev + ["rk2_stage2"] + tail + ["clock", "health"]
+        if self.open is not None:
+            steps.append("| each chunk: remove outflow (compaction), emit inflow layers")
+        return steps
 
     def describe(self):
         s = self.scene
@@ -289,6 +312,9 @@ class Solver:
                                              self._total, self.dtype(self.opts.dual_energy)] + sh +
                   [self.x0, self.v0, self.e0, p.x, p.v, p.e],
                   device=dev)
+        if self.open is not None:
+            wp.launch(self.ko.convert, dim=p.n, inputs=[p.x, self._x_in, self._out_lo, self._out_hi, p.tag],
+                      device=dev)
         wp.launch(k.advance_clock, dim=1, inputs=[self.clock, self.step_dev], device=dev)
         wp.launch(k.health, dim=p.n, inputs=[p.x, p.v, p.e, p.rho, p.tag, self.step_dev, self.fail], device=dev)
 
@@ -307,6 +333,11 @@ class Solver:
             if self.dt_last > 0:
                 est = (t_target - self.time) / self.dt_last
                 chunk = int(max(1, min(self._chunk_cap, math.floor(0.9 * est))))
+                if self.open is not None and self.open.inlet is not None:
+                    # the inlet buffer must not run dry before the next open pass
+                    inl = self.open.inlet
+                    travel = inl.buffer - 2.0 * SUPPORT * inl.h * self.opts.skin - 2.0 * inl.spacing
+                    chunk = max(1, min(chunk, int(travel / (inl.v[0] * self.dt_last * 1.5))))
             else:
                 chunk = 1
             self._checkpoint()
@@ -318,9 +349,65 @@ class Solver:
                     # about one host round trip per second of work: longer chunks while they are quick
                     if _time.perf_counter() - w0 < 0.5 and chunk >= self._chunk_cap:
                         self._chunk_cap = min(MAX_CHUNK, 2 * self._chunk_cap)
+                    if self.open is not None:
+                        self._open_pass()
                     break
                 # a neighbour list overflowed inside the chunk: lists were grown; redo the chunk
                 self._rollback()
+
+    def _grow(self, capacity):
+        """Larger particle arrays (inflow): fields, neighbour lists and work arrays."""
+        p = self.particles
+        old_sprev = self.s_prev
+        p.grow(capacity)
+        self.nb.ensure(p.capacity)
+        self._alloc_work(p.capacity)
+        wp.copy(self.s_prev, old_sprev, count=old_sprev.shape[0])
+
+    def _open_pass(self):
+        """Remove frozen outflow far past the outlets (compaction) and refill the inlet buffer."""
+        p, ko, dev = self.particles, self.ko, self.device
+        o = self.open
+        if (o.outlet_lo or o.outlet_hi) and p.n > 0:
+            keep = wp.empty(p.n, dtype=wp.int32, device=dev)
+            scan = wp.empty(p.n, dtype=wp.int32, device=dev)
+            wp.launch(ko.keep_flags, dim=p.n, inputs=[p.x, p.tag, self._rm_lo, self._rm_hi, keep], device=dev)
+            wp.utils.array_scan(keep, scan, inclusive=False)
+            wp.launch(ko.count_kept, dim=1, inputs=[keep, scan, p.n, self._kept], device=dev)
+            kept = int(self._kept.numpy()[0])
+            if kept < p.n:
+                idx = wp.empty(kept, dtype=wp.int32, device=dev)
+                wp.launch(ko.compact_index, dim=p.n, inputs=[keep, scan, idx], device=dev)
+                self.stats["outflow"] += p.n - kept
+                p.n = kept
+                p.n_dev.assign(np.array([kept], dtype=np.int32))
+                p.permute(idx, extra=[(self, "s_prev")])
+        inl = o.inlet
+        if inl is None:
+            return
+        self._tail.fill_(self.dtype(1e30))
+        wp.launch(ko.inlet_tail, dim=p.n, inputs=[p.x, p.tag, self._tail], device=dev)
+        tail = float(self._tail.numpy()[0])
+        if tail >= 1e29:
+            tail = inl.x  # the buffer ran empty (cannot happen with the chunk limit): refill from the plane
+        layers = int(math.floor((tail - (inl.x - inl.buffer)) / inl.spacing + 1e-9))
+        if layers <= 0:
+            return
+        per = len(inl.template)
+        new = layers * per
+        if p.n + new > p.capacity:
+            self._grow(int((p.n + new) * 1.25) + 64)
+        vol = inl.spacing ** self.dim
+        wp.launch(ko.emit, dim=new,
+                  inputs=[p.n, per, self.dtype(tail - inl.spacing), self.dtype(inl.spacing), self._template,
+                          self.vec(*inl.v), self.dtype(inl.e), self.dtype(inl.rho), self.dtype(inl.rho * vol),
+                          self.dtype(inl.h), self.dtype(self.opts.alpha_min if self.opts.switch else self.opts.alpha_max),
+                          wp.int64(self.next_id), p.x, p.v, p.e, p.rho, p.m, p.h, p.alpha, p.tag, p.id, p.div_v],
+                  device=dev)
+        self.next_id += new
+        self.stats["inflow"] += new
+        p.n += new
+        p.n_dev.assign(np.array([p.n], dtype=np.int32))
 
     def _checkpoint(self):
         """Copy the step state on the device (cheap next to a chunk of steps), for _rollback."""
@@ -410,6 +497,8 @@ class Solver:
         fields = {k: data[k] for k in ("x", "v", "m", "rho", "h", "e", "p", "cs", "alpha", "id", "tag",
                                          "div_v", "ds", "shock", "wn", "wd", "vol") if k in data}
         p.set_numpy(n, **fields)
+        if self.open is not None:
+            self.next_id = int(np.max(np.asarray(data["id"]))) + 1
         cap = p.capacity
         self.nb.ensure(cap)
         if self.C.shape[0] < cap:

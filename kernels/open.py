@@ -1,0 +1,94 @@
+"""Open boundaries: a supersonic inlet that emits particles and outlets that remove them.
+
+Inlet (on the low side of axis 0, at x = x_in): inlet particles (tag 4) hold the inflow state
+frozen and move with its velocity; one that crosses x_in becomes fluid. When the buffer's upstream
+end has moved in by at least one spacing, new layers of the inlet lattice are appended behind it.
+Outlets (per axis, low and/or high side): a fluid particle that crosses an outlet plane freezes
+(tag 3: keeps its state and velocity, so the fluid next to the outlet still sees a full kernel);
+frozen particles farther than a removal distance beyond the plane are removed, and the arrays are
+compacted with a prefix sum over keep flags.
+All of it runs on the device; the host reads two numbers per pass (the buffer end and the count).
+"""
+import functools
+from types import SimpleNamespace
+
+import warp as wp
+
+from .common import vec_t
+
+TAG_FLUID, TAG_BUFFER, TAG_INLET = 0, 3, 4
+
+
+@functools.lru_cache(maxsize=None)
+def open_kernels(dim, dtype):
+    vec = vec_t(dim, dtype)
+    mod = f"warpsph_open_{dim}d_{dtype.__name__}"
+
+    @wp.kernel(module=mod)
+    def convert(x: wp.array(dtype=vec), x_in: dtype, out_lo: vec, out_hi: vec, tag: wp.array(dtype=wp.int32)):
+        i = wp.tid()
+        t = tag[i]
+        xi = x[i]
+        if t == TAG_INLET:
+            if xi[0] >= x_in:
+                tag[i] = TAG_FLUID
+        elif t == TAG_FLUID:
+            for k in range(wp.static(dim)):
+                if xi[k] < out_lo[k] or xi[k] > out_hi[k]:
+                    tag[i] = TAG_BUFFER
+
+    @wp.kernel(module=mod)
+    def keep_flags(x: wp.array(dtype=vec), tag: wp.array(dtype=wp.int32), rm_lo: vec, rm_hi: vec,
+                   keep: wp.array(dtype=wp.int32)):
+        i = wp.tid()
+        k_ = int(1)
+        if tag[i] == TAG_BUFFER:
+            xi = x[i]
+            for k in range(wp.static(dim)):
+                if xi[k] < rm_lo[k] or xi[k] > rm_hi[k]:
+                    k_ = 0
+        keep[i] = k_
+
+    @wp.kernel(module=mod)
+    def compact_index(keep: wp.array(dtype=wp.int32), scan: wp.array(dtype=wp.int32), idx: wp.array(dtype=wp.int32)):
+        i = wp.tid()
+        if keep[i] != 0:
+            idx[scan[i]] = i
+
+    @wp.kernel(module=mod)
+    def count_kept(keep: wp.array(dtype=wp.int32), scan: wp.array(dtype=wp.int32), n: int,
+                   out: wp.array(dtype=wp.int32)):
+        out[0] = scan[n - 1] + keep[n - 1]
+
+    @wp.kernel(module=mod)
+    def inlet_tail(x: wp.array(dtype=vec), tag: wp.array(dtype=wp.int32), tail: wp.array(dtype=dtype)):
+        i = wp.tid()
+        if tag[i] == TAG_INLET:
+            wp.atomic_min(tail, 0, x[i][0])
+
+    @wp.kernel(module=mod)
+    def emit(start: int, per_layer: int, x_first: dtype, dx: dtype, layer_pos: wp.array(dtype=vec), v_in: vec,
+             e_in: dtype, rho_in: dtype, m_in: dtype, h_in: dtype, alpha_in: dtype, id0: wp.int64,
+             x: wp.array(dtype=vec), v: wp.array(dtype=vec), e: wp.array(dtype=dtype),
+             rho: wp.array(dtype=dtype), m: wp.array(dtype=dtype), h: wp.array(dtype=dtype),
+             alpha: wp.array(dtype=dtype), tag: wp.array(dtype=wp.int32), ids: wp.array(dtype=wp.int64),
+             div_v: wp.array(dtype=dtype)):
+        j = wp.tid()
+        layer = j // per_layer
+        q = j - layer * per_layer
+        i = start + j
+        pos = layer_pos[q]
+        pos[0] = x_first - dtype(layer) * dx
+        x[i] = pos
+        v[i] = v_in
+        e[i] = e_in
+        rho[i] = rho_in
+        m[i] = m_in
+        h[i] = h_in
+        alpha[i] = alpha_in
+        tag[i] = TAG_INLET
+        ids[i] = id0 + wp.int64(j)
+        div_v[i] = dtype(0.0)
+
+    return SimpleNamespace(convert=convert, keep_flags=keep_flags, compact_index=compact_index,
+                           count_kept=count_kept, inlet_tail=inlet_tail, emit=emit)

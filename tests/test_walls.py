@@ -1,0 +1,263 @@
+"""Solid walls: geometry queries, the ghost update, the shield, and reflected shocks against exact."""
+import math
+import os
+
+import numpy as np
+import pytest
+import warp as wp
+
+from tests.conftest import SCENES
+from warpsph.bodies import (Interval, Polygon, TriMesh, Walls, biconvex, circle, particles_with_walls, ramp,
+                            rectangle)
+from warpsph.exact.shocks import reflected_shock, theta_beta_mach
+from warpsph.kernels.common import SUPPORT, py_kernel
+from warpsph.run import build_scene
+from warpsph.scene import Scene, SolverOptions
+from warpsph.solver import Solver
+
+
+def _segment_sdf(pts, polys):
+    """NumPy brute force: signed distance (negative inside) and outward normal to polygons."""
+    best = np.full(len(pts), np.inf)
+    cp = np.zeros_like(pts)
+    inside = np.zeros(len(pts), dtype=bool)
+    for poly in polys:
+        for ax, ay, bx, by in poly.segments():
+            a, b = np.array([ax, ay]), np.array([bx, by])
+            t = np.clip(((pts - a) @ (b - a)) / np.dot(b - a, b - a), 0, 1)
+            q = a + t[:, None] * (b - a)
+            d = np.linalg.norm(pts - q, axis=1)
+            better = d < best
+            best[better] = d[better]
+            cp[better] = q[better]
+        inside ^= poly.contains(pts)
+    sgn = np.where(inside, -1.0, 1.0)
+    nrm = (pts - cp) * sgn[:, None] / np.maximum(best, 1e-300)[:, None]
+    return sgn * best, nrm
+
+
+@pytest.mark.parametrize("shape", ["ramp", "biconvex", "circle", "two"])
+def test_polygon_query_matches_brute_force(shape):
+    polys = {"ramp": [ramp(0.5, 15.0, -1.0, 2.0, 1.0)],
+             "biconvex": [biconvex(1.0, 0.1, 5.0, (0.2, 0.1), n=120)],
+             "circle": [circle((0.3, -0.2), 0.4, 90)],
+             "two": [rectangle((-1, -1), (-0.2, 0.0)), circle((0.6, 0.5), 0.3, 60)]}[shape]
+    walls = Walls(polys, 2)
+    rng = np.random.default_rng(3)
+    pts = rng.uniform(-1.2, 1.5, size=(3000, 2))
+    d, n = walls.query(pts)
+    dr, nr = _segment_sdf(pts, polys)
+    assert np.max(np.abs(d - dr)) < 1e-12
+    far = np.abs(dr) > 1e-6
+    assert np.max(np.abs(n[far] - nr[far])) < 1e-9
+    assert np.allclose(np.linalg.norm(n, axis=1), 1.0)
+
+
+def test_polygon_orientation_and_bad_input():
+    cw = Polygon([(0, 0), (0, 1), (1, 1), (1, 0)])
+    assert cw.area == pytest.approx(1.0)
+    d, n = Walls([cw], 2).query(np.array([[0.5, 1.2], [0.5, 0.9]]))
+    assert d[0] == pytest.approx(0.2) and n[0] == pytest.approx([0, 1])
+    assert d[1] == pytest.approx(-0.1) and n[1] == pytest.approx([0, 1])
+    with pytest.raises(Exception, match="at least 3 vertices"):
+        Polygon([(0, 0), (1, 1)])
+    with pytest.raises(Exception, match="zero area"):
+        Polygon([(0, 0), (1, 1), (2, 2)])
+    with pytest.raises(Exception, match="is 2D but the scene is 1D"):
+        Walls([cw], 1)
+
+
+def test_interval_query():
+    walls = Walls([Interval(-5.0, 0.0), Interval(1.0, 3.0)], 1)
+    x = np.array([[-0.3], [0.2], [0.9], [1.4], [2.9], [3.5]])
+    d, n = walls.query(x)
+    assert np.allclose(d, [-0.3, 0.2, 0.1, -0.4, -0.1, 0.5])
+    assert np.allclose(n[:, 0], [1, 1, -1, -1, 1, 1])
+
+
+def test_mesh_query_box():
+    # unit cube [0, 1]^3 as 12 triangles, with a consistent winding (orientation fixed by the class)
+    v = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0, 0, 1], [1, 0, 1], [1, 1, 1], [0, 1, 1]], float)
+    f = np.array([[0, 2, 1], [0, 3, 2], [4, 5, 6], [4, 6, 7], [0, 1, 5], [0, 5, 4], [1, 2, 6], [1, 6, 5],
+                  [2, 3, 7], [2, 7, 6], [3, 0, 4], [3, 4, 7]])
+    walls = Walls([TriMesh(v, f)], 3)
+    rng = np.random.default_rng(1)
+    pts = rng.uniform(-0.5, 1.5, size=(2000, 3))
+    d, n = walls.query(pts, max_dist=10.0)
+    q = np.abs(pts - 0.5) - 0.5
+    out = np.linalg.norm(np.maximum(q, 0), axis=1)
+    ins = np.minimum(np.max(q, axis=1), 0)
+    ref = out + ins
+    assert np.max(np.abs(d - ref)) < 1e-5
+    # normals point out of the body along the gradient of the distance
+    eps = 1e-4
+    ok = np.abs(ref) > 1e-3
+    step = pts[ok] + eps * n[ok]
+    q2 = np.abs(step - 0.5) - 0.5
+    d2 = np.linalg.norm(np.maximum(q2, 0), axis=1) + np.minimum(np.max(q2, axis=1), 0)
+    assert np.all(d2 > ref[ok])
+
+
+def _ghost_scene(dim, slip=True, seed=0):
+    """A jittered fluid block next to a wall, with random states (for the ghost update check)."""
+    dx, eta = 0.05, 1.2
+    if dim == 1:
+        walls = Walls([Interval(1.0, 5.0)], 1, slip=slip)
+        P = particles_with_walls(walls, (0.0,), (1.0,), dx, eta, 1.0, 2.0)
+    else:
+        walls = Walls([ramp(0.5, 20.0, -1.0, 2.0, 1.0)], 2, slip=slip)
+        P = particles_with_walls(walls, (0.0, 0.0), (1.0, 0.6), dx, eta, 1.0, 2.0)
+    rng = np.random.default_rng(seed)
+    f = P["tag"] == 0
+    nf = int(f.sum())
+    P["v"][f] = rng.normal(size=(nf, dim))
+    P["e"][f] = 1.0 + rng.uniform(size=nf)
+    P["m"][f] *= 1.0 + 0.2 * rng.uniform(size=nf)
+    domain = tuple((float(P["x"][:, k].min() - dx), float(P["x"][:, k].max() + dx)) for k in range(dim))
+    return Scene(name="ghosts", dim=dim, particles=P, domain=domain, walls=walls, gamma=1.4, t_end=1.0,
+                 options=SolverOptions(eta=eta))
+
+
+@pytest.mark.parametrize("dim,slip", [(1, True), (2, True), (2, False)])
+def test_ghost_update_matches_numpy(dim, slip):
+    sc = _ghost_scene(dim, slip)
+    s = Solver(sc, device="cpu")
+    s.initialise()
+    d = s.particles.to_numpy()
+    x, tag = d["x"], d["tag"]
+    f, g = tag == 0, tag == 1
+    W = py_kernel("cubic", dim)[0]
+    p_f = 0.4 * d["rho"] * d["e"]
+    worst = 0.0
+    checked = 0
+    gi = np.nonzero(g)[0]
+    for i in gi[:: max(1, len(gi) // 40)]:
+        r = np.linalg.norm(x[f] - x[i], axis=1)
+        hb = d["h"][f]
+        w = np.array([W(rr, hh) for rr, hh in zip(r, hb)])
+        if w.sum() == 0:
+            continue
+        checked += 1
+        pg = np.dot(w, p_f[f]) / w.sum()
+        eg = np.dot(w, d["e"][f]) / w.sum()
+        vg = (w @ d["v"][f]) / w.sum()
+        nrm = d["wn"][i]
+        vg = -vg if not slip else vg - 2 * np.dot(vg, nrm) * nrm
+        rg = pg / (0.4 * eg)
+        worst = max(worst, abs(d["e"][i] - eg) / eg, abs(d["rho"][i] - rg) / rg,
+                    np.max(np.abs(d["v"][i] - vg)), abs(d["m"][i] - rg * d["vol"][i]) / (rg * d["vol"][i]))
+    assert checked >= min(5, len(gi) // 2)
+    assert worst < 1e-9, worst
+    # every fluid particle's wall distance and normal are those of the geometry
+    near = f & (d["wd"] < 1e29)
+    dref, nref = sc.walls.query(x[near])
+    assert near.sum() >= 2
+    assert np.allclose(d["wd"][near], dref, atol=1e-12) and np.allclose(d["wn"][near], nref, atol=1e-9)
+
+
+def test_lattice_split_is_uniform_next_to_a_slanted_wall():
+    """Fluid and ghosts from one lattice: the summation density at the wall is the bulk's."""
+    sc = _ghost_scene(2)
+    P = sc.particles
+    P["v"][:] = 0
+    P["e"][:] = 1.0
+    P["m"][:] = 1.0 * 0.05 ** 2
+    s = Solver(sc, device="cpu")
+    s.initialise()
+    d = s.particles.to_numpy()
+    f = d["tag"] == 0
+    inner = f & (d["x"][:, 0] > 0.15) & (d["x"][:, 0] < 0.85) & (d["x"][:, 1] < 0.45)
+    assert np.max(np.abs(d["rho"][inner] - 1.0)) < 5e-3
+    assert np.max(np.abs(d["p"][inner] - d["p"][inner].mean())) < 5e-3
+
+
+WALL_SHOCK = os.path.join(SCENES, "wall_shock.py")
+
+
+def _wall_shock(**kw):
+    sc = build_scene(WALL_SHOCK, kw)
+    s = Solver(sc, device="cpu")
+    s.advance_to(sc.t_end)
+    d = s.particles.to_numpy()
+    f = d["tag"] == 0
+    x, rho, p = d["x"][f, 0], d["rho"][f], d["p"][f]
+    ref = reflected_shock(kw.get("rho", 1.0), kw.get("u", 1.0), kw.get("p", 1.0), 1.4)
+    o = np.argsort(x)
+    x, rho, p = x[o], rho[o], p[o]
+    mid = 0.5 * (kw.get("rho", 1.0) + ref.rho)
+    k = np.nonzero((rho[:-1] < mid) & (rho[1:] >= mid))[0][-1]
+    xs = x[k] + (mid - rho[k]) / (rho[k + 1] - rho[k]) * (x[k + 1] - x[k])
+    speed = (1.0 - xs) / sc.t_end
+    L = 1.0 - xs
+    plateau = (x > xs + 0.25 * L) & (x < 1.0 - 0.25 * L)
+    return s, d, ref, speed, rho[plateau].mean(), p[plateau].mean()
+
+
+@pytest.mark.parametrize("dim,nx", [(1, 200), (2, 80)])
+def test_wall_shock_matches_exact(dim, nx):
+    s, d, ref, speed, rho2, p2 = _wall_shock(dim=dim, nx=nx, t_end=0.4)
+    print(f"wall shock {dim}D: speed {speed:.4f} ({ref.speed:.4f}) rho {rho2:.4f} ({ref.rho:.4f}) "
+          f"p {p2:.4f} ({ref.p:.4f})")
+    assert abs(speed / ref.speed - 1) < 0.02
+    assert abs(rho2 / ref.rho - 1) < 0.02
+    assert abs(p2 / ref.p - 1) < 0.02
+    assert s.stats["penetrations"] == 0
+    assert np.all(d["x"][d["tag"] == 0, 0] < 1.0)
+
+
+def test_strong_impact_on_a_slanted_wall_never_penetrates():
+    """Mach ~9 gas thrown into a channel closed by a wall tilted by 30 degrees: no fluid particle
+    may enter the walls (one U-shaped body: floor, tilted end wall, ceiling)."""
+    dx, eta = 0.025, 1.2
+    t = math.tan(math.radians(30.0))
+    H = 0.5
+
+    def xw(y):
+        return 0.8 + y * t
+
+    wall = Polygon([(-0.5, -0.3), (2.0, -0.3), (2.0, H + 0.3), (-0.5, H + 0.3), (-0.5, H), (xw(H), H),
+                    (xw(0.0), 0.0), (-0.5, 0.0)], "channel")
+    walls = Walls([wall], 2)
+    P = particles_with_walls(walls, (0.0, 0.0), (1.2, H), dx, eta, 1.0, 2.5, v=(10.0, 0.0), ghost_refine=2)  # Mach 8.5
+    domain = tuple((float(P["x"][:, k].min() - dx), float(P["x"][:, k].max() + dx)) for k in range(2))
+    sc = Scene(name="impact", dim=2, particles=P, domain=domain, walls=walls, gamma=1.4, t_end=0.03,
+               options=SolverOptions(eta=eta))
+    s = Solver(sc, device="cpu")
+    s.advance_to(sc.t_end)
+    d = s.particles.to_numpy()
+    f = d["tag"] == 0
+    assert s.stats["penetrations"] == 0
+    assert not np.any(wall.contains(d["x"][f]))
+    assert np.all(d["rho"][f] > 0) and np.all(d["p"][f] > 0)
+    # the gas did pile up against the wall (the test is not vacuous)
+    assert d["rho"][f].max() > 3.0
+
+
+def test_exact_shock_relations():
+    ob = theta_beta_mach(2.0, 10.0, 1.4)       # NACA 1135 charts: beta 39.31 deg, p2/p1 1.7066
+    assert ob.beta == pytest.approx(39.314, abs=0.01)
+    assert ob.p_ratio == pytest.approx(1.7066, rel=1e-3)
+    assert ob.mach2 == pytest.approx(1.6405, rel=2e-3)
+    with pytest.raises(ValueError, match="detachment"):
+        theta_beta_mach(2.0, 30.0)
+    r = reflected_shock(1.0, 2.0, 1.0, 1.4)
+    # mass and momentum balance in the lab frame across the reflected shock
+    assert 1.0 * (2.0 + r.speed) == pytest.approx(r.rho * r.speed, rel=1e-10)
+    assert r.p - 1.0 == pytest.approx(1.0 * (2.0 + r.speed) * 2.0, rel=1e-10)
+
+
+def test_dry_run_lists_the_wall_stage_only_with_walls(capsys):
+    from warpsph.run import run_scene
+    run_scene(build_scene(WALL_SHOCK, {"nx": 20}), "unused", device="cpu", dry_run=True)
+    assert "walls" in capsys.readouterr().out
+    run_scene(build_scene(os.path.join(SCENES, "shock_tube.py"), {"nx": 20}), "unused", device="cpu",
+              dry_run=True)
+    out = capsys.readouterr().out
+    assert "walls" not in out and "open boundaries" not in out
+
+
+def test_ghosts_need_walls():
+    sc = _ghost_scene(1)
+    sc.walls = None
+    with pytest.raises(Exception, match="ghost particles .* but no walls"):
+        sc.validate()
