@@ -36,7 +36,7 @@ def main(argv=None):
     ap.add_argument("--precision", default="float64")
     ap.add_argument("--corner-dx", default="0.04,0.02")
     ap.add_argument("--corner-t", type=float, default=1.5)
-    ap.add_argument("--ghost-refine", type=int, default=1)
+    ap.add_argument("--ghost-refine", type=int, default=2)
     ap.add_argument("--blast-nx", default="400,800")
     ap.add_argument("--reference-cells", type=int, default=8000)
     ap.add_argument("--record", action="store_true")

@@ -125,8 +125,14 @@ def force_kernels(dim, dtype, kernel, order):
             nbr: wp.array2d(dtype=wp.int32), count: wp.array(dtype=wp.int32), period: vec,
             beta: dtype, alpha_u: dtype, eps: dtype, eta_crit: dtype, eta_fold: dtype,
             cfl: dtype, want_dt: int, total: int, clock: wp.array(dtype=wp.float64),
+            tag: wp.array(dtype=wp.int32),
             acc: wp.array(dtype=vec), dedt: wp.array(dtype=dtype), dt_min: wp.array(dtype=dtype)):
         a = wp.tid()
+        if tag[a] != 0:
+            # ghosts, frozen buffers and inlet particles are not integrated: no force, no dt limit
+            acc[a] = vec()
+            dedt[a] = dtype(0.0)
+            return
         xa = x[a]
         va = v[a]
         ea = e[a]

@@ -6,6 +6,9 @@ p = 1/gamma (sound speed 1), u = mach. The flow enters through a supersonic inle
 leaves through an outlet at x = corner + ramp_length. The fluid starts as free stream everywhere
 (an impulsive start); the attached oblique shock from the corner settles after a few flow-through
 times. Exact steady solution: the theta-beta-Mach relation (warpsph.exact.theta_beta_mach).
+The ghost particles sit on a lattice `ghost_refine` times finer than the fluid's (default 2): the
+gas compressed against the ramp has a kernel narrower than the fluid spacing, and a coarser ghost
+lattice then under-samples the wall (at dx = 0.02 the ramp pressure is 3 % high with refine 1).
 `measure(data, ...)` returns the shock angle and the ramp plateau pressure of a snapshot.
 """
 import math
@@ -21,7 +24,7 @@ from warpsph.scene import Scene, SolverOptions
 
 
 def scene(mach=2.5, angle=15.0, gamma=1.4, dx=0.02, t_end=1.5, corner=0.5, ramp_length=1.0, height=1.0,
-          output_dt=0.0, kernel="cubic", eta=0.0, ghost_refine=1, precision="float64"):
+          output_dt=0.0, kernel="cubic", eta=0.0, ghost_refine=2, precision="float64"):
     mach, angle, gamma, dx = float(mach), float(angle), float(gamma), float(dx)
     if not mach > 1:
         raise WarpsphError(f"compression_corner: mach = {mach} must exceed 1 (supersonic inflow)")
@@ -68,7 +71,7 @@ def scene(mach=2.5, angle=15.0, gamma=1.4, dx=0.02, t_end=1.5, corner=0.5, ramp_
     tag = np.where(F[:, 0] < 0.0, 4, 0).astype(np.int32)
     v = np.zeros((nf, 2))
     v[:, 0] = u0
-    gh = ghost_fields(G, gd, gn, dg, 2, rho0, e0, eta)
+    gh = ghost_fields(G, gd, gn, dg, 2, rho0, e0, eta, fluid_spacing=dx)
     vol = dx * dx
     parts = {"x": np.vstack([F, G]), "v": np.vstack([v, gh["v"]]),
              "m": np.concatenate([np.full(nf, rho0 * vol), gh["m"]]),

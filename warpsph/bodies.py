@@ -215,12 +215,13 @@ def ghost_depth(spacing, eta, margin=1.3):
     return SUPPORT * eta * spacing * margin + 0.5 * spacing
 
 
-def ghost_fields(x, dist, normal, spacing, dim, rho, e, eta):
-    """Initial fields of ghost particles at x (state rho, e at rest; volume spacing^dim)."""
+def ghost_fields(x, dist, normal, spacing, dim, rho, e, eta, fluid_spacing=None):
+    """Initial fields of ghost particles at x (state rho, e at rest; volume spacing^dim). Their h
+    starts at the fluid's (eta * fluid_spacing); the update then takes it from the fluid."""
     n = len(x)
     vol = np.full(n, spacing ** dim)
     return {"x": x, "v": np.zeros((n, dim)), "m": rho * vol, "rho": np.full(n, rho), "e": np.full(n, e),
-            "h": np.full(n, eta * spacing), "tag": np.full(n, 1, dtype=np.int32), "wn": normal,
+            "h": np.full(n, eta * (fluid_spacing or spacing)), "tag": np.full(n, 1, dtype=np.int32), "wn": normal,
             "wd": -dist, "vol": vol}
 
 
@@ -248,7 +249,7 @@ def particles_with_walls(walls, fluid_lo, fluid_hi, dx, eta, rho, e, v=None, gho
     F, G = pts[fluid], gpts[ghost]
     nf = len(F)
     vel = np.zeros((nf, dim)) if v is None else np.broadcast_to(np.asarray(v, dtype=np.float64), (nf, dim)).copy()
-    g = ghost_fields(G, gd[ghost], gn[ghost], dg, dim, rho, e, eta)
+    g = ghost_fields(G, gd[ghost], gn[ghost], dg, dim, rho, e, eta, fluid_spacing=dx)
     vol = dx ** dim
     return {"x": np.vstack([F, G]), "v": np.vstack([vel, g["v"]]),
             "m": np.concatenate([np.full(nf, rho * vol), g["m"]]),

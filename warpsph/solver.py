@@ -272,7 +272,7 @@ class Solver:
                           self.ddv, self.dde, self.nb.nbr, self.nb.count, self.period,
                           self.dtype(o.beta), self.dtype(o.alpha_u), self.dtype(o.eps), self.dtype(o.eta_crit),
                           self.dtype(o.eta_fold), self.dtype(o.cfl), 1 if want_dt else 0, self._total, self.clock,
-                          self.acc, self.dedt, self.dt_min], device=self.device)
+                          p.tag, self.acc, self.dedt, self.dt_min], device=self.device)
 
     def _evaluate(self, want_dt, switch, rebuild=True, init_switch=False):
         p = self.particles
