@@ -16,7 +16,7 @@ from warpsph.scene import Scene, SolverOptions
 
 
 def scene(rho=1.0, p=1.0, u=1.0, wall=1.0, gamma=1.4, nx=200, t_end=0.5, dim=1, layers=8, output_dt=0.0,
-          kernel="cubic", eta=0.0, slip=True, precision="float64"):
+          kernel="cubic", eta=0.0, slip=True, ghost_refine=0, precision="float64"):
     rho, p, u, wall, gamma = float(rho), float(p), float(u), float(wall), float(gamma)
     nx, dim, layers = int(nx), int(dim), int(layers)
     if dim not in (1, 2):
@@ -38,17 +38,22 @@ def scene(rho=1.0, p=1.0, u=1.0, wall=1.0, gamma=1.4, nx=200, t_end=0.5, dim=1, 
     n_f = int(np.ceil((wall + ext) / dx))
     n_b = int(np.ceil(buf / dx))
     xs = wall - (np.arange(n_f + n_b) + 0.5) * dx
+    # ghost lattice refinement (0: automatic, 1 in 1D, 2 in 2D where the compressed gas' kernel
+    # would otherwise be narrower than the ghost spacing)
+    refine = int(ghost_refine) or (1 if dim == 1 else 2)
+    dg = dx / refine
     depth = ghost_depth(dx, eta)
-    n_g = int(np.ceil(depth / dx))
-    xg = wall + (np.arange(n_g) + 0.5) * dx
+    n_g = int(np.ceil(depth / dg))
+    xg = wall + (np.arange(n_g) + 0.5) * dg
     if dim == 1:
         X = xs[:, None]
         G = xg[:, None]
         walls = Walls([Interval(wall, wall + 100.0 * depth + 1.0, "wall")], 1)
     else:
         ys = (np.arange(layers) + 0.5) * dx
+        yg = (np.arange(layers * refine) + 0.5) * dg
         X = np.column_stack([a.ravel() for a in np.meshgrid(xs, ys, indexing="ij")])
-        G = np.column_stack([a.ravel() for a in np.meshgrid(xg, ys, indexing="ij")])
+        G = np.column_stack([a.ravel() for a in np.meshgrid(xg, yg, indexing="ij")])
         Ly = layers * dx
         walls = Walls([rectangle((wall, -Ly - 1.0), (wall + 100.0 * depth + 1.0, 2.0 * Ly + 1.0), "wall")], 2)
     n = len(X)
@@ -57,7 +62,7 @@ def scene(rho=1.0, p=1.0, u=1.0, wall=1.0, gamma=1.4, nx=200, t_end=0.5, dim=1, 
     v[:, 0] = u
     vol = dx ** dim
     d, nrm = walls.query(G)
-    gh = ghost_fields(G, d, nrm, dx, dim, rho, e, eta)
+    gh = ghost_fields(G, d, nrm, dg, dim, rho, e, eta, fluid_spacing=dx)
     parts = {"x": np.vstack([X, G]), "v": np.vstack([v, gh["v"]]), "m": np.concatenate([np.full(n, rho * vol), gh["m"]]),
              "rho": np.concatenate([np.full(n, rho), gh["rho"]]), "e": np.concatenate([np.full(n, e), gh["e"]]),
              "tag": np.concatenate([tag, gh["tag"]]),

@@ -40,6 +40,17 @@ class SolverOptions:
     kmax: int = 0                  # neighbours per particle stored (0: chosen from dim)
     reorder_every: int = 10        # steps between reordering particle data by cell
     shield: float = 0.25           # walls: closest approach to a wall, in local spacings (0: no shield)
+    # adaptive resolution (off unless adapt = True); what is off is not launched
+    adapt: bool = False
+    ds_min: float = 0.0            # finest reference spacing (0: half the initial spacing)
+    ds_max: float = 0.0            # coarsest reference spacing (0: the initial spacing)
+    c_r: float = 1.15              # growth of ds per neighbour ring away from refined zones
+    shock_threshold: float = 0.6   # widened shock indicator above which ds = ds_min
+    adapt_shock: bool = True       # solution adaptivity at shocks
+    body_distance: float = 0.0     # local adaptivity: ds = ds_min within this distance of walls (0: off)
+    adapt_split: bool = True
+    adapt_merge: bool = True
+    adapt_every: int = 5           # steps between adaptivity passes
     precision: str = "float64"
 
     def __post_init__(self):
@@ -71,6 +82,15 @@ class SolverOptions:
             raise WarpsphError(f"energy={self.energy!r} must be 'total' or 'internal'")
         if self.reconstruction not in (0, 1, 2):
             raise WarpsphError(f"reconstruction={self.reconstruction!r} must be 0, 1 or 2")
+        if self.adapt:
+            if not self.c_r > 1:
+                raise WarpsphError(f"solver option c_r={self.c_r!r} must exceed 1")
+            if self.adapt_every < 1:
+                raise WarpsphError(f"adapt_every={self.adapt_every!r} must be at least 1")
+            if self.ds_min < 0 or self.ds_max < 0 or (self.ds_min and self.ds_max and self.ds_min > self.ds_max):
+                raise WarpsphError(f"need 0 < ds_min ({self.ds_min}) <= ds_max ({self.ds_max})")
+            if not 0 < self.shock_threshold < 1:
+                raise WarpsphError(f"shock_threshold={self.shock_threshold!r} must lie in (0, 1)")
         if self.h_iterations < 1:
             raise WarpsphError(f"h_iterations={self.h_iterations!r} must be at least 1")
         if not (0 <= self.alpha_min <= self.alpha_max):

@@ -21,6 +21,7 @@ from warpsph.kernels.common import SUPPORT, mat_t, vec_t
 from warpsph.kernels.density import density_kernels
 from warpsph.kernels.forces import force_kernels
 from warpsph.kernels.gradients import gradient_kernels
+from warpsph.kernels.adapt import adapt_kernels
 from warpsph.kernels.open import open_kernels
 from warpsph.kernels.walls import FAR, wall_kernels
 from warpsph.kernels.integrate import (DT, DT_FLOOR, DT_MAX, DT_PREV, FAIL_DT, FAIL_E, FAIL_NAN, FAIL_RHO, T,
@@ -57,7 +58,7 @@ class Solver:
         P = scene.particles
         n = len(np.asarray(P["m"]))
         # the count is fixed unless particles flow in and out (then the arrays grow when needed)
-        cap = int(n * (1.3 if scene.open is not None else 1.02)) + 32
+        cap = int(n * (1.3 if (scene.open is not None or opts.adapt) else 1.02)) + 32
         fields = {k: P[k] for k in ("x", "v", "m", "e", "id", "tag", "alpha", "ds", "wn", "wd", "vol") if k in P}
         fields["x"] = np.asarray(P["x"], dtype=np.float64).reshape(n, dim)
         fields["v"] = np.asarray(P["v"], dtype=np.float64).reshape(n, dim)
@@ -100,6 +101,26 @@ class Solver:
         self._shield = self.dtype(opts.shield if self.walls is not None else 0.0)
         self.npen = wp.zeros(1, dtype=wp.int32, device=self.device)
         self.stats = {"nsing": 0, "h_unconverged": 0, "h_capped": 0, "penetrations": 0}
+        self.adapt = bool(opts.adapt)
+        if self.adapt:
+            self.ka = adapt_kernels(dim, self.dtype)
+            tag0 = np.asarray(P.get("tag", np.zeros(n, dtype=np.int32)))
+            vol0 = np.asarray(P["m"], dtype=np.float64)[tag0 == 0] / np.asarray(
+                P.get("rho", np.ones(n)), dtype=np.float64)[tag0 == 0]
+            spacing = float(np.median(vol0) ** (1.0 / dim))
+            self.ds_max = opts.ds_max or spacing
+            self.ds_min = opts.ds_min or 0.5 * self.ds_max
+            if self.ds_min > self.ds_max:
+                raise WarpsphError(f"ds_min = {self.ds_min} exceeds ds_max = {self.ds_max}")
+            self._grade_passes = int(math.ceil(math.log(self.ds_max / self.ds_min) / math.log(opts.c_r))) + 1
+            self._dmin = wp.zeros(1, dtype=self.dtype, device=self.device)
+            self._merged = wp.zeros(1, dtype=wp.int32, device=self.device)
+            self._cnt = wp.zeros(1, dtype=wp.int32, device=self.device)
+            self.stats.update({"splits": 0, "merges": 0})
+            self.last_adapt = 0
+            self.particles.ds.fill_(self.dtype(self.ds_max))
+            if not hasattr(self, "next_id"):
+                self.next_id = int(np.max(self.particles.id.numpy()[:n])) + 1
         self.open = scene.open
         if self.open is not None:
             self.ko = open_kernels(dim, self.dtype)
@@ -115,7 +136,8 @@ class Solver:
                                           device=self.device)
             self._tail = wp.zeros(1, dtype=self.dtype, device=self.device)
             self._kept = wp.zeros(1, dtype=wp.int32, device=self.device)
-            self.next_id = int(np.max(np.asarray(self.particles.id.numpy()[:n]))) + 1
+            if not hasattr(self, "next_id"):
+                self.next_id = int(np.max(np.asarray(self.particles.id.numpy()[:n]))) + 1
             self.stats.update({"inflow": 0, "outflow": 0})
         self.clock = wp.zeros(7, dtype=wp.float64, device=self.device)
         self.step_dev = wp.zeros(1, dtype=wp.int64, device=self.device)
@@ -169,6 +191,12 @@ class Solver:
         steps = ["choose_dt", "save"] + ev + ["rk2_stage1"] + ev + ["rk2_stage2"] + tail + ["clock", "health"]
         if self.open is not None:
             steps.append("| each chunk: remove outflow (compaction), emit inflow layers")
+        if self.adapt:
+            o = self.opts
+            parts = (["shock indicator"] if o.adapt_shock else []) + (["body distance"] if o.body_distance else []) \
+                + ["reference spacing + grading"] + (["merge + compaction"] if o.adapt_merge else []) + \
+                (["split"] if o.adapt_split else [])
+            steps.append(f"| every {o.adapt_every} steps: " + " -> ".join(parts))
         return steps
 
     def describe(self):
@@ -333,6 +361,8 @@ class Solver:
             if self.dt_last > 0:
                 est = (t_target - self.time) / self.dt_last
                 chunk = int(max(1, min(self._chunk_cap, math.floor(0.9 * est))))
+                if self.adapt:
+                    chunk = max(1, min(chunk, self.opts.adapt_every - (self.step_count - self.last_adapt)))
                 if self.open is not None and self.open.inlet is not None:
                     # the inlet buffer must not run dry before the next open pass
                     inl = self.open.inlet
@@ -351,6 +381,8 @@ class Solver:
                         self._chunk_cap = min(MAX_CHUNK, 2 * self._chunk_cap)
                     if self.open is not None:
                         self._open_pass()
+                    if self.adapt and self.step_count - self.last_adapt >= self.opts.adapt_every:
+                        self.adapt_pass()
                     break
                 # a neighbour list overflowed inside the chunk: lists were grown; redo the chunk
                 self._rollback()
@@ -408,6 +440,85 @@ class Solver:
         self.stats["inflow"] += new
         p.n += new
         p.n_dev.assign(np.array([p.n], dtype=np.int32))
+
+    def _compact(self, keep):
+        """Keep the particles whose flag is set, in order (prefix sum + gather). Returns the count."""
+        p, dev = self.particles, self.device
+        scan = wp.empty(p.n, dtype=wp.int32, device=dev)
+        wp.utils.array_scan(keep, scan, inclusive=False)
+        wp.launch(self.ko_compact.count_kept, dim=1, inputs=[keep, scan, p.n, self._cnt], device=dev)
+        kept = int(self._cnt.numpy()[0])
+        if kept < p.n:
+            idx = wp.empty(kept, dtype=wp.int32, device=dev)
+            wp.launch(self.ko_compact.compact_index, dim=p.n, inputs=[keep, scan, idx], device=dev)
+            p.n = kept
+            p.n_dev.assign(np.array([kept], dtype=np.int32))
+            p.permute(idx, extra=[(self, "s_prev")])
+        return kept
+
+    @property
+    def ko_compact(self):
+        return open_kernels(self.dim, self.dtype)
+
+    def adapt_pass(self):
+        """Reference spacing, merge and split (device kernels; the host reads two counts)."""
+        p, ka, o, dev = self.particles, self.ka, self.opts, self.device
+        self.last_adapt = self.step_count
+        n = p.n
+        nb = self.nb
+        # fresh lists at the current positions (an open pass may have compacted the arrays)
+        nb.ensure(p.capacity)
+        nb.update(p.x, p.h, n)
+        if o.adapt_shock:
+            self._dmin.zero_()
+            wp.launch(ka.min_div, dim=n, inputs=[p.div_v, p.tag, self._dmin], device=dev)
+            wp.launch(ka.indicator, dim=n, inputs=[p.div_v, p.tag, self._dmin, p.h, p.cs, self.dtype(1.0e-3),
+                                                   nb.nbr, nb.count, p.shock], device=dev)
+        if self.walls is not None:
+            seg, nseg, mesh, _ = self._wall_geo
+        else:
+            seg, nseg, mesh = wp.zeros(1, dtype=wp.vec4d, device=dev), 0, wp.uint64(0)
+        wp.launch(ka.target, dim=n, inputs=[p.x, p.tag, p.shock, self.dtype(self.ds_min), self.dtype(self.ds_max),
+                                            self.dtype(o.shock_threshold), 1 if o.adapt_shock else 0,
+                                            self.dtype(o.body_distance if self.walls is not None else 0.0),
+                                            seg, nseg, mesh, p.ds], device=dev)
+        tmp = wp.empty_like(p.ds)
+        src, dst = p.ds, tmp
+        for _ in range(self._grade_passes):
+            wp.launch(ka.grade, dim=n, inputs=[p.tag, nb.nbr, nb.count, self.dtype(o.c_r), src, dst], device=dev)
+            src, dst = dst, src
+        p.ds = src
+        if o.adapt_merge:
+            partner = wp.empty(n, dtype=wp.int32, device=dev)
+            keep = wp.empty(n, dtype=wp.int32, device=dev)
+            wp.launch(ka.merge_partner, dim=n, inputs=[p.x, p.tag, p.m, p.rho, p.ds, nb.nbr, nb.count, self.period,
+                                                       partner], device=dev)
+            self._merged.zero_()
+            wp.launch(ka.merge_apply, dim=n, inputs=[partner, self.period, self.lo, self.s_prev, p.x, p.v, p.m,
+                                                     p.rho, p.h, p.e, p.alpha, p.id, keep, self._merged], device=dev)
+            kept = self._compact(keep)
+            self.stats["merges"] += n - kept
+        if o.adapt_split:
+            n = p.n
+            flag = wp.empty(n, dtype=wp.int32, device=dev)
+            scan = wp.empty(n, dtype=wp.int32, device=dev)
+            wp.launch(ka.split_flags, dim=n, inputs=[p.tag, p.m, p.rho, p.ds, flag], device=dev)
+            wp.utils.array_scan(flag, scan, inclusive=False)
+            wp.launch(ka.total, dim=1, inputs=[flag, scan, n, self._cnt], device=dev)
+            ns = int(self._cnt.numpy()[0])
+            if ns:
+                new = ns * (ka.nd - 1)
+                if n + new > p.capacity:
+                    self._grow(int((n + new) * 1.25) + 64)
+                wp.launch(ka.split_apply, dim=n,
+                          inputs=[flag, scan, n, wp.int64(self.next_id), self.dtype(o.eta), self.period, self.lo, self.s_prev, p.x, p.v,
+                                  p.m, p.rho, p.h, p.e, p.p, p.cs, p.div_v, p.shock, p.ds, p.alpha, p.tag, p.id],
+                          device=dev)
+                self.next_id += new
+                p.n = n + new
+                p.n_dev.assign(np.array([p.n], dtype=np.int32))
+                self.stats["splits"] += ns
+        self.nb.ensure(p.capacity)
 
     def _checkpoint(self):
         """Copy the step state on the device (cheap next to a chunk of steps), for _rollback."""
@@ -548,8 +659,16 @@ def progress_printer(stream=sys.stderr, every=2.0):
         t, tend = solver.time, solver.scene.t_end
         frac = t / tend if tend > 0 else 1.0
         eta = wall * (1 - frac) / frac if frac > 0 else float("nan")
+        st = solver.stats
+        extra = ""
+        if "splits" in st:
+            extra += f"  splits {st['splits']} merges {st['merges']}"
+        if "inflow" in st:
+            extra += f"  in {st['inflow']} out {st['outflow']}"
+        if st.get("penetrations"):
+            extra += f"  WALL PENETRATIONS {st['penetrations']}"
         stream.write(f"t = {t:.5g} / {tend:g}  step {solver.step_count}  dt {solver.dt_last:.3e}  "
-                     f"N {solver.particles.n}  wall {wall:.1f} s  ETA {eta:.1f} s\n")
+                     f"N {solver.particles.n}{extra}  wall {wall:.1f} s  ETA {eta:.1f} s\n")
         stream.flush()
 
     return cb

@@ -1,0 +1,236 @@
+"""Adaptive resolution: reference spacing, split and merge (Sun et al. 2021, volume based), run in
+parallel on the device in the manner of Haftu et al. (2022), and shock-limited shifting.
+
+Reference spacing (Villodi & Ramachandran, eq. 1-3). The shock indicator of a fluid particle is
+s_i = div_v_i / min_j div_v_j where the divergence is negative (0 elsewhere), widened to the
+largest value among its neighbours; a compression slower than 1e-3 c / h counts as none. ds = ds_min where the widened indicator exceeds the threshold
+or within `body_distance` of a wall, ds_max elsewhere; then a few grading passes take
+ds_a = min(ds_a, C_r min_b ds_b), so ds grows by C_r per neighbour ring away from refined zones.
+V_ref = ds^d.
+
+Split: a fluid particle with V = m / rho > 8 V_ref / 5 becomes 2^d daughters of mass m / 2^d at the
+centres of the 2^d sub-cells of its cell (side min(V^(1/d), h / eta)), with its velocity, e, rho and switch
+state and h / 2 (so that each daughter keeps the parent's h / spacing). Merge: a fluid particle with
+V < 2 V_ref / 3 pairs with its nearest fluid neighbour if that one qualifies too and the two are
+each other's nearest (mutual pairs are disjoint, so no particle merges twice in a pass); the pair
+becomes one particle at the centre of mass with the summed mass, the mass-weighted velocity and
+the specific internal energy that keeps the total energy, and volume V_a + V_b.
+Both conserve mass, momentum and total energy to round-off. Slots come from prefix sums over
+flags rather than atomic counters, so where each new particle lands, and so the whole run, does not
+depend on thread scheduling.
+"""
+import functools
+from types import SimpleNamespace
+
+import warp as wp
+
+from .common import SUPPORT, geometry, vec_t
+from .walls import FAR, geometry_query
+
+SPLIT_FACTOR = 8.0 / 5.0
+MERGE_FACTOR = 2.0 / 3.0
+
+
+@functools.lru_cache(maxsize=None)
+def adapt_kernels(dim, dtype):
+    sep = geometry(dim, dtype).separation
+    vec = vec_t(dim, dtype)
+    query = geometry_query(dim, dtype)
+    nd = 2 ** dim
+    nd_minus_1 = nd - 1  # hoisted: in-kernel literal arithmetic is float32
+    inv_nd = 1.0 / nd
+    inv_dim = 1.0 / dim
+    split_v = SPLIT_FACTOR
+    merge_v = MERGE_FACTOR
+    mod = f"warpsph_adapt_{dim}d_{dtype.__name__}"
+
+    @wp.kernel(module=mod)
+    def min_div(div_v: wp.array(dtype=dtype), tag: wp.array(dtype=wp.int32), out: wp.array(dtype=dtype)):
+        i = wp.tid()
+        if tag[i] == 0:
+            wp.atomic_min(out, 0, div_v[i])
+
+    @wp.kernel(module=mod)
+    def indicator(div_v: wp.array(dtype=dtype), tag: wp.array(dtype=wp.int32), dmin: wp.array(dtype=dtype),
+                  h: wp.array(dtype=dtype), cs: wp.array(dtype=dtype), floor: dtype,
+                  nbr: wp.array2d(dtype=wp.int32), count: wp.array(dtype=wp.int32), shock: wp.array(dtype=dtype)):
+        # compression slower than `floor` times the sound-crossing rate c / h is not a shock (so
+        # round-off in a uniform flow never refines)
+        a = wp.tid()
+        dm = dmin[0]
+        s = dtype(0.0)
+        if dm < dtype(0.0):
+            if tag[a] == 0 and div_v[a] * h[a] < -floor * cs[a]:
+                s = div_v[a] / dm
+            for k in range(count[a]):
+                b = nbr[k, a]
+                if tag[b] == 0 and div_v[b] * h[b] < -floor * cs[b]:
+                    s = wp.max(s, div_v[b] / dm)
+        shock[a] = s
+
+    @wp.kernel(module=mod)
+    def target(x: wp.array(dtype=vec), tag: wp.array(dtype=wp.int32), shock: wp.array(dtype=dtype),
+               ds_min: dtype, ds_max: dtype, threshold: dtype, use_shock: int, body_distance: dtype,
+               seg: wp.array(dtype=wp.vec4d), nseg: int, mesh: wp.uint64, ds: wp.array(dtype=dtype)):
+        a = wp.tid()
+        if tag[a] != 0:
+            return
+        d = ds_max
+        if use_shock != 0 and shock[a] > threshold:
+            d = ds_min
+        if body_distance > dtype(0.0) and d > ds_min:
+            r = query(x[a], seg, nseg, mesh, body_distance)
+            if r[0] < body_distance:
+                d = ds_min
+        ds[a] = d
+
+    @wp.kernel(module=mod)
+    def grade(tag: wp.array(dtype=wp.int32), nbr: wp.array2d(dtype=wp.int32), count: wp.array(dtype=wp.int32),
+              c_r: dtype, ds_in: wp.array(dtype=dtype), ds_out: wp.array(dtype=dtype)):
+        a = wp.tid()
+        d = ds_in[a]
+        if tag[a] == 0:
+            for k in range(count[a]):
+                b = nbr[k, a]
+                if tag[b] == 0:
+                    d = wp.min(d, c_r * ds_in[b])
+        ds_out[a] = d
+
+    @wp.func
+    def vol_ratio(m: dtype, rho: dtype, ds: dtype):
+        return (m / rho) / wp.pow(ds, dtype(dim))
+
+    @wp.kernel(module=mod)
+    def merge_partner(x: wp.array(dtype=vec), tag: wp.array(dtype=wp.int32), m: wp.array(dtype=dtype),
+                      rho: wp.array(dtype=dtype), ds: wp.array(dtype=dtype), nbr: wp.array2d(dtype=wp.int32),
+                      count: wp.array(dtype=wp.int32), period: vec, partner: wp.array(dtype=wp.int32)):
+        a = wp.tid()
+        partner[a] = -1
+        if tag[a] != 0 or vol_ratio(m[a], rho[a], ds[a]) >= dtype(merge_v):
+            return
+        best = dtype(FAR)
+        pb = int(-1)
+        for k in range(count[a]):
+            b = nbr[k, a]
+            if tag[b] == 0:
+                dx = sep(x[a], x[b], period)
+                r2 = wp.dot(dx, dx)
+                # ties broken by index so the pairing is unique
+                if r2 < best or (r2 == best and b < pb):
+                    best = r2
+                    pb = b
+        # the nearest fluid neighbour must qualify too: a pair with a third particle between them
+        # would put the merged particle on top of it
+        if pb >= 0:
+            if vol_ratio(m[pb], rho[pb], ds[pb]) >= dtype(merge_v):
+                pb = -1
+        partner[a] = pb
+
+    @wp.kernel(module=mod)
+    def merge_apply(partner: wp.array(dtype=wp.int32), period: vec, lo: vec, s_prev: wp.array(dtype=dtype),
+                    x: wp.array(dtype=vec), v: wp.array(dtype=vec), m: wp.array(dtype=dtype),
+                    rho: wp.array(dtype=dtype), h: wp.array(dtype=dtype), e: wp.array(dtype=dtype),
+                    alpha: wp.array(dtype=dtype), ids: wp.array(dtype=wp.int64), keep: wp.array(dtype=wp.int32),
+                    merged: wp.array(dtype=wp.int32)):
+        a = wp.tid()
+        keep[a] = 1
+        b = partner[a]
+        if b < 0:
+            return
+        if partner[b] != a:
+            return
+        if a > b:
+            keep[a] = 0  # absorbed by b
+            return
+        ma = m[a]
+        mb = m[b]
+        mt = ma + mb
+        # centre of mass, with b's position taken next to a across a period
+        xb = x[a] - sep(x[a], x[b], period)
+        xn = (ma * x[a] + mb * xb) / mt
+        for k in range(wp.static(dim)):
+            L = period[k]
+            if L > dtype(0.0):
+                xn[k] = xn[k] - L * wp.floor((xn[k] - lo[k]) / L)
+        va = v[a]
+        vb = v[b]
+        vn = (ma * va + mb * vb) / mt
+        Et = ma * (e[a] + dtype(0.5) * wp.dot(va, va)) + mb * (e[b] + dtype(0.5) * wp.dot(vb, vb))
+        en = Et / mt - dtype(0.5) * wp.dot(vn, vn)
+        Va = ma / rho[a]
+        Vb = mb / rho[b]
+        x[a] = xn
+        v[a] = vn
+        e[a] = en
+        m[a] = mt
+        rho[a] = mt / (Va + Vb)
+        h[a] = wp.pow(wp.pow(h[a], dtype(dim)) + wp.pow(h[b], dtype(dim)), dtype(inv_dim))
+        alpha[a] = wp.max(alpha[a], alpha[b])
+        s_prev[a] = (ma * s_prev[a] + mb * s_prev[b]) / mt
+        ids[a] = wp.min(ids[a], ids[b])
+        wp.atomic_add(merged, 0, 1)
+
+    @wp.kernel(module=mod)
+    def split_flags(tag: wp.array(dtype=wp.int32), m: wp.array(dtype=dtype), rho: wp.array(dtype=dtype),
+                    ds: wp.array(dtype=dtype), flag: wp.array(dtype=wp.int32)):
+        a = wp.tid()
+        f = int(0)
+        if tag[a] == 0 and vol_ratio(m[a], rho[a], ds[a]) > dtype(split_v):
+            f = 1
+        flag[a] = f
+
+    @wp.kernel(module=mod)
+    def split_apply(flag: wp.array(dtype=wp.int32), scan: wp.array(dtype=wp.int32), n: int, id0: wp.int64,
+                    eta: dtype, period: vec, lo: vec, s_prev: wp.array(dtype=dtype),
+                    x: wp.array(dtype=vec), v: wp.array(dtype=vec), m: wp.array(dtype=dtype),
+                    rho: wp.array(dtype=dtype), h: wp.array(dtype=dtype), e: wp.array(dtype=dtype),
+                    p: wp.array(dtype=dtype), cs: wp.array(dtype=dtype), div_v: wp.array(dtype=dtype),
+                    shock: wp.array(dtype=dtype), ds: wp.array(dtype=dtype), alpha: wp.array(dtype=dtype),
+                    tag: wp.array(dtype=wp.int32), ids: wp.array(dtype=wp.int64)):
+        a = wp.tid()
+        if flag[a] == 0:
+            return
+        # the cell side: V^(1/d), but never more than the number-density spacing h / eta (where
+        # masses vary, m / rho can overstate the room a particle has)
+        side = wp.min(wp.pow(m[a] / rho[a], dtype(inv_dim)), h[a] / eta)
+        q = dtype(0.25) * side
+        md = m[a] * dtype(inv_nd)
+        hd = dtype(0.5) * h[a]
+        xa = x[a]
+        base = n + scan[a] * int(nd_minus_1)
+        for c in range(wp.static(nd)):
+            off = vec()
+            for k in range(wp.static(dim)):
+                bit = (c >> k) & 1
+                off[k] = wp.where(bit == 1, q, -q)
+            xn = xa + off
+            for k in range(wp.static(dim)):
+                L = period[k]
+                if L > dtype(0.0):
+                    xn[k] = xn[k] - L * wp.floor((xn[k] - lo[k]) / L)
+            j = a
+            if c > 0:
+                j = base + c - 1
+                v[j] = v[a]
+                e[j] = e[a]
+                rho[j] = rho[a]
+                p[j] = p[a]
+                cs[j] = cs[a]
+                div_v[j] = div_v[a]
+                shock[j] = shock[a]
+                ds[j] = ds[a]
+                alpha[j] = alpha[a]
+                tag[j] = tag[a]
+                s_prev[j] = s_prev[a]
+                ids[j] = id0 + wp.int64(scan[a] * int(nd_minus_1) + c - 1)
+            x[j] = xn
+            m[j] = md
+            h[j] = hd
+
+    @wp.kernel(module=mod)
+    def total(flag: wp.array(dtype=wp.int32), scan: wp.array(dtype=wp.int32), n: int, out: wp.array(dtype=wp.int32)):
+        out[0] = scan[n - 1] + flag[n - 1]
+
+    return SimpleNamespace(min_div=min_div, indicator=indicator, target=target, grade=grade,
+                           merge_partner=merge_partner, merge_apply=merge_apply, split_flags=split_flags,
+                           split_apply=split_apply, total=total, nd=nd)

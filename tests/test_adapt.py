@@ -1,0 +1,97 @@
+"""Adaptive resolution: split and merge conserve mass, momentum and total energy to round-off, pair
+particles at most once, keep ids unique, do not churn a uniform flow and do not depend on thread
+scheduling."""
+import numpy as np
+import pytest
+
+from warpsph.scene import Scene, SolverOptions
+from warpsph.solver import Solver
+
+
+def two_resolution_box(seed=0, dim=2):
+    """Periodic box: left half on a lattice of spacing dx, right half of spacing 2 dx, same density,
+    random velocities and energies; with ds = 1.4 dx the coarse half splits and the fine half merges."""
+    rng = np.random.default_rng(seed)
+    L = 1.0
+    dx = L / 32
+    parts = []
+    for x0, s in ((0.0, dx), (0.5, 2 * dx)):
+        nx = int(round(0.5 / s))
+        ny = int(round(L / s))
+        axes = [x0 + (np.arange(nx) + 0.5) * s] + [(np.arange(ny) + 0.5) * s] * (dim - 1)
+        g = np.meshgrid(*axes, indexing="ij")
+        X = np.column_stack([a.ravel() for a in g])
+        parts.append((X, np.full(len(X), s ** dim)))
+    x = np.vstack([p[0] for p in parts])
+    m = np.concatenate([p[1] for p in parts])
+    x += 0.05 * dx * rng.uniform(-1, 1, size=x.shape)
+    n = len(x)
+    P = {"x": x, "v": 0.3 * rng.normal(size=(n, dim)), "m": m, "rho": np.ones(n),
+         "e": 1.0 + 0.5 * rng.uniform(size=n)}
+    opts = SolverOptions(adapt=True, ds_max=1.4 * dx, ds_min=1.4 * dx, adapt_shock=False)
+    return Scene(name="box", dim=dim, particles=P, domain=((0.0, L),) * dim, periodic=(True,) * dim,
+                 gamma=1.4, t_end=1.0, options=opts)
+
+
+def totals(d):
+    f = d["tag"] == 0
+    m, v, e = d["m"][f], d["v"][f], d["e"][f]
+    return m.sum(), (m[:, None] * v).sum(axis=0), np.sum(m * (e + 0.5 * np.sum(v * v, axis=1)))
+
+
+def test_split_and_merge_conserve_to_round_off():
+    s = Solver(two_resolution_box(), device="cpu")
+    s.initialise()
+    d0 = s.particles.to_numpy()
+    s.adapt_pass()
+    d1 = s.particles.to_numpy()
+    assert s.stats["splits"] > 50 and s.stats["merges"] > 50, s.stats
+    M0, P0, E0 = totals(d0)
+    M1, P1, E1 = totals(d1)
+    assert abs(M1 - M0) / M0 < 1e-13
+    assert np.max(np.abs(P1 - P0)) / (M0 * 0.3) < 1e-13
+    assert abs(E1 - E0) / E0 < 1e-13
+    # count bookkeeping: each split adds 3 particles, each merge removes one
+    assert s.particles.n == len(d0["m"]) + 3 * s.stats["splits"] - s.stats["merges"]
+    # ids unique; every merged particle holds exactly two fine masses (nobody merged twice)
+    assert len(np.unique(d1["id"])) == len(d1["id"])
+    fine = (1.0 / 32) ** 2
+    heavy = d1["m"][np.abs(d1["m"] - 2 * fine) < 1e-12 * fine]
+    assert len(heavy) == s.stats["merges"]
+    assert not np.any(d1["m"] > 2.5 * fine) or np.all(np.isclose(d1["m"][d1["m"] > 2.5 * fine], 4 * fine))
+
+
+def test_adaptivity_is_deterministic():
+    runs = []
+    for _ in range(2):
+        s = Solver(two_resolution_box(seed=1), device="cpu")
+        s.initialise()
+        s.advance_to(0.02)
+        runs.append(s.particles.to_numpy())
+    a, b = runs
+    assert len(a["m"]) == len(b["m"])
+    for k in ("x", "v", "e", "m", "id", "h"):
+        assert np.array_equal(a[k], b[k]), k
+
+
+@pytest.mark.parametrize("dim", [1, 2])
+def test_uniform_flow_does_not_churn(dim):
+    n = 64 if dim == 1 else 24
+    dx = 1.0 / n
+    axes = [(np.arange(n) + 0.5) * dx] * dim
+    x = np.column_stack([a.ravel() for a in np.meshgrid(*axes, indexing="ij")])
+    N = len(x)
+    v = np.zeros((N, dim))
+    v[:, 0] = 0.7
+    P = {"x": x, "v": v, "m": np.full(N, dx ** dim), "rho": np.ones(N), "e": np.full(N, 2.5)}
+    sc = Scene(name="uniform", dim=dim, particles=P, domain=((0.0, 1.0),) * dim, periodic=(True,) * dim,
+               t_end=1.0, options=SolverOptions(adapt=True, adapt_every=1))
+    s = Solver(sc, device="cpu")
+    s.initialise()
+    s.advance_to(0.2)
+    passes = s.step_count
+    assert passes >= 20
+    for _ in range(100 - passes):
+        s.adapt_pass()
+    assert s.particles.n == N
+    assert s.stats["splits"] == 0 and s.stats["merges"] == 0
