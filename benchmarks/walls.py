@@ -50,6 +50,11 @@ def main(argv=None):
              "|---|---|---|---|---|---|---|---|---|"]
     for dim, nx, u in ((1, 200, 1.0), (1, 200, 5.0), (2, 80, 1.0), (2, 80, 5.0)):
         r = run_case("wall_shock.py", {"dim": dim, "nx": nx, "u": u, "t_end": 0.4}, a.device, a.precision)
+        if not r["completed"]:
+            row = f"| {dim}D nx={nx} u={u:g} | {r['N']} | {r['steps']} | {r['wall']:.1f} | FAILED: {r['message'][:150]} |"
+            print(row, flush=True)
+            lines.append(row)
+            continue
         ref, S, rho2, p2 = wall_shock(r, u)
         worst = max(abs(S / ref.speed - 1), abs(rho2 / ref.rho - 1), abs(p2 / ref.p - 1))
         row = (f"| {dim}D nx={nx} u={u:g} | {r['N']} | {r['steps']} | {r['wall']:.1f} | {S:.4f} ({ref.speed:.4f}) | "

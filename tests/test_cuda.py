@@ -40,3 +40,37 @@ def test_cuda_sedov_small_runs_and_conserves():
     e0 = s.totals()["energy"]
     s.advance_to(sc.t_end)
     assert abs(s.totals()["energy"] - e0) < 1e-12 * e0
+
+
+@needs_cuda
+def test_cuda_wall_shock_matches_cpu():
+    out = []
+    for dev in ("cpu", "cuda"):
+        sc = build_scene(os.path.join(SCENES, "wall_shock.py"), {"nx": 100, "t_end": 0.2})
+        s = Solver(sc, device=dev)
+        s.advance_to(sc.t_end)
+        d = s.particles.to_numpy()
+        o = np.argsort(d["id"])
+        out.append({k: d[k][o] for k in ("x", "v", "rho", "p")})
+        assert s.stats["penetrations"] == 0
+    for k in out[0]:
+        assert np.max(np.abs(out[0][k] - out[1][k])) <= 1e-8 * np.abs(out[0][k]).max(), k
+
+
+@needs_cuda
+def test_cuda_open_channel_and_adaptivity():
+    from tests.test_adapt import totals, two_resolution_box
+    from tests.test_open import channel
+    s = Solver(channel(), device="cuda")
+    s.advance_to(1.0)
+    d = s.particles.to_numpy()
+    f = d["tag"] == 0
+    assert s.stats["inflow"] > 0 and s.stats["outflow"] > 0
+    assert np.max(np.abs(d["rho"][f] - 1.0)) < 2e-3 and len(np.unique(d["id"])) == len(d["id"])
+    s = Solver(two_resolution_box(), device="cuda")
+    s.initialise()
+    M0, P0, E0 = totals(s.particles.to_numpy())
+    s.adapt_pass()
+    M1, P1, E1 = totals(s.particles.to_numpy())
+    assert s.stats["splits"] > 50 and s.stats["merges"] > 50
+    assert abs(M1 - M0) / M0 < 1e-13 and abs(E1 - E0) / E0 < 1e-13

@@ -7,7 +7,10 @@ from warpsph.kernels.common import KERNEL_NAMES
 
 
 def all_modules(dims=(1, 2, 3), dtypes=(wp.float32, wp.float64), kernels=KERNEL_NAMES, orders=(0, 1, 2)):
+    from warpsph.kernels.adapt import adapt_kernels
     from warpsph.kernels.density import density_kernels
+    from warpsph.kernels.open import open_kernels
+    from warpsph.kernels.walls import wall_kernels
     from warpsph.kernels.forces import force_kernels
     from warpsph.kernels.gradients import gradient_kernels
     from warpsph.kernels.grid import grid_kernels
@@ -24,8 +27,11 @@ def all_modules(dims=(1, 2, 3), dtypes=(wp.float32, wp.float64), kernels=KERNEL_
     for dim, dt in itertools.product(dims, dtypes):
         add(grid_kernels(dim, dt))
         add(integrate_kernels(dim, dt))
+        add(open_kernels(dim, dt))
         for kern in kernels:
             add(density_kernels(dim, dt, kern))
+            add(wall_kernels(dim, dt, kern))
+            add(adapt_kernels(dim, dt, kern))
             for order in orders:
                 add(gradient_kernels(dim, dt, kern, order))
                 add(force_kernels(dim, dt, kern, order))

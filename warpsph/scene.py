@@ -51,6 +51,7 @@ class SolverOptions:
     adapt_split: bool = True
     adapt_merge: bool = True
     adapt_every: int = 5           # steps between adaptivity passes
+    shift: bool = False            # shock-limited particle shifting (paper eq. 4-6), needs adapt
     precision: str = "float64"
 
     def __post_init__(self):

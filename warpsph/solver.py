@@ -103,7 +103,7 @@ class Solver:
         self.stats = {"nsing": 0, "h_unconverged": 0, "h_capped": 0, "penetrations": 0}
         self.adapt = bool(opts.adapt)
         if self.adapt:
-            self.ka = adapt_kernels(dim, self.dtype)
+            self.ka = adapt_kernels(dim, self.dtype, opts.kernel)
             tag0 = np.asarray(P.get("tag", np.zeros(n, dtype=np.int32)))
             vol0 = np.asarray(P["m"], dtype=np.float64)[tag0 == 0] / np.asarray(
                 P.get("rho", np.ones(n)), dtype=np.float64)[tag0 == 0]
@@ -188,6 +188,8 @@ class Solver:
         ev = ["neighbours", "density"] + (["walls (ghosts, wall distance)"] if self.walls is not None else []) + \
             ["gradients+hessian" if self.opts.reconstruction > 1 else "gradients", "forces"]
         tail = ["open boundaries (inlet -> fluid, fluid -> outlet)"] if self.open is not None else []
+        if self.adapt and self.opts.shift:
+            tail = ["shock-limited shifting"] + tail
         steps = ["choose_dt", "save"] + ev + ["rk2_stage1"] + ev + ["rk2_stage2"] + tail + ["clock", "health"]
         if self.open is not None:
             steps.append("| each chunk: remove outflow (compaction), emit inflow layers")
@@ -340,6 +342,14 @@ class Solver:
                                              self._total, self.dtype(self.opts.dual_energy)] + sh +
                   [self.x0, self.v0, self.e0, p.x, p.v, p.e],
                   device=dev)
+        if self.adapt and self.opts.shift:
+            # positions only (after the step, from the last evaluation's lists): not conservative of
+            # anything but the particle order, so it is kept off near shocks
+            wp.launch(self.ka.shift_velocity, dim=p.n,
+                      inputs=[p.x, p.v, p.m, p.rho, p.h, p.tag, p.shock, self.dtype(self.opts.shock_threshold),
+                              self.nb.nbr, self.nb.count, self.period, self.acc], device=dev)
+            wp.launch(self.ka.shift_apply, dim=p.n, inputs=[self.clock, self.acc, self.lo, self.period, p.x],
+                      device=dev)
         if self.open is not None:
             wp.launch(self.ko.convert, dim=p.n, inputs=[p.x, self._x_in, self._out_lo, self._out_hi, p.tag],
                       device=dev)
