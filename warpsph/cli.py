@@ -20,6 +20,14 @@ def _parser():
     r.add_argument("--restart", default=None, metavar="FILE", help="continue from a snapshot")
     r.add_argument("--quiet", action="store_true", help="no progress lines")
     sub.add_parser("info", help="Warp version and devices")
+    g = sub.add_parser("render", help="draw a snapshot (PNG) or a run's series (GIF)")
+    g.add_argument("path", help="a snapshot .h5 file or a run folder")
+    g.add_argument("--field", default="rho", help="rho, p, e, h, mach, speed, vx, vy, div_v, ds, shock, ...")
+    g.add_argument("--time", type=float, default=None, help="snapshot nearest to this time (default: last)")
+    g.add_argument("--out", default=None, help="PNG path (default: next to the snapshot)")
+    g.add_argument("--gif", default=None, metavar="GIF", help="write a GIF of every snapshot instead")
+    g.add_argument("--clim", default=None, metavar="LO,HI", help="colour range")
+    g.add_argument("--all-tags", action="store_true", help="draw ghosts and buffers too")
     return ap
 
 
@@ -29,6 +37,8 @@ def main(argv=None):
     try:
         if args.cmd == "info":
             return _info()
+        if args.cmd == "render":
+            return _render(args)
         return _run(args)
     except WarpsphError as exc:
         print(f"warpsph: error: {exc}", file=sys.stderr)
@@ -47,6 +57,27 @@ def _info():
     print(f"warp {wp.__version__}")
     for d in wp.get_devices():
         print(f"device {d}: {d.name}")
+    return 0
+
+
+def _render(args):
+    from warpsph import render
+    from warpsph.errors import WarpsphError
+    clim = None
+    if args.clim:
+        try:
+            lo, hi = (float(v) for v in args.clim.split(","))
+        except ValueError:
+            raise WarpsphError(f"--clim {args.clim!r} must be two numbers LO,HI") from None
+        clim = (lo, hi)
+    try:
+        import pyvista  # noqa: F401
+    except ImportError:
+        raise WarpsphError("rendering needs PyVista: pip install -e '.[render]'") from None
+    if args.gif:
+        print(render.render_series(args.path, args.field, args.gif, args.all_tags, clim))
+    else:
+        print(render.render(render.pick(args.path, args.time), args.field, args.out, args.all_tags, clim))
     return 0
 
 
