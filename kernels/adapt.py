@@ -25,7 +25,7 @@ from types import SimpleNamespace
 import warp as wp
 
 from .common import SUPPORT, geometry, inflection_q, sph_kernel, vec_t
-from .walls import FAR, geometry_query
+from .walls import FAR, HALF_FAR, geometry_query
 
 SPLIT_FACTOR = 8.0 / 5.0
 MERGE_FACTOR = 2.0 / 3.0
@@ -103,13 +103,27 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
     def vol_ratio(m: dtype, rho: dtype, ds: dtype):
         return (m / rho) / wp.pow(ds, dtype(dim))
 
+    @wp.func
+    def near_wall(walls: int, wd: wp.array(dtype=dtype), m: wp.array(dtype=dtype), rho: wp.array(dtype=dtype),
+                  a: int):
+        """Next to a wall (any ghost within the neighbour list: the wall distance is known): no split
+        (a daughter could land inside the body or on a ghost) and no merge (the centre of mass of two
+        particles by a convex body can lie inside it). Refined zones around bodies are wider than
+        this band, so particles arrive at the wall already refined."""
+        if walls == 0:
+            return False
+        return wd[a] < dtype(HALF_FAR)
+
     @wp.kernel(module=mod)
     def merge_partner(x: wp.array(dtype=vec), tag: wp.array(dtype=wp.int32), m: wp.array(dtype=dtype),
                       rho: wp.array(dtype=dtype), ds: wp.array(dtype=dtype), nbr: wp.array2d(dtype=wp.int32),
-                      count: wp.array(dtype=wp.int32), period: vec, partner: wp.array(dtype=wp.int32)):
+                      count: wp.array(dtype=wp.int32), period: vec, walls: int, wd: wp.array(dtype=dtype),
+                      partner: wp.array(dtype=wp.int32)):
         a = wp.tid()
         partner[a] = -1
         if tag[a] != 0 or vol_ratio(m[a], rho[a], ds[a]) >= dtype(merge_v):
+            return
+        if near_wall(walls, wd, m, rho, a):
             return
         best = dtype(FAR)
         pb = int(-1)
@@ -125,7 +139,7 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
         # the nearest fluid neighbour must qualify too: a pair with a third particle between them
         # would put the merged particle on top of it
         if pb >= 0:
-            if vol_ratio(m[pb], rho[pb], ds[pb]) >= dtype(merge_v):
+            if vol_ratio(m[pb], rho[pb], ds[pb]) >= dtype(merge_v) or near_wall(walls, wd, m, rho, pb):
                 pb = -1
         partner[a] = pb
 
@@ -175,11 +189,12 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
 
     @wp.kernel(module=mod)
     def split_flags(tag: wp.array(dtype=wp.int32), m: wp.array(dtype=dtype), rho: wp.array(dtype=dtype),
-                    ds: wp.array(dtype=dtype), flag: wp.array(dtype=wp.int32)):
+                    ds: wp.array(dtype=dtype), walls: int, wd: wp.array(dtype=dtype), flag: wp.array(dtype=wp.int32)):
         a = wp.tid()
         f = int(0)
         if tag[a] == 0 and vol_ratio(m[a], rho[a], ds[a]) > dtype(split_v):
-            f = 1
+            if not near_wall(walls, wd, m, rho, a):
+                f = 1
         flag[a] = f
 
     @wp.kernel(module=mod)

@@ -27,6 +27,8 @@ import warp as wp
 from .common import SUPPORT, geometry, sph_kernel, vec_t
 
 FAR = 1.0e30  # "no wall nearby"
+INV_DIM = {1: 1.0, 2: 0.5, 3: 1.0 / 3.0}
+HALF_FAR = 0.5 * FAR
 QUERY_RANGE = 4.0 * SUPPORT  # wall queries look this many h far (hoisted: in-kernel literal arithmetic is float32)
 
 
@@ -145,6 +147,7 @@ def wall_kernels(dim, dtype, kernel):
     sep = geometry(dim, dtype).separation
     vec = vec_t(dim, dtype)
     query = geometry_query(dim, dtype)
+    inv_dim = INV_DIM[dim]
     mod = f"warpsph_walls_{dim}d_{dtype.__name__}_{kernel}"
 
     @wp.kernel(module=mod)
@@ -226,4 +229,25 @@ def wall_kernels(dim, dtype, kernel):
             if r[0] < dtype(0.0):
                 wp.atomic_add(npen, 0, 1)
 
-    return SimpleNamespace(classify=classify, update=update, query=query)
+    @wp.kernel(module=mod)
+    def project(tag: wp.array(dtype=wp.int32), wd: wp.array(dtype=dtype), m: wp.array(dtype=dtype),
+                rho: wp.array(dtype=dtype), h: wp.array(dtype=dtype), seg: wp.array(dtype=wp.vec4d), nseg: int,
+                mesh: wp.uint64, gap: dtype, clock: wp.array(dtype=wp.float64), x: wp.array(dtype=vec),
+                nproj: wp.array(dtype=wp.int32)):
+        """After a stage: a fluid particle next to a wall that ended closer than `gap` local spacings
+        to it (at a sharp convex corner the one-normal shield cannot see the other face) is put back
+        at that distance along the surface normal. Positions only; counted in nproj."""
+        a = wp.tid()
+        if tag[a] != 0 or wd[a] >= dtype(HALF_FAR) or clock[1] == wp.float64(0.0):
+            return
+        xa = x[a]
+        r = query(xa, seg, nseg, mesh, dtype(QUERY_RANGE) * h[a])
+        target = gap * wp.pow(m[a] / rho[a], dtype(inv_dim))
+        if r[0] < target:
+            nv = vec()
+            for k in range(wp.static(dim)):
+                nv[k] = r[k + 1]
+            x[a] = xa + (target - r[0]) * nv
+            wp.atomic_add(nproj, 0, 1)
+
+    return SimpleNamespace(classify=classify, update=update, query=query, project=project)

@@ -142,6 +142,36 @@ def biconvex(chord=1.0, thickness=0.1, alpha_deg=0.0, leading_edge=(0.0, 0.0), n
     return Polygon(pts, name)
 
 
+def sphere(center=(0.0, 0.0, 0.0), radius=1.0, subdivisions=3, name="sphere"):
+    """3D body: an icosphere (20 4^k triangles) of the given centre and radius."""
+    t = (1.0 + 5 ** 0.5) / 2.0
+    v = [(-1, t, 0), (1, t, 0), (-1, -t, 0), (1, -t, 0), (0, -1, t), (0, 1, t), (0, -1, -t), (0, 1, -t),
+         (t, 0, -1), (t, 0, 1), (-t, 0, -1), (-t, 0, 1)]
+    f = [(0, 11, 5), (0, 5, 1), (0, 1, 7), (0, 7, 10), (0, 10, 11), (1, 5, 9), (5, 11, 4), (11, 10, 2),
+         (10, 7, 6), (7, 1, 8), (3, 9, 4), (3, 4, 2), (3, 2, 6), (3, 6, 8), (3, 8, 9), (4, 9, 5), (2, 4, 11),
+         (6, 2, 10), (8, 6, 7), (9, 8, 1)]
+    verts = [np.array(p, dtype=np.float64) / np.linalg.norm(p) for p in v]
+    faces = list(f)
+    for _ in range(int(subdivisions)):
+        cache = {}
+
+        def mid(i, j):
+            key = (min(i, j), max(i, j))
+            if key not in cache:
+                m = verts[i] + verts[j]
+                verts.append(m / np.linalg.norm(m))
+                cache[key] = len(verts) - 1
+            return cache[key]
+
+        new = []
+        for a, b, c in faces:
+            ab, bc, ca = mid(a, b), mid(b, c), mid(c, a)
+            new += [(a, ab, ca), (b, bc, ab), (c, ca, bc), (ab, bc, ca)]
+        faces = new
+    V = np.asarray(verts) * float(radius) + np.asarray(center, dtype=np.float64)
+    return TriMesh(V, np.asarray(faces), name)
+
+
 def lattice(lo, hi, dx):
     """Cell-centred lattice points of spacing dx filling the box [lo, hi] (any dim)."""
     axes = []
@@ -203,7 +233,7 @@ class Walls:
     def split(self, points, spacing, depth):
         """Split candidate points into fluid (outside every body) and ghosts (inside, at most depth
         below the surface). Returns (fluid_mask, ghost_mask, distance, normal)."""
-        d, n = self.query(points, max_dist=4.0 * depth + 10.0 * spacing)
+        d, n = self.query(points)  # no distance limit: deep interior points must read as inside
         fluid = d >= 0.0
         ghost = (d < 0.0) & (d > -depth)
         return fluid, ghost, d, n

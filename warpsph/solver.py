@@ -100,6 +100,7 @@ class Solver:
             self._wall_geo = self.walls.device_data(self.device)
         self._shield = self.dtype(opts.shield if self.walls is not None else 0.0)
         self.npen = wp.zeros(1, dtype=wp.int32, device=self.device)
+        self.nproj = wp.zeros(1, dtype=wp.int32, device=self.device)
         self.stats = {"nsing": 0, "h_unconverged": 0, "h_capped": 0, "penetrations": 0}
         self.adapt = bool(opts.adapt)
         if self.adapt:
@@ -190,7 +191,9 @@ class Solver:
         tail = ["open boundaries (inlet -> fluid, fluid -> outlet)"] if self.open is not None else []
         if self.adapt and self.opts.shift:
             tail = ["shock-limited shifting"] + tail
-        steps = ["choose_dt", "save"] + ev + ["rk2_stage1"] + ev + ["rk2_stage2"] + tail + ["clock", "health"]
+        proj = ["wall projection"] if self.walls is not None and self.opts.shield > 0 else []
+        steps = ["choose_dt", "save"] + ev + ["rk2_stage1"] + proj + ev + ["rk2_stage2"] + proj + tail + \
+            ["clock", "health"]
         if self.open is not None:
             steps.append("| each chunk: remove outflow (compaction), emit inflow layers")
         if self.adapt:
@@ -314,6 +317,15 @@ class Solver:
         self._gradients(switch, init_switch)
         self._forces(want_dt)
 
+    def _project(self):
+        if self.walls is None or self.opts.shield <= 0:
+            return
+        p = self.particles
+        seg, nseg, mesh, _ = self._wall_geo
+        wp.launch(self.kw.project, dim=p.n, inputs=[p.tag, p.wd, p.m, p.rho, p.h, seg, nseg, mesh,
+                                                    self.dtype(0.5 * self.opts.shield), self.clock, p.x, self.nproj],
+                  device=self.device)
+
     def _walls(self):
         p, o = self.particles, self.opts
         seg, nseg, mesh, _ = self._wall_geo
@@ -337,11 +349,13 @@ class Solver:
         wp.launch(k.stage1, dim=p.n, inputs=[self.clock, self.lo, self.period, p.tag, self.acc, self.dedt,
                                              self._total, self.dtype(self.opts.dual_energy)] + sh + [p.x, p.v, p.e],
                   device=dev)
+        self._project()
         self._evaluate(want_dt=True, switch=False)
         wp.launch(k.stage2, dim=p.n, inputs=[self.clock, self.lo, self.period, p.tag, self.acc, self.dedt,
                                              self._total, self.dtype(self.opts.dual_energy)] + sh +
                   [self.x0, self.v0, self.e0, p.x, p.v, p.e],
                   device=dev)
+        self._project()
         if self.adapt and self.opts.shift:
             # positions only (after the step, from the last evaluation's lists): not conservative of
             # anything but the particle order, so it is kept off near shocks
@@ -502,7 +516,7 @@ class Solver:
             partner = wp.empty(n, dtype=wp.int32, device=dev)
             keep = wp.empty(n, dtype=wp.int32, device=dev)
             wp.launch(ka.merge_partner, dim=n, inputs=[p.x, p.tag, p.m, p.rho, p.ds, nb.nbr, nb.count, self.period,
-                                                       partner], device=dev)
+                                                       1 if p.walls else 0, p.wd, partner], device=dev)
             self._merged.zero_()
             wp.launch(ka.merge_apply, dim=n, inputs=[partner, self.period, self.lo, self.s_prev, p.x, p.v, p.m,
                                                      p.rho, p.h, p.e, p.alpha, p.id, keep, self._merged], device=dev)
@@ -512,7 +526,8 @@ class Solver:
             n = p.n
             flag = wp.empty(n, dtype=wp.int32, device=dev)
             scan = wp.empty(n, dtype=wp.int32, device=dev)
-            wp.launch(ka.split_flags, dim=n, inputs=[p.tag, p.m, p.rho, p.ds, flag], device=dev)
+            wp.launch(ka.split_flags, dim=n, inputs=[p.tag, p.m, p.rho, p.ds, 1 if p.walls else 0, p.wd, flag],
+                      device=dev)
             wp.utils.array_scan(flag, scan, inclusive=False)
             wp.launch(ka.total, dim=1, inputs=[flag, scan, n, self._cnt], device=dev)
             ns = int(self._cnt.numpy()[0])
@@ -534,7 +549,7 @@ class Solver:
         """Copy the step state on the device (cheap next to a chunk of steps), for _rollback."""
         p = self.particles
         names = [(p, n) for n in p.state_fields] + [(self, "s_prev"), (self, "clock"), (self, "step_dev"),
-                                                   (self, "dt_min"), (self, "fail"), (self, "nsing"), (self, "npen")]
+                                                   (self, "dt_min"), (self, "fail"), (self, "nsing"), (self, "npen"), (self, "nproj")]
         if not hasattr(self, "_ckpt") or self._ckpt_cap != p.capacity:
             self._ckpt = [wp.empty_like(getattr(o, n)) for o, n in names]
             self._ckpt_cap = p.capacity
@@ -572,6 +587,7 @@ class Solver:
         self.stats["h_capped"] = max(self.stats["h_capped"], int(self.ncap.numpy()[0]))
         if self.walls is not None:
             self.stats["penetrations"] = int(self.npen.numpy()[0])
+            self.stats["wall_projections"] = int(self.nproj.numpy()[0])
         self.ncap.zero_()
         nf = int(self.nfail.numpy()[0])
         if nf:

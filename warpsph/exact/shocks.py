@@ -3,6 +3,8 @@ wedge or ramp (theta-beta-Mach relation), for an ideal gas."""
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from .riemann import exact_riemann
 
 
@@ -77,3 +79,80 @@ def theta_beta_mach(mach, theta_deg, gamma=1.4, strong=False):
     rr = (g + 1.0) * mn1 * mn1 / ((g - 1.0) * mn1 * mn1 + 2.0)
     mn2 = math.sqrt((1.0 + 0.5 * (g - 1.0) * mn1 * mn1) / (g * mn1 * mn1 - 0.5 * (g - 1.0)))
     return ObliqueShock(beta=math.degrees(beta), p_ratio=pr, rho_ratio=rr, mach2=mn2 / math.sin(beta - th))
+
+
+def prandtl_meyer(mach, gamma=1.4):
+    """Prandtl-Meyer function nu(M) in radians."""
+    M, g = float(mach), float(gamma)
+    if M < 1:
+        raise ValueError(f"Prandtl-Meyer needs M >= 1, got {M}")
+    a = math.sqrt((g + 1) / (g - 1))
+    b = math.sqrt(M * M - 1)
+    return a * math.atan(b / a) - math.atan(b)
+
+
+def _mach_from_nu(nu, gamma):
+    lo, hi = 1.0, 100.0
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if prandtl_meyer(mid, gamma) < nu:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def _p0_ratio(M, g):
+    """p / p_total (isentropic)."""
+    return (1 + 0.5 * (g - 1) * M * M) ** (-g / (g - 1))
+
+
+def shock_expansion_cp(surface_angle_deg, mach, gamma=1.4):
+    """Shock-expansion theory along a sharp-nosed surface: surface_angle_deg is the local slope of the
+    surface (degrees, relative to the free stream, positive facing the flow: a compression) from the
+    leading edge onwards, monotonically decreasing. At the leading edge an attached oblique shock
+    (or a Prandtl-Meyer expansion if the first angle is negative), then isentropic Prandtl-Meyer
+    expansion. Returns Cp = (p - p_inf) / (gamma p_inf M^2 / 2) at each station."""
+    th = np.asarray(surface_angle_deg, dtype=np.float64)
+    g, M = float(gamma), float(mach)
+    d0 = float(th[0])
+    if d0 > 0:
+        ob = theta_beta_mach(M, d0, g)
+        M2, p2 = ob.mach2, ob.p_ratio
+    else:
+        M2 = _mach_from_nu(prandtl_meyer(M, g) + math.radians(-d0), g)
+        p2 = _p0_ratio(M2, g) / _p0_ratio(M, g)
+    nu2 = prandtl_meyer(M2, g)
+    cp = np.empty_like(th)
+    for k, t in enumerate(th):
+        Mk = _mach_from_nu(nu2 + math.radians(d0 - t), g)
+        pk = p2 * _p0_ratio(Mk, g) / _p0_ratio(M2, g)
+        cp[k] = (pk - 1.0) / (0.5 * g * M * M)
+    return cp
+
+
+def biconvex_cp(x_over_c, mach=2.0, thickness=0.1, alpha_deg=0.0, gamma=1.4):
+    """Surface Cp of a symmetric circular-arc (biconvex) airfoil by shock-expansion theory, at
+    chord stations x/c for the upper and lower surfaces: returns (cp_upper, cp_lower)."""
+    xc = np.asarray(x_over_c, dtype=np.float64)
+    tc = float(thickness)
+    hm = 0.5 * tc
+    R = (0.25 + hm * hm) / (2 * hm)
+    # surface slope of the upper arc y = sqrt(R^2 - (x - 1/2)^2) - (R - hm): dy/dx
+    slope = -(xc - 0.5) / np.sqrt(R * R - (xc - 0.5) ** 2)
+    ang = np.degrees(np.arctan(slope))
+    sl0 = 0.5 / math.sqrt(R * R - 0.25)
+    a0 = math.degrees(math.atan(sl0))
+    up = shock_expansion_cp(np.concatenate([[a0 - alpha_deg], ang - alpha_deg]), mach, gamma)[1:]
+    lo = shock_expansion_cp(np.concatenate([[a0 + alpha_deg], ang + alpha_deg]), mach, gamma)[1:]
+    return up, lo
+
+
+def rayleigh_pitot(mach, gamma=1.4):
+    """Stagnation pressure behind a normal shock over the free-stream static pressure (Rayleigh
+    pitot formula): the pressure at the nose of a blunt body in supersonic flow."""
+    M, g = float(mach), float(gamma)
+    if M <= 1:
+        return (1 + 0.5 * (g - 1) * M * M) ** (g / (g - 1))
+    a = ((g + 1) ** 2 * M * M / (4 * g * M * M - 2 * (g - 1))) ** (g / (g - 1))
+    return a * (1 - g + 2 * g * M * M) / (g + 1)

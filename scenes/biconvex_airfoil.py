@@ -1,0 +1,112 @@
+"""Supersonic flow over a symmetric biconvex (circular-arc) airfoil.
+
+Chord 1 with the leading edge at the origin, thickness ratio `thickness`, angle of attack `alpha`
+(degrees, nose up). Free stream rho = 1, p = 1/gamma (sound speed 1), speed `mach`, entering
+through a supersonic inlet at x = -0.5; outlets at x = 2 and y = +-`half_height` (the particles
+beyond them freeze and keep feeding the fluid a free-stream neighbourhood until removed). The
+attached leading-edge shocks and the expansion fans over the arcs are described by shock-expansion
+theory (warpsph.exact.biconvex_cp). With `adapt`, the resolution is ds_min = dx / 2 within
+`body_distance` of the airfoil and at shocks, growing by c_r per neighbour ring to dx elsewhere.
+`measure(data, ...)` gives the surface Cp against the theory.
+"""
+import math
+
+import numpy as np
+
+from warpsph.bodies import Walls, biconvex, ghost_depth, ghost_fields, lattice
+from warpsph.boundaries import Inlet, OpenBoundaries
+from warpsph.errors import WarpsphError
+from warpsph.exact.shocks import biconvex_cp
+from warpsph.kernels.common import SUPPORT
+from warpsph.scene import Scene, SolverOptions
+
+
+def scene(mach=2.0, thickness=0.1, alpha=0.0, gamma=1.4, dx=0.02, t_end=2.0, half_height=1.0, adapt=False,
+          body_distance=0.1, ghost_refine=2, output_dt=0.0, kernel="cubic", eta=0.0, precision="float64"):
+    mach, thickness, alpha, gamma, dx = float(mach), float(thickness), float(alpha), float(gamma), float(dx)
+    if not mach > 1.3:
+        raise WarpsphError(f"biconvex_airfoil: mach = {mach} must exceed 1.3 (attached leading-edge shocks)")
+    if not 0 < thickness <= 0.2:
+        raise WarpsphError(f"biconvex_airfoil: thickness = {thickness} must lie in (0, 0.2]")
+    if not 0 < dx <= 0.05:
+        raise WarpsphError(f"biconvex_airfoil: dx = {dx} must lie in (0, 0.05]")
+    opts = SolverOptions(kernel=kernel, eta=float(eta), precision=precision)
+    if adapt:
+        opts.update(adapt=True, ds_max=dx, ds_min=0.5 * dx, body_distance=float(body_distance))
+    eta = opts.eta
+    rho0, p0 = 1.0, 1.0 / gamma
+    e0 = p0 / ((gamma - 1.0) * rho0)
+    u0 = mach
+    body = biconvex(1.0, thickness, alpha, (0.0, 0.0), n=max(200, int(8.0 / dx)), name="airfoil")
+    walls = Walls([body], 2)
+    x_in, x_out, H = -0.5, 2.0, float(half_height)
+    reach = SUPPORT * eta * dx * opts.skin
+    travel = min(40.0 * dx, 0.25)
+    buffer = reach + travel
+    remove_after = 2.0 * reach + 2.0 * dx
+    Y = H + remove_after + travel
+    ny = int(round(2 * Y / dx))
+    pts = lattice((x_in - buffer, -Y), (x_out, -Y + ny * dx), dx)
+    depth = ghost_depth(dx, eta)
+    fluid, _, _, _ = walls.split(pts, dx, depth)
+    F = pts[fluid]
+    dg = dx / int(ghost_refine)
+    gpts = lattice((-0.1, -0.2), (1.1, 0.2), dg)
+    _, ghost, gd, gn = walls.split(gpts, dg, depth)
+    G, gd, gn = gpts[ghost], gd[ghost], gn[ghost]
+    nf = len(F)
+    tag = np.where(F[:, 0] < x_in, 4, 0).astype(np.int32)
+    tag[(tag == 0) & (np.abs(F[:, 1]) > H)] = 3
+    v = np.zeros((nf, 2))
+    v[:, 0] = u0
+    gh = ghost_fields(G, gd, gn, dg, 2, rho0, e0, eta, fluid_spacing=dx)
+    vol = dx * dx
+    parts = {"x": np.vstack([F, G]), "v": np.vstack([v, gh["v"]]),
+             "m": np.concatenate([np.full(nf, rho0 * vol), gh["m"]]),
+             "rho": np.concatenate([np.full(nf, rho0), gh["rho"]]), "e": np.concatenate([np.full(nf, e0), gh["e"]]),
+             "h": np.concatenate([np.full(nf, eta * dx), gh["h"]]), "tag": np.concatenate([tag, gh["tag"]]),
+             "wn": np.vstack([np.zeros((nf, 2)), gh["wn"]]), "wd": np.concatenate([np.zeros(nf), gh["wd"]]),
+             "vol": np.concatenate([np.full(nf, vol), gh["vol"]])}
+    ys = -Y + (np.arange(ny) + 0.5) * dx
+    inlet = Inlet(x=x_in, spacing=dx, template=np.column_stack([np.zeros(ny), ys]), rho=rho0, v=(u0, 0.0), e=e0,
+                  h=eta * dx, buffer=buffer)
+    openb = OpenBoundaries(inlet=inlet, outlet_lo=(None, -H), outlet_hi=(x_out, H), remove_after=remove_after)
+    domain = ((x_in - buffer - 2 * dx, x_out + remove_after + travel + 2 * dx), (-Y - 2 * dx, Y + 2 * dx))
+    return Scene(name="biconvex_airfoil", dim=2, domain=domain, gamma=gamma, t_end=float(t_end),
+                 output_dt=float(output_dt) or None, particles=parts, options=opts, walls=walls, open=openb,
+                 params={"eta": eta},
+                 notes=f"{nf} fluid/inlet/buffer and {len(G)} ghost particles")
+
+
+def measure(data, walls, mach=2.0, thickness=0.1, alpha=0.0, gamma=1.4, bins=16):
+    """Surface Cp: fluid particles within 1.5 local spacings of the airfoil, binned by the chord
+    position of their nearest surface point over x/c in [0.1, 0.9], per surface. Returns the bin
+    centres, the SPH and theory Cp for the upper and lower surfaces, and the largest deviation as a
+    fraction of the largest |Cp| of the theory."""
+    f = data["tag"] == 0
+    x = data["x"][f]
+    d, n = walls.query(x)
+    spacing = np.sqrt(data["m"][f] / data["rho"][f])
+    near = (d > 0) & (d < 1.5 * spacing)
+    foot = x[near] - d[near, None] * n[near]
+    a = math.radians(alpha)
+    # chord coordinate in the airfoil's own frame
+    xc = foot[:, 0] * math.cos(a) - foot[:, 1] * math.sin(a)
+    upper = (n[near, 1] * math.cos(a) + n[near, 0] * math.sin(a)) > 0
+    cp = (data["p"][f][near] - 1.0 / gamma) / (0.5 * mach * mach)
+    edges = np.linspace(0.1, 0.9, bins + 1)
+    mid = 0.5 * (edges[1:] + edges[:-1])
+    th_u, th_l = biconvex_cp(mid, mach, thickness, alpha, gamma)
+    out = {"x": mid, "theory_upper": th_u, "theory_lower": th_l}
+    for side, mask in (("upper", upper), ("lower", ~upper)):
+        vals = np.full(bins, np.nan)
+        for k in range(bins):
+            sel = mask & (xc >= edges[k]) & (xc < edges[k + 1])
+            if np.any(sel):
+                vals[k] = cp[sel].mean()
+        out[side] = vals
+    scale = max(np.max(np.abs(th_u)), np.max(np.abs(th_l)))
+    dev = np.concatenate([out["upper"] - th_u, out["lower"] - th_l])
+    out["max_error"] = float(np.nanmax(np.abs(dev)) / scale)
+    out["mean_error"] = float(np.nanmean(np.abs(dev)) / scale)
+    return out
