@@ -6,8 +6,9 @@ Uniform runs at ds_max = 1/nx and at ds_min = 1/(2 nx) (equal-mass lattices, the
 scene), and the adaptive run started from the ds_max lattice with ds_min = ds_max / 2. Volume
 based adaptivity drives every particle towards V_ref = ds^d, so the low-density right state (8x
 the left spacing in 1D) is split down to ds_max as well: the adaptive run ends with more
-particles on the right than either equal-mass uniform run. Particle counts are of fluid
-particles in [0, 1] at t_end.
+particles on the right than either equal-mass uniform run. The `volume` runs start every particle
+on one lattice (masses rho dx), the start volume-based adaptivity keeps. Particle counts are of
+fluid particles in [0, 1] at t_end.
 """
 import argparse
 import sys
@@ -27,10 +28,13 @@ def main(argv=None):
     warpsph.quiet_warp()
     nx = a.nx
     rows = []
-    cases = [(f"uniform ds_max (nx={nx})", {"nx": nx}, None),
-             (f"uniform ds_min (nx={2 * nx})", {"nx": 2 * nx}, None),
-             ("adaptive ds_min = ds_max/2", {"nx": nx}, {"adapt": True}),
-             ("adaptive + shifting", {"nx": nx}, {"adapt": True, "shift": True})]
+    cases = []
+    for masses in ("equal", "volume"):
+        cases += [(f"{masses} masses, uniform ds_max (nx={nx})", {"nx": nx, "masses": masses}, None),
+                  (f"{masses} masses, uniform ds_min (nx={2 * nx})", {"nx": 2 * nx, "masses": masses}, None),
+                  (f"{masses} masses, adaptive ds_min = ds_max/2", {"nx": nx, "masses": masses}, {"adapt": True}),
+                  (f"{masses} masses, adaptive + shifting", {"nx": nx, "masses": masses},
+                   {"adapt": True, "shift": True})]
     lines = [f"### Adaptivity: Sod 1D ({a.device}, float64)", "", header(a.device), "",
              "| run | fluid N in [0,1] | steps | wall [s] | splits | merges | L1 rho | L1 u | L1 p |",
              "|---|---|---|---|---|---|---|---|---|"]

@@ -90,7 +90,7 @@ def max_signal_speed(left, right, gamma, t):
 
 
 def scene(left=(1.0, 0.0, 1.0), right=(0.125, 0.0, 0.1), x0=0.5, gamma=1.4, nx=400, t_end=0.2, dim=1,
-          layers=16, output_dt=0.0, kernel="cubic", eta=0.0, reconstruction=2, smooth=None):
+          layers=16, output_dt=0.0, kernel="cubic", eta=0.0, reconstruction=2, smooth=None, masses="equal"):
     left, right = _state("left", left), _state("right", right)
     nx, dim, layers = int(nx), int(dim), int(layers)
     if nx < 4:
@@ -147,7 +147,21 @@ def scene(left=(1.0, 0.0, 1.0), right=(0.125, 0.0, 0.1), x0=0.5, gamma=1.4, nx=4
 
     # left block marches left from x0, right block right; each particle holds mass m (in 1D) or
     # m / s_y^(d-1) per unit length (in 2D/3D), so centres follow from the cumulative mass
-    if dim == 1 and w > 0:
+    if masses not in ("equal", "volume"):
+        raise WarpsphError(f"masses must be 'equal' or 'volume', got {masses!r}")
+    if masses == "volume":
+        # one lattice of spacing 1/nx on both sides, masses rho(x) dx (1D only): the start that
+        # volume-based adaptivity keeps (every particle near V_ref)
+        if dim != 1:
+            raise WarpsphError("masses = 'volume' is available in 1D only")
+        sxR = sL
+        hR = eta * sL
+        extR_fluid = reach + 4.0 * hR
+        bufR = 5.0 * hR
+        extR = extR_fluid + bufR
+        xl = x0 - (np.arange(int(np.ceil((x0 + extL) / sL))) + 0.5) * sL
+        xr = x0 + (np.arange(int(np.ceil((1.0 - x0 + extR) / sL))) + 0.5) * sL
+    elif dim == 1 and w > 0:
         xl, xr = _march_1d(x0, extL, extR, rho_of, m, sL, sxR, w)
     else:
         xl = _march(x0, -1, x0 + extL, rho_of, m / (sL ** (dim - 1)), sL, w)
@@ -176,6 +190,7 @@ def scene(left=(1.0, 0.0, 1.0), right=(0.125, 0.0, 0.1), x0=0.5, gamma=1.4, nx=4
     v = np.zeros((len(x), dim))
     v[:, 0] = u
     e = p / ((gamma - 1.0) * rho)
+    mass = np.full(len(x), m) if masses == "equal" else rho * sL
     pad = 2.0 * max(sL, sxR)
     domain = [(float(x[:, 0].min() - pad), float(x[:, 0].max() + pad))]
     periodic = [False]
@@ -191,8 +206,8 @@ def scene(left=(1.0, 0.0, 1.0), right=(0.125, 0.0, 0.1), x0=0.5, gamma=1.4, nx=4
     opts = SolverOptions(kernel=kernel, eta=float(eta), reconstruction=int(reconstruction))
     return Scene(name="shock_tube", dim=dim, domain=tuple(domain), periodic=tuple(periodic), gamma=float(gamma),
                  t_end=float(t_end), output_dt=float(output_dt) if output_dt else None,
-                 particles={"x": x, "v": v, "m": np.full(len(x), m), "rho": rho, "e": e, "p": p, "tag": tag},
+                 particles={"x": x, "v": v, "m": mass, "rho": rho, "e": e, "p": p, "tag": tag},
                  options=opts, exact=exact, pressure_from_initial_density=True,
-                 params={"eta": eta, "smooth": smooth},
+                 params={"eta": eta, "smooth": smooth, "masses": masses},
                  notes=f"{n_l} left and {n_r} right particles; fluid extended by {extL_fluid:.3g} / {extR_fluid:.3g} "
                        f"past [0, 1], then frozen buffers {bufL:.3g} / {bufR:.3g} wide")

@@ -10,6 +10,7 @@ TAG_GHOST = 1
 TAG_WALL = 2
 TAG_BUFFER = 3  # moves with its constant velocity, state frozen (infinite-medium ends, outlets)
 TAG_INLET = 4   # like a buffer, but turns into fluid once it crosses the inlet plane
+TAG_DRIVEN = 5  # fixed place, state prescribed by the scene every evaluation (Scene.driven)
 
 # name -> kind; "f" scalar float, "v" dim-vector, "i" int32, "l" int64
 FIELDS = {

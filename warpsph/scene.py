@@ -123,6 +123,9 @@ class Scene:
     pressure_from_initial_density: bool = False
     walls: object = None          # warpsph.bodies.Walls (ghost particles tagged 1 in `particles`)
     open: object = None           # warpsph.boundaries.OpenBoundaries (inlet particles tagged 4)
+    # callable(solver) that sets the state of driven particles (tag 5, fixed in place) on the
+    # device before every force evaluation, e.g. from an exact solution (double Mach reflection)
+    driven: object = None
     notes: str = ""
 
     def __post_init__(self):

@@ -186,7 +186,8 @@ class Solver:
         self.s_prev = wp.zeros(cap, dtype=dt, device=dev)
 
     def stage_names(self):
-        ev = ["neighbours", "density"] + (["walls (ghosts, wall distance)"] if self.walls is not None else []) + \
+        ev = ["neighbours", "density"] + (["driven boundary"] if self.scene.driven is not None else []) + \
+            (["walls (ghosts, wall distance)"] if self.walls is not None else []) + \
             ["gradients+hessian" if self.opts.reconstruction > 1 else "gradients", "forces"]
         tail = ["open boundaries (inlet -> fluid, fluid -> outlet)"] if self.open is not None else []
         if self.adapt and self.opts.shift:
@@ -312,6 +313,8 @@ class Solver:
         if rebuild:
             self.nb.update(p.x, p.h, p.n)
         self._density()
+        if self.scene.driven is not None:
+            self.scene.driven(self)
         if self.walls is not None:
             self._walls()
         self._gradients(switch, init_switch)

@@ -1,0 +1,148 @@
+"""Double Mach reflection (Woodward & Colella 1984): a Mach 10 shock at 60 degrees to a reflecting wall.
+
+Domain [0, `length`] x [0, 1], gamma = 1.4. Ahead of the shock rho = 1.4, p = 1 at rest; behind it
+rho = 8, p = 116.5, velocity 8.25 (cos 30, -sin 30). The shock meets the wall y = 0 at x = 1/6 at
+t = 0 and runs along it; the wall (slip, ghost particles) starts at x = 1/6. The boundaries follow
+the standard set-up: the exact post-shock state on the left and on the bottom for x < 1/6, the
+exact moving incident shock along the top (x_s(y, t) = 1/6 + (y + 20 t) / sqrt(3)), and the
+pre-shock state on the right. Those boundary layers are "driven" particles (tag 5) that stay in
+place while the scene sets their state from the exact incident shock before every force
+evaluation, on the device.
+Fluid particles sit on one lattice of spacing 1 / `ny` (masses rho dx^2). With `adapt`, ds_min =
+dx / 2 at shocks. The entropy switch is off by default (`switch`; see scene()). `measure(data)` locates the Mach stem's foot on the wall and the triple point.
+"""
+import functools
+import math
+
+import numpy as np
+import warp as wp
+
+from warpsph.bodies import Walls, ghost_depth, ghost_fields, lattice, rectangle
+from warpsph.errors import WarpsphError
+from warpsph.kernels.common import SUPPORT, vec_t
+from warpsph.scene import Scene, SolverOptions
+
+PRE = (1.4, 0.0, 0.0, 1.0)
+POST = (8.0, 8.25 * math.cos(math.pi / 6), -8.25 * math.sin(math.pi / 6), 116.5)
+X0 = 1.0 / 6.0
+INV_SQRT3 = 1.0 / math.sqrt(3.0)
+
+
+def shock_x(y, t):
+    """Position of the undisturbed incident shock on the line y at time t."""
+    return X0 + (y + 20.0 * t) * INV_SQRT3
+
+
+@functools.lru_cache(maxsize=None)
+def _drive_kernel(dtype):
+    vec = vec_t(2, dtype)
+    g = 1.4
+    e_pre = PRE[3] / ((g - 1) * PRE[0])
+    e_post = POST[3] / ((g - 1) * POST[0])
+    r_pre, r_post, u_post, w_post = PRE[0], POST[0], POST[1], POST[2]
+
+    @wp.kernel(module=f"warpsph_scene_double_mach_{dtype.__name__}")
+    def drive(x: wp.array(dtype=vec), tag: wp.array(dtype=wp.int32), vol: wp.array(dtype=dtype),
+              clock: wp.array(dtype=wp.float64), v: wp.array(dtype=vec), e: wp.array(dtype=dtype),
+              rho: wp.array(dtype=dtype), m: wp.array(dtype=dtype)):
+        i = wp.tid()
+        if tag[i] != 5:
+            return
+        t = clock[0]
+        xs = wp.float64(X0) + (wp.float64(x[i][1]) + wp.float64(20.0) * t) * wp.float64(INV_SQRT3)
+        if wp.float64(x[i][0]) < xs:
+            rho[i] = dtype(r_post)
+            v[i] = vec(dtype(u_post), dtype(w_post))
+            e[i] = dtype(e_post)
+        else:
+            rho[i] = dtype(r_pre)
+            v[i] = vec(dtype(0.0), dtype(0.0))
+            e[i] = dtype(e_pre)
+        m[i] = rho[i] * vol[i]
+
+    return drive
+
+
+def _driven(solver):
+    p = solver.particles
+    wp.launch(_drive_kernel(solver.dtype), dim=p.n, inputs=[p.x, p.tag, p.vol, solver.clock, p.v, p.e, p.rho, p.m],
+              device=solver.device)
+
+
+def scene(ny=60, length=3.2, t_end=0.2, adapt=False, switch=False, output_dt=0.0, kernel="cubic", eta=0.0,
+          ghost_refine=2, precision="float64"):
+    ny, length = int(ny), float(length)
+    if ny < 20:
+        raise WarpsphError(f"double_mach: ny = {ny} is too small (use at least 20)")
+    if length not in (3.2, 4.0):
+        raise WarpsphError(f"double_mach: length must be 3.2 or 4 (Woodward & Colella), got {length}")
+    # the impulsive Mach 10 start blows up with the entropy switch's alpha_min = 0.1 (measured at
+    # ny = 30); by default the dissipation stays at alpha_max
+    opts = SolverOptions(kernel=kernel, eta=float(eta), precision=precision, switch=bool(switch))
+    dx = 1.0 / ny
+    if adapt:
+        opts.update(adapt=True, ds_max=dx, ds_min=0.5 * dx)
+    eta = opts.eta
+    g = 1.4
+    L = SUPPORT * eta * dx * opts.skin * 1.3 + dx      # boundary layer thickness
+    nL = int(math.ceil(L / dx))
+    L = nL * dx
+    pts = lattice((-L, -L), (length + L, 1.0 + L), dx)
+    inside = (pts[:, 0] > 0) & (pts[:, 0] < length) & (pts[:, 1] > 0) & (pts[:, 1] < 1.0)
+    wall_zone = (pts[:, 1] < 0) & (pts[:, 0] > X0)
+    driven = ~inside & ~wall_zone
+    F, D = pts[inside], pts[driven]
+    wall = rectangle((X0, -L - 1.0), (length + L + 1.0, 0.0), "wall")
+    walls = Walls([wall], 2)
+    depth = ghost_depth(dx, eta)
+    dg = dx / int(ghost_refine)
+    gpts = lattice((X0, -int(math.ceil(depth / dg)) * dg), (X0 + int(round((length + L - X0) / dg)) * dg, 0.0), dg)
+    _, ghost, gd, gn = walls.split(gpts, dg, depth)
+    G, gd, gn = gpts[ghost], gd[ghost], gn[ghost]
+
+    def state(X, t=0.0):
+        post = X[:, 0] < shock_x(X[:, 1], t)
+        rho = np.where(post, POST[0], PRE[0])
+        vel = np.column_stack([np.where(post, POST[1], 0.0), np.where(post, POST[2], 0.0)])
+        p = np.where(post, POST[3], PRE[3])
+        return rho, vel, p / ((g - 1) * rho)
+
+    rf, vf, ef = state(F)
+    rd, vd, ed = state(D)
+    vol = dx * dx
+    gh = ghost_fields(G, gd, gn, dg, 2, PRE[0], PRE[3] / ((g - 1) * PRE[0]), eta, fluid_spacing=dx)
+    nf, nd = len(F), len(D)
+    parts = {"x": np.vstack([F, D, G]), "v": np.vstack([vf, vd, gh["v"]]),
+             "m": np.concatenate([rf * vol, rd * vol, gh["m"]]), "rho": np.concatenate([rf, rd, gh["rho"]]),
+             "e": np.concatenate([ef, ed, gh["e"]]), "h": np.concatenate([np.full(nf + nd, eta * dx), gh["h"]]),
+             "tag": np.concatenate([np.zeros(nf, np.int32), np.full(nd, 5, np.int32), gh["tag"]]),
+             "wn": np.vstack([np.zeros((nf + nd, 2)), gh["wn"]]), "wd": np.concatenate([np.zeros(nf + nd), gh["wd"]]),
+             "vol": np.concatenate([np.full(nf + nd, vol), gh["vol"]])}
+    domain = ((-L - dx, length + L + dx), (-max(L, depth) - dx, 1.0 + L + dx))
+    return Scene(name="double_mach", dim=2, domain=domain, gamma=g, t_end=float(t_end),
+                 output_dt=float(output_dt) or None, particles=parts, options=opts, walls=walls,
+                 driven=_driven, params={"eta": eta},
+                 notes=f"{nf} fluid, {nd} driven boundary and {len(G)} ghost particles")
+
+
+def measure(data, t=0.2, ny=60):
+    """Mach stem foot: the largest x on the wall (y < 2 dx) where p exceeds the mid-shock value 58.75;
+    incident shock at the top (y > 1 - 2 dx); the triple point: along the front (the largest x with
+    p > 58.75 per row of height dx), the lowest point where the front is within 1.5 dx of the
+    undisturbed incident shock line."""
+    dx = 1.0 / ny
+    f = data["tag"] == 0
+    x, y, p = data["x"][f, 0], data["x"][f, 1], data["p"][f]
+    mid = 0.5 * (PRE[3] + POST[3])
+    rows = np.arange(0.0, 1.0, dx)
+    front = np.full(len(rows), np.nan)
+    for k, y0 in enumerate(rows):
+        sel = (y >= y0) & (y < y0 + dx) & (p > mid)
+        if np.any(sel):
+            front[k] = x[sel].max()
+    yc = rows + 0.5 * dx
+    stem = float(np.nanmax(front[yc < 2 * dx])) if np.any(np.isfinite(front[yc < 2 * dx])) else float("nan")
+    on_line = np.abs(front - shock_x(yc, t)) < 1.5 * dx
+    k = np.nonzero(on_line & (yc > 2 * dx))[0]
+    triple = (float(front[k[0]]), float(yc[k[0]])) if k.size else (float("nan"), float("nan"))
+    return {"mach_stem_x": stem, "triple_point": triple, "incident_top_x": float(shock_x(1.0, t))}
