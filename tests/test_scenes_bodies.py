@@ -47,3 +47,17 @@ def test_sphere3d_with_adaptivity_small():
     r = np.linalg.norm(d["x"][f], axis=1)
     assert r.min() > 0.1 - 1e-3  # outside the sphere (the mesh's facets sit inside the true sphere)
     assert len(np.unique(d["id"])) == len(d["id"])
+
+
+def test_double_mach_driven_boundary_short_run():
+    sc, s, d = _run("double_mach.py", ny=20, t_end=0.01)
+    mod = load_scene_module(os.path.join(SCENES, "double_mach.py"))
+    drv = d["tag"] == 5
+    x, y = d["x"][drv, 0], d["x"][drv, 1]
+    post = x < mod.shock_x(y, s.time)
+    # the driven boundary carries the exact incident shock at the current time
+    assert np.allclose(d["rho"][drv][post], 8.0) and np.allclose(d["rho"][drv][~post], 1.4)
+    assert np.allclose(d["v"][drv][post, 1], -4.125)
+    # fixed in place
+    x0 = sc.particles["x"][sc.particles["tag"] == 5]
+    assert np.allclose(np.sort(x0[:, 0]), np.sort(x))
