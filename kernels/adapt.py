@@ -106,13 +106,20 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
     @wp.func
     def near_wall(walls: int, wd: wp.array(dtype=dtype), m: wp.array(dtype=dtype), rho: wp.array(dtype=dtype),
                   a: int):
-        """Next to a wall (any ghost within the neighbour list: the wall distance is known): no split
-        (a daughter could land inside the body or on a ghost) and no merge (the centre of mass of two
-        particles by a convex body can lie inside it). Refined zones around bodies are wider than
-        this band, so particles arrive at the wall already refined."""
+        """Next to a wall (any ghost within the neighbour list: the wall distance is known): no merge
+        (the centre of mass of two particles by a convex body can lie inside it)."""
         if walls == 0:
             return False
         return wd[a] < dtype(HALF_FAR)
+
+    @wp.func
+    def too_close_to_split(walls: int, wd: wp.array(dtype=dtype), m: wp.array(dtype=dtype),
+                           rho: wp.array(dtype=dtype), a: int):
+        """A daughter sits up to sqrt(d)/4 of the cell side from the parent: no split closer than half
+        a side to a wall (the wall projection catches the rest)."""
+        if walls == 0:
+            return False
+        return wd[a] < dtype(0.5) * wp.pow(m[a] / rho[a], dtype(inv_dim))
 
     @wp.kernel(module=mod)
     def merge_partner(x: wp.array(dtype=vec), tag: wp.array(dtype=wp.int32), m: wp.array(dtype=dtype),
@@ -193,7 +200,7 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
         a = wp.tid()
         f = int(0)
         if tag[a] == 0 and vol_ratio(m[a], rho[a], ds[a]) > dtype(split_v):
-            if not near_wall(walls, wd, m, rho, a):
+            if not too_close_to_split(walls, wd, m, rho, a):
                 f = 1
         flag[a] = f
 
