@@ -160,6 +160,14 @@ def run_scene(scene, out_dir, device=None, precision=None, restart=None, dry_run
         cb(solver, force=True)
         stream.write(f"done: {solver.step_count} steps, {time.time() - t0:.1f} s wall, "
                      f"{len(entries)} snapshots in {out_dir}\n")
+    st = solver.stats
+    if st.get("penetrations"):
+        stream.write(f"warning: {st['penetrations']} particle-evaluations found a fluid particle inside a body "
+                     f"(wall projections: {st.get('wall_projections', 0)})\n")
+    if "splits" in st:
+        stream.write(f"adaptivity: {st['splits']} splits, {st['merges']} merges; {solver.particles.n} particles\n")
+    if "inflow" in st:
+        stream.write(f"open boundaries: {st['inflow']} particles in, {st['outflow']} out\n")
     if solver.stats["h_unconverged"]:
         stream.write(f"warning: smoothing length did not converge for {solver.stats['h_unconverged']} "
                      f"particle-evaluations (h_iterations = {solver.opts.h_iterations})\n")
