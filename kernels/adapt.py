@@ -154,8 +154,7 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
     def merge_apply(partner: wp.array(dtype=wp.int32), period: vec, lo: vec, s_prev: wp.array(dtype=dtype),
                     x: wp.array(dtype=vec), v: wp.array(dtype=vec), m: wp.array(dtype=dtype),
                     rho: wp.array(dtype=dtype), h: wp.array(dtype=dtype), e: wp.array(dtype=dtype),
-                    alpha: wp.array(dtype=dtype), ids: wp.array(dtype=wp.int64), keep: wp.array(dtype=wp.int32),
-                    merged: wp.array(dtype=wp.int32)):
+                    alpha: wp.array(dtype=dtype), ids: wp.array(dtype=wp.int64), keep: wp.array(dtype=wp.int32)):
         a = wp.tid()
         keep[a] = 1
         b = partner[a]
@@ -192,7 +191,6 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
         alpha[a] = wp.max(alpha[a], alpha[b])
         s_prev[a] = (ma * s_prev[a] + mb * s_prev[b]) / mt
         ids[a] = wp.min(ids[a], ids[b])
-        wp.atomic_add(merged, 0, 1)
 
     @wp.kernel(module=mod)
     def split_flags(tag: wp.array(dtype=wp.int32), m: wp.array(dtype=dtype), rho: wp.array(dtype=dtype),
@@ -253,10 +251,6 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
             h[j] = hd
 
     @wp.kernel(module=mod)
-    def total(flag: wp.array(dtype=wp.int32), scan: wp.array(dtype=wp.int32), n: int, out: wp.array(dtype=wp.int32)):
-        out[0] = scan[n - 1] + flag[n - 1]
-
-    @wp.kernel(module=mod)
     def shift_velocity(x: wp.array(dtype=vec), v: wp.array(dtype=vec), m: wp.array(dtype=dtype),
                        rho: wp.array(dtype=dtype), h: wp.array(dtype=dtype), tag: wp.array(dtype=wp.int32),
                        shock: wp.array(dtype=dtype), threshold: dtype, nbr: wp.array2d(dtype=wp.int32),
@@ -309,4 +303,4 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
 
     return SimpleNamespace(shift_velocity=shift_velocity, shift_apply=shift_apply, min_div=min_div, indicator=indicator, target=target, grade=grade,
                            merge_partner=merge_partner, merge_apply=merge_apply, split_flags=split_flags,
-                           split_apply=split_apply, total=total, nd=nd)
+                           split_apply=split_apply, nd=nd)

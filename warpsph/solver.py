@@ -27,7 +27,7 @@ from warpsph.kernels.walls import FAR, wall_kernels
 from warpsph.kernels.integrate import (DT, DT_FLOOR, DT_MAX, DT_PREV, FAIL_DT, FAIL_E, FAIL_NAN, FAIL_RHO, T,
                                        T_TARGET, integrate_kernels)
 from warpsph.neighbors import NeighborSearch
-from warpsph.particles import STATE_FIELDS, Particles
+from warpsph.particles import Particles
 
 FAIL_TEXT = {FAIL_RHO: "non-positive density", FAIL_E: "non-positive internal energy (pressure)",
              FAIL_NAN: "NaN or infinite value", FAIL_DT: "time step below the floor"}
@@ -115,16 +115,11 @@ class Solver:
                 raise WarpsphError(f"ds_min = {self.ds_min} exceeds ds_max = {self.ds_max}")
             self._grade_passes = int(math.ceil(math.log(self.ds_max / self.ds_min) / math.log(opts.c_r))) + 1
             self._dmin = wp.zeros(1, dtype=self.dtype, device=self.device)
-            self._merged = wp.zeros(1, dtype=wp.int32, device=self.device)
-            self._cnt = wp.zeros(1, dtype=wp.int32, device=self.device)
             self.stats.update({"splits": 0, "merges": 0})
             self.last_adapt = 0
             self.particles.ds.fill_(self.dtype(self.ds_max))
-            if not hasattr(self, "next_id"):
-                self.next_id = int(np.max(self.particles.id.numpy()[:n])) + 1
         self.open = scene.open
         if self.open is not None:
-            self.ko = open_kernels(dim, self.dtype)
             lo, hi = self.open.planes(dim)
             self._out_lo, self._out_hi = self.vec(*lo), self.vec(*hi)
             ra = self.open.remove_after
@@ -136,10 +131,12 @@ class Solver:
                 self._template = wp.array(np.asarray(inl.template, dtype=np.float64), dtype=self.vec,
                                           device=self.device)
             self._tail = wp.zeros(1, dtype=self.dtype, device=self.device)
-            self._kept = wp.zeros(1, dtype=wp.int32, device=self.device)
-            if not hasattr(self, "next_id"):
-                self.next_id = int(np.max(np.asarray(self.particles.id.numpy()[:n]))) + 1
             self.stats.update({"inflow": 0, "outflow": 0})
+        if self.adapt or self.open is not None:
+            # particles are created and removed: prefix-sum compaction and fresh ids
+            self.kc = open_kernels(dim, self.dtype)
+            self._cnt = wp.zeros(1, dtype=wp.int32, device=self.device)
+            self.next_id = int(np.max(self.particles.id.numpy()[:n])) + 1
         self.clock = wp.zeros(7, dtype=wp.float64, device=self.device)
         self.step_dev = wp.zeros(1, dtype=wp.int64, device=self.device)
         self.fail = wp.zeros(4, dtype=wp.int32, device=self.device)
@@ -368,7 +365,7 @@ class Solver:
             wp.launch(self.ka.shift_apply, dim=p.n, inputs=[self.clock, self.acc, self.lo, self.period, p.x],
                       device=dev)
         if self.open is not None:
-            wp.launch(self.ko.convert, dim=p.n, inputs=[p.x, self._x_in, self._out_lo, self._out_hi, p.tag],
+            wp.launch(self.kc.convert, dim=p.n, inputs=[p.x, self._x_in, self._out_lo, self._out_hi, p.tag],
                       device=dev)
         wp.launch(k.advance_clock, dim=1, inputs=[self.clock, self.step_dev], device=dev)
         wp.launch(k.health, dim=p.n, inputs=[p.x, p.v, p.e, p.rho, p.tag, self.step_dev, self.fail], device=dev)
@@ -425,22 +422,13 @@ class Solver:
 
     def _open_pass(self):
         """Remove frozen outflow far past the outlets (compaction) and refill the inlet buffer."""
-        p, ko, dev = self.particles, self.ko, self.device
+        p, ko, dev = self.particles, self.kc, self.device
         o = self.open
         if (o.outlet_lo or o.outlet_hi) and p.n > 0:
-            keep = wp.empty(p.n, dtype=wp.int32, device=dev)
-            scan = wp.empty(p.n, dtype=wp.int32, device=dev)
-            wp.launch(ko.keep_flags, dim=p.n, inputs=[p.x, p.tag, self._rm_lo, self._rm_hi, keep], device=dev)
-            wp.utils.array_scan(keep, scan, inclusive=False)
-            wp.launch(ko.count_kept, dim=1, inputs=[keep, scan, p.n, self._kept], device=dev)
-            kept = int(self._kept.numpy()[0])
-            if kept < p.n:
-                idx = wp.empty(kept, dtype=wp.int32, device=dev)
-                wp.launch(ko.compact_index, dim=p.n, inputs=[keep, scan, idx], device=dev)
-                self.stats["outflow"] += p.n - kept
-                p.n = kept
-                p.n_dev.assign(np.array([kept], dtype=np.int32))
-                p.permute(idx, extra=[(self, "s_prev")])
+            n = p.n
+            keep = wp.empty(n, dtype=wp.int32, device=dev)
+            wp.launch(ko.keep_flags, dim=n, inputs=[p.x, p.tag, self._rm_lo, self._rm_hi, keep], device=dev)
+            self.stats["outflow"] += n - self._compact(keep)
         inl = o.inlet
         if inl is None:
             return
@@ -468,24 +456,25 @@ class Solver:
         p.n += new
         p.n_dev.assign(np.array([p.n], dtype=np.int32))
 
+    def _flag_scan(self, flag):
+        """Exclusive prefix sum of an int32 flag per live particle, and the flags' total (one host read)."""
+        n = self.particles.n
+        scan = wp.empty(n, dtype=wp.int32, device=self.device)
+        wp.utils.array_scan(flag, scan, inclusive=False)
+        wp.launch(self.kc.count_kept, dim=1, inputs=[flag, scan, n, self._cnt], device=self.device)
+        return scan, int(self._cnt.numpy()[0])
+
     def _compact(self, keep):
         """Keep the particles whose flag is set, in order (prefix sum + gather). Returns the count."""
         p, dev = self.particles, self.device
-        scan = wp.empty(p.n, dtype=wp.int32, device=dev)
-        wp.utils.array_scan(keep, scan, inclusive=False)
-        wp.launch(self.ko_compact.count_kept, dim=1, inputs=[keep, scan, p.n, self._cnt], device=dev)
-        kept = int(self._cnt.numpy()[0])
+        scan, kept = self._flag_scan(keep)
         if kept < p.n:
             idx = wp.empty(kept, dtype=wp.int32, device=dev)
-            wp.launch(self.ko_compact.compact_index, dim=p.n, inputs=[keep, scan, idx], device=dev)
+            wp.launch(self.kc.compact_index, dim=p.n, inputs=[keep, scan, idx], device=dev)
             p.n = kept
             p.n_dev.assign(np.array([kept], dtype=np.int32))
             p.permute(idx, extra=[(self, "s_prev")])
         return kept
-
-    @property
-    def ko_compact(self):
-        return open_kernels(self.dim, self.dtype)
 
     def adapt_pass(self):
         """Reference spacing, merge and split (device kernels; the host reads two counts)."""
@@ -520,20 +509,16 @@ class Solver:
             keep = wp.empty(n, dtype=wp.int32, device=dev)
             wp.launch(ka.merge_partner, dim=n, inputs=[p.x, p.tag, p.m, p.rho, p.ds, nb.nbr, nb.count, self.period,
                                                        1 if p.walls else 0, p.wd, partner], device=dev)
-            self._merged.zero_()
             wp.launch(ka.merge_apply, dim=n, inputs=[partner, self.period, self.lo, self.s_prev, p.x, p.v, p.m,
-                                                     p.rho, p.h, p.e, p.alpha, p.id, keep, self._merged], device=dev)
+                                                     p.rho, p.h, p.e, p.alpha, p.id, keep], device=dev)
             kept = self._compact(keep)
             self.stats["merges"] += n - kept
         if o.adapt_split:
             n = p.n
             flag = wp.empty(n, dtype=wp.int32, device=dev)
-            scan = wp.empty(n, dtype=wp.int32, device=dev)
             wp.launch(ka.split_flags, dim=n, inputs=[p.tag, p.m, p.rho, p.ds, 1 if p.walls else 0, p.wd, flag],
                       device=dev)
-            wp.utils.array_scan(flag, scan, inclusive=False)
-            wp.launch(ka.total, dim=1, inputs=[flag, scan, n, self._cnt], device=dev)
-            ns = int(self._cnt.numpy()[0])
+            scan, ns = self._flag_scan(flag)
             if ns:
                 new = ns * (ka.nd - 1)
                 if n + new > p.capacity:
@@ -546,7 +531,6 @@ class Solver:
                 p.n = n + new
                 p.n_dev.assign(np.array([p.n], dtype=np.int32))
                 self.stats["splits"] += ns
-        self.nb.ensure(p.capacity)
 
     def _checkpoint(self):
         """Copy the step state on the device (cheap next to a chunk of steps), for _rollback."""
