@@ -11,23 +11,7 @@ import time
 import numpy as np
 
 from benchmarks.common import RESULTS, SCENES, header, replace_section, run_case
-from warpsph.exact.shocks import reflected_shock
 from warpsph.run import load_scene_module
-
-
-def wall_shock(r, u):
-    d = r["data"]
-    f = d["tag"] == 0
-    x, rho, p = d["x"][f, 0], d["rho"][f], d["p"][f]
-    ref = reflected_shock(1.0, u, 1.0, 1.4)
-    o = np.argsort(x)
-    x, rho, p = x[o], rho[o], p[o]
-    mid = 0.5 * (1.0 + ref.rho)
-    k = np.nonzero((rho[:-1] < mid) & (rho[1:] >= mid))[0][-1]
-    xs = x[k] + (mid - rho[k]) / (rho[k + 1] - rho[k]) * (x[k + 1] - x[k])
-    L = 1.0 - xs
-    sel = (x > xs + 0.25 * L) & (x < 1.0 - 0.25 * L)
-    return ref, (1.0 - xs) / r["t"], rho[sel].mean(), p[sel].mean()
 
 
 def main(argv=None):
@@ -43,6 +27,7 @@ def main(argv=None):
     a = ap.parse_args(argv)
     import warpsph
     warpsph.quiet_warp()
+    shock_mod = load_scene_module(os.path.join(SCENES, "wall_shock.py"))
     lines = [f"### Walls ({a.device}, {a.precision})", "", header(a.device), "",
              "Wall shock (gas at speed u into a closed slip wall, t = 0.4; plateau = middle half of the "
              "shocked gas):", "",
@@ -55,7 +40,7 @@ def main(argv=None):
             print(row, flush=True)
             lines.append(row)
             continue
-        ref, S, rho2, p2 = wall_shock(r, u)
+        ref, S, rho2, p2 = shock_mod.measure(r["data"], r["t"], u=u)
         worst = max(abs(S / ref.speed - 1), abs(rho2 / ref.rho - 1), abs(p2 / ref.p - 1))
         row = (f"| {dim}D nx={nx} u={u:g} | {r['N']} | {r['steps']} | {r['wall']:.1f} | {S:.4f} ({ref.speed:.4f}) | "
                f"{rho2:.4f} ({ref.rho:.4f}) | {p2:.4f} ({ref.p:.4f}) | {100 * worst:.2f} % | "

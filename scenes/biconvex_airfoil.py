@@ -13,11 +13,10 @@ import math
 
 import numpy as np
 
-from warpsph.bodies import Walls, biconvex, ghost_depth, ghost_fields, lattice
-from warpsph.boundaries import Inlet, OpenBoundaries
+from warpsph.bodies import Walls, biconvex, fluid_fields, ghost_depth, ghost_fields, join_particles, lattice
+from warpsph.boundaries import Inlet, OpenBoundaries, open_lengths
 from warpsph.errors import WarpsphError
 from warpsph.exact.shocks import biconvex_cp
-from warpsph.kernels.common import SUPPORT
 from warpsph.scene import Scene, SolverOptions
 
 
@@ -40,10 +39,7 @@ def scene(mach=2.0, thickness=0.1, alpha=0.0, gamma=1.4, dx=0.02, t_end=2.0, hal
     body = biconvex(1.0, thickness, alpha, (0.0, 0.0), n=max(200, int(8.0 / dx)), name="airfoil")
     walls = Walls([body], 2)
     x_in, x_out, H = -0.5, 2.0, float(half_height)
-    reach = SUPPORT * eta * dx * opts.skin
-    travel = min(40.0 * dx, 0.25)
-    buffer = reach + travel
-    remove_after = 2.0 * reach + 2.0 * dx
+    _, travel, buffer, remove_after = open_lengths(dx, eta, opts.skin)
     Y = H + remove_after + travel
     ny = int(round(2 * Y / dx))
     pts = lattice((x_in - buffer, -Y), (x_out, -Y + ny * dx), dx)
@@ -54,19 +50,10 @@ def scene(mach=2.0, thickness=0.1, alpha=0.0, gamma=1.4, dx=0.02, t_end=2.0, hal
     gpts = lattice((-0.1, -0.2), (1.1, 0.2), dg)
     _, ghost, gd, gn = walls.split(gpts, dg, depth)
     G, gd, gn = gpts[ghost], gd[ghost], gn[ghost]
-    nf = len(F)
     tag = np.where(F[:, 0] < x_in, 4, 0).astype(np.int32)
     tag[(tag == 0) & (np.abs(F[:, 1]) > H)] = 3
-    v = np.zeros((nf, 2))
-    v[:, 0] = u0
     gh = ghost_fields(G, gd, gn, dg, 2, rho0, e0, eta, fluid_spacing=dx)
-    vol = dx * dx
-    parts = {"x": np.vstack([F, G]), "v": np.vstack([v, gh["v"]]),
-             "m": np.concatenate([np.full(nf, rho0 * vol), gh["m"]]),
-             "rho": np.concatenate([np.full(nf, rho0), gh["rho"]]), "e": np.concatenate([np.full(nf, e0), gh["e"]]),
-             "h": np.concatenate([np.full(nf, eta * dx), gh["h"]]), "tag": np.concatenate([tag, gh["tag"]]),
-             "wn": np.vstack([np.zeros((nf, 2)), gh["wn"]]), "wd": np.concatenate([np.zeros(nf), gh["wd"]]),
-             "vol": np.concatenate([np.full(nf, vol), gh["vol"]])}
+    parts = join_particles(fluid_fields(F, rho0, e0, dx, eta, (u0, 0.0), tag), gh)
     ys = -Y + (np.arange(ny) + 0.5) * dx
     inlet = Inlet(x=x_in, spacing=dx, template=np.column_stack([np.zeros(ny), ys]), rho=rho0, v=(u0, 0.0), e=e0,
                   h=eta * dx, buffer=buffer)
@@ -75,7 +62,7 @@ def scene(mach=2.0, thickness=0.1, alpha=0.0, gamma=1.4, dx=0.02, t_end=2.0, hal
     return Scene(name="biconvex_airfoil", dim=2, domain=domain, gamma=gamma, t_end=float(t_end),
                  output_dt=float(output_dt) or None, particles=parts, options=opts, walls=walls, open=openb,
                  params={"eta": eta},
-                 notes=f"{nf} fluid/inlet/buffer and {len(G)} ghost particles")
+                 notes=f"{len(F)} fluid/inlet/buffer and {len(G)} ghost particles")
 
 
 def measure(data, walls, mach=2.0, thickness=0.1, alpha=0.0, gamma=1.4, bins=16):

@@ -15,11 +15,10 @@ import math
 
 import numpy as np
 
-from warpsph.bodies import Walls, ghost_depth, ghost_fields, lattice, ramp, rectangle
-from warpsph.boundaries import Inlet, OpenBoundaries
+from warpsph.bodies import Walls, fluid_fields, ghost_depth, ghost_fields, join_particles, lattice, ramp, rectangle
+from warpsph.boundaries import Inlet, OpenBoundaries, open_lengths
 from warpsph.errors import WarpsphError
 from warpsph.exact.shocks import theta_beta_mach
-from warpsph.kernels.common import SUPPORT
 from warpsph.scene import Scene, SolverOptions
 
 
@@ -42,10 +41,7 @@ def scene(mach=2.5, angle=15.0, gamma=1.4, dx=0.02, t_end=1.5, corner=0.5, ramp_
     e0 = p0 / ((gamma - 1.0) * rho0)
     u0 = mach * math.sqrt(gamma * p0 / rho0)
     x_out = corner + ramp_length
-    reach = SUPPORT * eta * dx * opts.skin          # neighbour search radius at the inflow spacing
-    travel = min(40.0 * dx, 0.25 * ramp_length)     # flow travel allowed between two open passes
-    buffer = reach + travel
-    remove_after = 2.0 * reach + 2.0 * dx
+    reach, travel, buffer, remove_after = open_lengths(dx, eta, opts.skin, 0.25 * ramp_length)
     depth = ghost_depth(dx, eta)
     x0, x1 = -buffer - 2.0 * depth, x_out + remove_after + travel + reach
     t = math.tan(math.radians(angle))
@@ -67,18 +63,9 @@ def scene(mach=2.5, angle=15.0, gamma=1.4, dx=0.02, t_end=1.5, corner=0.5, ramp_
     _, ghost, gd, gn = walls.split(gpts, dg, depth)
     F = pts[fluid]
     G, gd, gn = gpts[ghost], gd[ghost], gn[ghost]
-    nf = len(F)
     tag = np.where(F[:, 0] < 0.0, 4, 0).astype(np.int32)
-    v = np.zeros((nf, 2))
-    v[:, 0] = u0
     gh = ghost_fields(G, gd, gn, dg, 2, rho0, e0, eta, fluid_spacing=dx)
-    vol = dx * dx
-    parts = {"x": np.vstack([F, G]), "v": np.vstack([v, gh["v"]]),
-             "m": np.concatenate([np.full(nf, rho0 * vol), gh["m"]]),
-             "rho": np.concatenate([np.full(nf, rho0), gh["rho"]]), "e": np.concatenate([np.full(nf, e0), gh["e"]]),
-             "h": np.concatenate([np.full(nf, eta * dx), gh["h"]]), "tag": np.concatenate([tag, gh["tag"]]),
-             "wn": np.vstack([np.zeros((nf, 2)), gh["wn"]]), "wd": np.concatenate([np.zeros(nf), gh["wd"]]),
-             "vol": np.concatenate([np.full(nf, vol), gh["vol"]])}
+    parts = join_particles(fluid_fields(F, rho0, e0, dx, eta, (u0, 0.0), tag), gh)
     ys = (np.arange(int(round(height / dx))) + 0.5) * dx
     template = np.column_stack([np.zeros_like(ys), ys])
     inlet = Inlet(x=0.0, spacing=dx, template=template, rho=rho0, v=(u0, 0.0), e=e0, h=eta * dx, buffer=buffer)

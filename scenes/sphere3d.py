@@ -10,11 +10,10 @@ pitot value (warpsph.exact.rayleigh_pitot). With `adapt` (default), ds = dx / 2 
 """
 import numpy as np
 
-from warpsph.bodies import Walls, ghost_depth, ghost_fields, lattice, sphere
-from warpsph.boundaries import Inlet, OpenBoundaries
+from warpsph.bodies import Walls, fluid_fields, ghost_depth, ghost_fields, join_particles, lattice, sphere
+from warpsph.boundaries import Inlet, OpenBoundaries, open_lengths
 from warpsph.errors import WarpsphError
 from warpsph.exact.shocks import rayleigh_pitot
-from warpsph.kernels.common import SUPPORT
 from warpsph.scene import Scene, SolverOptions
 
 
@@ -36,10 +35,7 @@ def scene(mach=2.0, radius=0.1, dx=0.025, t_end=0.4, upstream=0.3, downstream=0.
     W = float(half_width)
     n_w = int(round(2 * W / dx))
     W = 0.5 * n_w * dx
-    reach = SUPPORT * eta * dx * opts.skin
-    travel = min(40.0 * dx, 0.25)
-    buffer = reach + travel
-    remove_after = 2.0 * reach + 2.0 * dx
+    _, travel, buffer, remove_after = open_lengths(dx, eta, opts.skin)
     x_in, x_out = -float(upstream), float(downstream)
     nx = int(round((x_out - x_in + buffer) / dx))
     pts = lattice((x_in - buffer, -W, -W), (x_in - buffer + nx * dx, W, W), dx)
@@ -51,18 +47,9 @@ def scene(mach=2.0, radius=0.1, dx=0.025, t_end=0.4, upstream=0.3, downstream=0.
     gpts = lattice((-r_box, -r_box, -r_box), (r_box, r_box, r_box), dg)
     _, ghost, gd, gn = walls.split(gpts, dg, depth)
     G, gd, gn = gpts[ghost], gd[ghost], gn[ghost]
-    nf = len(F)
     tag = np.where(F[:, 0] < x_in, 4, 0).astype(np.int32)
-    v = np.zeros((nf, 3))
-    v[:, 0] = mach
     gh = ghost_fields(G, gd, gn, dg, 3, rho0, e0, eta, fluid_spacing=dx)
-    vol = dx ** 3
-    parts = {"x": np.vstack([F, G]), "v": np.vstack([v, gh["v"]]),
-             "m": np.concatenate([np.full(nf, rho0 * vol), gh["m"]]),
-             "rho": np.concatenate([np.full(nf, rho0), gh["rho"]]), "e": np.concatenate([np.full(nf, e0), gh["e"]]),
-             "h": np.concatenate([np.full(nf, eta * dx), gh["h"]]), "tag": np.concatenate([tag, gh["tag"]]),
-             "wn": np.vstack([np.zeros((nf, 3)), gh["wn"]]), "wd": np.concatenate([np.zeros(nf), gh["wd"]]),
-             "vol": np.concatenate([np.full(nf, vol), gh["vol"]])}
+    parts = join_particles(fluid_fields(F, rho0, e0, dx, eta, (mach, 0.0, 0.0), tag), gh)
     ys = -W + (np.arange(n_w) + 0.5) * dx
     Yt, Zt = np.meshgrid(ys, ys, indexing="ij")
     template = np.column_stack([np.zeros(Yt.size), Yt.ravel(), Zt.ravel()])
@@ -73,7 +60,7 @@ def scene(mach=2.0, radius=0.1, dx=0.025, t_end=0.4, upstream=0.3, downstream=0.
     return Scene(name="sphere3d", dim=3, domain=domain, periodic=(False, True, True), gamma=gamma,
                  t_end=float(t_end), output_dt=float(output_dt) or None, particles=parts, options=opts,
                  walls=walls, open=openb, params={"eta": eta},
-                 notes=f"{nf} fluid/inlet and {len(G)} ghost particles; nose pressure (Rayleigh pitot) "
+                 notes=f"{len(F)} fluid/inlet and {len(G)} ghost particles; nose pressure (Rayleigh pitot) "
                        f"{rayleigh_pitot(mach, gamma) * p0:.4g}")
 
 

@@ -11,7 +11,7 @@ from warpsph.bodies import (Interval, Polygon, TriMesh, Walls, biconvex, circle,
                             rectangle)
 from warpsph.exact.shocks import reflected_shock, theta_beta_mach
 from warpsph.kernels.common import SUPPORT, py_kernel
-from warpsph.run import build_scene
+from warpsph.run import build_scene, load_scene_module
 from warpsph.scene import Scene, SolverOptions
 from warpsph.solver import Solver
 
@@ -179,18 +179,9 @@ def _wall_shock(**kw):
     s = Solver(sc, device="cpu")
     s.advance_to(sc.t_end)
     d = s.particles.to_numpy()
-    f = d["tag"] == 0
-    x, rho, p = d["x"][f, 0], d["rho"][f], d["p"][f]
-    ref = reflected_shock(kw.get("rho", 1.0), kw.get("u", 1.0), kw.get("p", 1.0), 1.4)
-    o = np.argsort(x)
-    x, rho, p = x[o], rho[o], p[o]
-    mid = 0.5 * (kw.get("rho", 1.0) + ref.rho)
-    k = np.nonzero((rho[:-1] < mid) & (rho[1:] >= mid))[0][-1]
-    xs = x[k] + (mid - rho[k]) / (rho[k + 1] - rho[k]) * (x[k + 1] - x[k])
-    speed = (1.0 - xs) / sc.t_end
-    L = 1.0 - xs
-    plateau = (x > xs + 0.25 * L) & (x < 1.0 - 0.25 * L)
-    return s, d, ref, speed, rho[plateau].mean(), p[plateau].mean()
+    ref, speed, rho2, p2 = load_scene_module(WALL_SHOCK).measure(d, sc.t_end, kw.get("rho", 1.0), kw.get("u", 1.0),
+                                                                 kw.get("p", 1.0))
+    return s, d, ref, speed, rho2, p2
 
 
 @pytest.mark.parametrize("dim,nx", [(1, 200), (2, 80)])

@@ -277,14 +277,26 @@ def particles_with_walls(walls, fluid_lo, fluid_hi, dx, eta, rho, e, v=None, gho
     fluid, _, _, _ = walls.split(pts, dx, depth)
     _, ghost, gd, gn = walls.split(gpts, dg, depth)
     F, G = pts[fluid], gpts[ghost]
-    nf = len(F)
-    vel = np.zeros((nf, dim)) if v is None else np.broadcast_to(np.asarray(v, dtype=np.float64), (nf, dim)).copy()
     g = ghost_fields(G, gd[ghost], gn[ghost], dg, dim, rho, e, eta, fluid_spacing=dx)
-    vol = dx ** dim
-    return {"x": np.vstack([F, G]), "v": np.vstack([vel, g["v"]]),
-            "m": np.concatenate([np.full(nf, rho * vol), g["m"]]),
-            "rho": np.concatenate([np.full(nf, rho), g["rho"]]), "e": np.concatenate([np.full(nf, e), g["e"]]),
-            "h": np.concatenate([np.full(nf, eta * dx), g["h"]]),
-            "tag": np.concatenate([np.zeros(nf, dtype=np.int32), g["tag"]]),
-            "wn": np.vstack([np.zeros((nf, dim)), g["wn"]]), "wd": np.concatenate([np.zeros(nf), g["wd"]]),
-            "vol": np.concatenate([np.full(nf, vol), g["vol"]])}
+    return join_particles(fluid_fields(F, rho, e, dx, eta, v), g)
+
+
+def fluid_fields(x, rho, e, spacing, eta, v=None, tag=0):
+    """Fields of fluid (or inlet, buffer) particles on a lattice of the given spacing, in the layout
+    of ghost_fields so the two can be joined: rho, e and tag scalars or per-particle arrays; volume
+    spacing^dim, h = eta spacing."""
+    x = np.asarray(x, dtype=np.float64)
+    n, dim = x.shape
+
+    def per(a, dtype=np.float64):
+        return np.broadcast_to(np.asarray(a, dtype=dtype), (n,)).copy()
+
+    rho, e, vol = per(rho), per(e), per(spacing ** dim)
+    vel = np.zeros((n, dim)) if v is None else np.broadcast_to(np.asarray(v, dtype=np.float64), (n, dim)).copy()
+    return {"x": x, "v": vel, "m": rho * vol, "rho": rho, "e": e, "h": per(eta * spacing),
+            "tag": per(tag, np.int32), "wn": np.zeros((n, dim)), "wd": np.zeros(n), "vol": vol}
+
+
+def join_particles(*parts):
+    """One particle dict from several with the same fields (e.g. fluid_fields and ghost_fields)."""
+    return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}

@@ -62,3 +62,13 @@ class OpenBoundaries:
         hi = [1e30 if (self.outlet_hi is None or self.outlet_hi[k] is None) else float(self.outlet_hi[k])
               for k in range(dim)]
         return lo, hi
+
+
+def open_lengths(dx, eta, skin, travel_max=0.25):
+    """Lengths for an inlet/outlet set-up at lattice spacing dx: the neighbour search radius, the flow
+    travel allowed between two open passes (40 spacings, at most travel_max), the inlet buffer
+    (search radius + travel) and how far past an outlet frozen particles are kept."""
+    from warpsph.kernels.common import SUPPORT
+    reach = SUPPORT * eta * dx * skin
+    travel = min(40.0 * dx, travel_max)
+    return reach, travel, reach + travel, 2.0 * reach + 2.0 * dx
