@@ -23,6 +23,7 @@ T, DT, T_TARGET, DT_PREV, DT_FLOOR, DT_MAX, DT_SWITCH = range(7)
 FAIL_NONE, FAIL_RHO, FAIL_E, FAIL_NAN, FAIL_DT = 0, 1, 2, 3, 4
 TAG_BUFFER = 3  # same values as warpsph.particles.TAG_BUFFER / TAG_INLET
 TAG_INLET = 4
+TAG_DRIVEN = 5  # moves with the velocity its scene prescribes
 
 
 @functools.lru_cache(maxsize=None)
@@ -81,7 +82,7 @@ def integrate_kernels(dim, dtype):
         if dt == dtype(0.0):
             return
         t = tag[i]
-        if t == TAG_BUFFER or t == TAG_INLET:
+        if t == TAG_BUFFER or t == TAG_INLET or t == TAG_DRIVEN:
             x[i] = wrap(x[i] + dt * v[i], lo, period)
             return
         if t != 0:
@@ -116,7 +117,7 @@ def integrate_kernels(dim, dtype):
         if dt == dtype(0.0):
             return
         t = tag[i]
-        if t != 0 and t != TAG_BUFFER and t != TAG_INLET:
+        if t != 0 and t != TAG_BUFFER and t != TAG_INLET and t != TAG_DRIVEN:
             return
         half = dtype(0.5)
         # x* may have been wrapped across a period: rebuild it next to x0 before averaging

@@ -16,7 +16,7 @@ import warp as wp
 
 from .common import vec_t
 
-TAG_FLUID, TAG_BUFFER, TAG_INLET = 0, 3, 4
+TAG_FLUID, TAG_BUFFER, TAG_INLET, TAG_DRIVEN = 0, 3, 4, 5
 
 
 @functools.lru_cache(maxsize=None)
@@ -36,6 +36,33 @@ def open_kernels(dim, dtype):
             for k in range(wp.static(dim)):
                 if xi[k] < out_lo[k] or xi[k] > out_hi[k]:
                     tag[i] = TAG_BUFFER
+
+    @wp.kernel(module=mod)
+    def driven_convert(x: wp.array(dtype=vec), lo: vec, hi: vec, m: wp.array(dtype=dtype),
+                       rho: wp.array(dtype=dtype), tag: wp.array(dtype=wp.int32), vol: wp.array(dtype=dtype)):
+        # driven boundary layers around the fluid's box: crossing the box's surface swaps the role
+        i = wp.tid()
+        t = tag[i]
+        if t != TAG_FLUID and t != TAG_DRIVEN:
+            return
+        xi = x[i]
+        inside = True
+        for k in range(wp.static(dim)):
+            if xi[k] < lo[k] or xi[k] > hi[k]:
+                inside = False
+        if t == TAG_DRIVEN and inside:
+            tag[i] = TAG_FLUID
+        elif t == TAG_FLUID and not inside:
+            tag[i] = TAG_DRIVEN
+            vol[i] = m[i] / rho[i]  # the driven state then sets m = rho vol
+
+    @wp.kernel(module=mod)
+    def keep_untagged(tag: wp.array(dtype=wp.int32), drop: int, keep: wp.array(dtype=wp.int32)):
+        i = wp.tid()
+        k_ = int(1)
+        if tag[i] == drop:
+            k_ = 0
+        keep[i] = k_
 
     @wp.kernel(module=mod)
     def keep_flags(x: wp.array(dtype=vec), tag: wp.array(dtype=wp.int32), rm_lo: vec, rm_hi: vec,
@@ -90,5 +117,6 @@ def open_kernels(dim, dtype):
         ids[i] = id0 + wp.int64(j)
         div_v[i] = dtype(0.0)
 
-    return SimpleNamespace(convert=convert, keep_flags=keep_flags, compact_index=compact_index,
+    return SimpleNamespace(convert=convert, driven_convert=driven_convert, keep_untagged=keep_untagged,
+                           keep_flags=keep_flags, compact_index=compact_index,
                            count_kept=count_kept, inlet_tail=inlet_tail, emit=emit)

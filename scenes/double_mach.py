@@ -5,9 +5,13 @@ rho = 8, p = 116.5, velocity 8.25 (cos 30, -sin 30). The shock meets the wall y 
 t = 0 and runs along it; the wall (slip, ghost particles) starts at x = 1/6. The boundaries follow
 the standard set-up: the exact post-shock state on the left and on the bottom for x < 1/6, the
 exact moving incident shock along the top (x_s(y, t) = 1/6 + (y + 20 t) / sqrt(3)), and the
-pre-shock state on the right. Those boundary layers are "driven" particles (tag 5) that stay in
-place while the scene sets their state from the exact incident shock before every force
-evaluation, on the device.
+pre-shock state on the right. Those boundary layers are "driven" particles (tag 5,
+warpsph.boundaries.DrivenBoundary): before every force evaluation a device kernel sets their state
+from the exact incident shock, and they move with it. Post-shock gas streams in through the left
+and the top: a driven particle that enters the box [0, length] x [0, 1] becomes fluid, and fluid
+that leaves it (down through the bottom-left) becomes driven. After every chunk of steps the layers
+are laid down afresh: the post-shock part on a lattice that moves with the post-shock velocity (so
+the particles that streamed in continue its rows), the pre-shock part on the fixed lattice.
 Fluid particles sit on one lattice of spacing 1 / `ny` (masses rho dx^2). With `adapt`, ds_min =
 dx / 2 at shocks. The entropy switch is off by default (`switch`; see scene()). `measure(data)` locates the Mach stem's foot on the wall and the triple point.
 """
@@ -18,6 +22,7 @@ import numpy as np
 import warp as wp
 
 from warpsph.bodies import Walls, ghost_depth, ghost_fields, lattice, rectangle
+from warpsph.boundaries import DrivenBoundary
 from warpsph.errors import WarpsphError
 from warpsph.kernels.common import SUPPORT, vec_t
 from warpsph.scene import Scene, SolverOptions
@@ -49,6 +54,14 @@ def _drive_kernel(dtype):
         if tag[i] != 5:
             return
         t = clock[0]
+        if x[i][1] < dtype(0.0) and wp.float64(x[i][0]) > wp.float64(X0):
+            # a layer particle that has drifted over the wall's ghosts until the next refill: no mass,
+            # so it adds nothing to the sums of the fluid above the wall
+            rho[i] = dtype(r_post)
+            v[i] = vec(dtype(u_post), dtype(w_post))
+            e[i] = dtype(e_post)
+            m[i] = dtype(0.0)
+            return
         xs = wp.float64(X0) + (wp.float64(x[i][1]) + wp.float64(20.0) * t) * wp.float64(INV_SQRT3)
         if wp.float64(x[i][0]) < xs:
             rho[i] = dtype(r_post)
@@ -84,14 +97,23 @@ def scene(ny=60, length=3.2, t_end=0.2, adapt=False, switch=False, output_dt=0.0
         opts.update(adapt=True, ds_max=dx, ds_min=0.5 * dx)
     eta = opts.eta
     g = 1.4
-    L = SUPPORT * eta * dx * opts.skin * 1.3 + dx      # boundary layer thickness
-    nL = int(math.ceil(L / dx))
+    reach = SUPPORT * eta * dx * opts.skin * 1.3          # the neighbour search radius, with room for h
+    nL = int(math.ceil(reach / dx)) + 3                   # layers: the reach plus 3 spacings of travel
     L = nL * dx
+    travel = L - reach - 0.5 * dx                         # the layers may move this far between refills
+
+    def in_layers(X):
+        inside = (X[:, 0] > 0) & (X[:, 0] < length) & (X[:, 1] > 0) & (X[:, 1] < 1.0)
+        outer = (X[:, 0] > -L) & (X[:, 0] < length + L) & (X[:, 1] > -L) & (X[:, 1] < 1.0 + L)
+        wall_zone = (X[:, 1] < 0) & (X[:, 0] > X0)
+        return outer & ~inside & ~wall_zone
+
     pts = lattice((-L, -L), (length + L, 1.0 + L), dx)
     inside = (pts[:, 0] > 0) & (pts[:, 0] < length) & (pts[:, 1] > 0) & (pts[:, 1] < 1.0)
-    wall_zone = (pts[:, 1] < 0) & (pts[:, 0] > X0)
-    driven = ~inside & ~wall_zone
-    F, D = pts[inside], pts[driven]
+    F = pts[inside]
+    fixed = pts[in_layers(pts)]
+    # the moving lattice: one spacing wider all round, shifted by (V t mod dx)
+    moving = lattice((-L - dx, -L - dx), (length + L + dx, 1.0 + L + dx), dx)
     wall = rectangle((X0, -L - 1.0), (length + L + 1.0, 0.0), "wall")
     walls = Walls([wall], 2)
     depth = ghost_depth(dx, eta)
@@ -107,9 +129,23 @@ def scene(ny=60, length=3.2, t_end=0.2, adapt=False, switch=False, output_dt=0.0
         p = np.where(post, POST[3], PRE[3])
         return rho, vel, p / ((g - 1) * rho)
 
-    rf, vf, ef = state(F)
-    rd, vd, ed = state(D)
     vol = dx * dx
+
+    def layers(t):
+        shift = np.mod(np.array([POST[1], POST[2]]) * t, dx)
+        M = moving + shift
+        M = M[in_layers(M) & (M[:, 0] < shock_x(M[:, 1], t))]
+        S = fixed[fixed[:, 0] >= shock_x(fixed[:, 1], t)]
+        X = np.vstack([M, S])
+        rho, vel, e = state(X, t)
+        k = len(X)
+        return {"x": X, "v": vel, "e": e, "rho": rho, "m": rho * vol, "h": np.full(k, eta * dx),
+                "vol": np.full(k, vol)}
+
+    D0 = layers(0.0)
+    D = D0["x"]
+    rf, vf, ef = state(F)
+    rd, vd, ed = D0["rho"], D0["v"], D0["e"]
     gh = ghost_fields(G, gd, gn, dg, 2, PRE[0], PRE[3] / ((g - 1) * PRE[0]), eta, fluid_spacing=dx)
     nf, nd = len(F), len(D)
     parts = {"x": np.vstack([F, D, G]), "v": np.vstack([vf, vd, gh["v"]]),
@@ -118,10 +154,12 @@ def scene(ny=60, length=3.2, t_end=0.2, adapt=False, switch=False, output_dt=0.0
              "tag": np.concatenate([np.zeros(nf, np.int32), np.full(nd, 5, np.int32), gh["tag"]]),
              "wn": np.vstack([np.zeros((nf + nd, 2)), gh["wn"]]), "wd": np.concatenate([np.zeros(nf + nd), gh["wd"]]),
              "vol": np.concatenate([np.full(nf + nd, vol), gh["vol"]])}
+    driven = DrivenBoundary(state=_driven, box=((0.0, length), (0.0, 1.0)), refill=layers, travel=travel,
+                            speed=8.25)
     domain = ((-L - dx, length + L + dx), (-max(L, depth) - dx, 1.0 + L + dx))
     return Scene(name="double_mach", dim=2, domain=domain, gamma=g, t_end=float(t_end),
                  output_dt=float(output_dt) or None, particles=parts, options=opts, walls=walls,
-                 driven=_driven, params={"eta": eta},
+                 driven=driven, params={"eta": eta},
                  notes=f"{nf} fluid, {nd} driven boundary and {len(G)} ghost particles")
 
 

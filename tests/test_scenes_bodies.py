@@ -50,14 +50,24 @@ def test_sphere3d_with_adaptivity_small():
 
 
 def test_double_mach_driven_boundary_short_run():
-    sc, s, d = _run("double_mach.py", ny=20, t_end=0.01)
+    sc, s, d = _run("double_mach.py", ny=20, t_end=0.02)
     mod = load_scene_module(os.path.join(SCENES, "double_mach.py"))
     drv = d["tag"] == 5
     x, y = d["x"][drv, 0], d["x"][drv, 1]
     post = x < mod.shock_x(y, s.time)
-    # the driven boundary carries the exact incident shock at the current time
+    # the driven layers carry the exact incident shock at the current time (outside the wall zone)
+    free = ~((y < 0) & (x > mod.X0))
     assert np.allclose(d["rho"][drv][post], 8.0) and np.allclose(d["rho"][drv][~post], 1.4)
     assert np.allclose(d["v"][drv][post, 1], -4.125)
-    # fixed in place
-    x0 = sc.particles["x"][sc.particles["tag"] == 5]
-    assert np.allclose(np.sort(x0[:, 0]), np.sort(x))
+    assert np.allclose(d["m"][drv][free], d["rho"][drv][free] / 20 ** 2)
+    # they were laid down afresh at least once, and post-shock gas streamed in through the left
+    assert s.stats["refills"] >= 1
+    f = d["tag"] == 0
+    assert np.all((d["x"][f, 0] >= 0) & (d["x"][f, 0] <= 3.2) & (d["x"][f, 1] >= 0) & (d["x"][f, 1] <= 1))
+    ids0 = set(np.asarray(sc.particles.get("id", np.arange(len(sc.particles["m"])))).tolist())
+    new_fluid = [i for i in d["id"][f].tolist() if i not in ids0]
+    assert len(new_fluid) > 0
+    assert len(np.unique(d["id"])) == len(d["id"])
+    # no gap opens at the inflow: the left-most fluid column stays within a spacing of x = 0
+    left = d["x"][f & (d["x"][:, 1] > 0.6), 0]
+    assert left.min() < 0.05

@@ -72,3 +72,37 @@ def open_lengths(dx, eta, skin, travel_max=0.25):
     reach = SUPPORT * eta * dx * skin
     travel = min(40.0 * dx, travel_max)
     return reach, travel, reach + travel, 2.0 * reach + 2.0 * dx
+
+
+@dataclass
+class DrivenBoundary:
+    """Boundary layers whose particles (tag 5) carry a prescribed state (an exact solution).
+
+    state: callable(solver) that sets rho, v, e and m = rho vol of every tag-5 particle on the
+    device before each force evaluation. Driven particles move with the velocity they are given.
+    box: ((lo_0, hi_0), ...) the region of the fluid, or None. With a box, a fluid particle that
+    leaves it becomes driven and a driven particle that enters it becomes fluid (a device pass after
+    every step), so gas flows in and out through the layers.
+    refill: callable(t) -> dict of numpy arrays (x, v, e, rho, m, h, vol) for the layers at time t,
+    or None. With refill, after every chunk of steps all driven particles are removed and the
+    layers are laid down afresh at the current time, so the layers never run dry or pile up.
+    travel: how far a layer may move between two refills; speed: the layers' largest speed. The
+    solver ends each chunk before the layers have moved farther than that.
+    """
+    state: object
+    box: tuple = None
+    refill: object = None
+    travel: float = 0.0
+    speed: float = 0.0
+
+    def validate(self, dim):
+        if not callable(self.state):
+            raise WarpsphError("DrivenBoundary.state must be callable(solver)")
+        if self.box is not None and (len(self.box) != dim or any(not hi > lo for lo, hi in self.box)):
+            raise WarpsphError(f"DrivenBoundary.box must hold {dim} (lo, hi) pairs with hi > lo, got {self.box}")
+        if self.refill is not None:
+            if not callable(self.refill):
+                raise WarpsphError("DrivenBoundary.refill must be callable(t)")
+            if not (self.travel > 0 and self.speed >= 0):
+                raise WarpsphError(f"a refilled driven boundary needs travel > 0 and speed >= 0 "
+                                   f"(travel={self.travel}, speed={self.speed})")

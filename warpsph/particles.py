@@ -10,7 +10,7 @@ TAG_GHOST = 1
 TAG_WALL = 2
 TAG_BUFFER = 3  # moves with its constant velocity, state frozen (infinite-medium ends, outlets)
 TAG_INLET = 4   # like a buffer, but turns into fluid once it crosses the inlet plane
-TAG_DRIVEN = 5  # fixed place, state prescribed by the scene every evaluation (Scene.driven)
+TAG_DRIVEN = 5  # state prescribed by the scene every evaluation, moves with it (Scene.driven)
 
 # name -> kind; "f" scalar float, "v" dim-vector, "i" int32, "l" int64
 FIELDS = {
@@ -101,6 +101,31 @@ class Particles:
             full = getattr(self, name).numpy()
             full[:n] = a
             getattr(self, name).assign(full)
+
+    def append_numpy(self, **fields):
+        """Append particles (numpy arrays of one length k) after the live ones, on the device; fields
+        not given are zero. Grows the arrays when needed. Returns k."""
+        unknown = set(fields) - set(FIELDS)
+        if unknown:
+            raise KeyError(f"unknown particle field(s) {sorted(unknown)}; fields are {sorted(FIELDS)}")
+        k = len(np.asarray(fields["x"]).reshape(-1, self.dim))
+        if k == 0:
+            return 0
+        n = self.n
+        if n + k > self.capacity:
+            self.grow(int((n + k) * 1.25) + 64)
+        for name in self.fields:
+            kind = FIELDS[name]
+            dst = getattr(self, name)
+            if name in fields:
+                a = np.asarray(fields[name], dtype=self._np_type(kind))
+                a = a.reshape(k, self.dim) if kind == "v" else np.broadcast_to(a, (k,)).copy()
+                wp.copy(dst, wp.array(a, dtype=self._wp_type(kind), device=self.device), dest_offset=n, count=k)
+            else:
+                wp.copy(dst, wp.zeros(k, dtype=self._wp_type(kind), device=self.device), dest_offset=n, count=k)
+        self.n = n + k
+        self.n_dev.assign(np.array([self.n], dtype=np.int32))
+        return k
 
     def to_numpy(self, fields=None):
         fields = self.fields if fields is None else fields

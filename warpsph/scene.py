@@ -39,6 +39,7 @@ class SolverOptions:
     skin: float = 1.15             # neighbour-list radius factor over max(R_a, R_b)
     kmax: int = 0                  # neighbours per particle stored (0: chosen from dim)
     reorder_every: int = 10        # steps between reordering particle data by cell
+    prune: bool = False            # after the density pass, cut the lists to the kernel support
     shield: float = 0.25           # walls: closest approach to a wall, in local spacings (0: no shield)
     # adaptive resolution (off unless adapt = True); what is off is not launched
     adapt: bool = False
@@ -123,8 +124,8 @@ class Scene:
     pressure_from_initial_density: bool = False
     walls: object = None          # warpsph.bodies.Walls (ghost particles tagged 1 in `particles`)
     open: object = None           # warpsph.boundaries.OpenBoundaries (inlet particles tagged 4)
-    # callable(solver) that sets the state of driven particles (tag 5, fixed in place) on the
-    # device before every force evaluation, e.g. from an exact solution (double Mach reflection)
+    # warpsph.boundaries.DrivenBoundary: layers of particles (tag 5) whose state the scene sets on
+    # the device before every force evaluation, e.g. from an exact solution (double Mach reflection)
     driven: object = None
     notes: str = ""
 
@@ -199,6 +200,11 @@ class Scene:
             raise WarpsphError(f"scene {self.name!r} has walls but no ghost particles (tag 1)")
         if self.open is not None:
             self.open.validate(self.dim)
+        if self.driven is not None:
+            from warpsph.boundaries import DrivenBoundary
+            if not isinstance(self.driven, DrivenBoundary):
+                raise WarpsphError(f"scene {self.name!r}: driven must be a warpsph.boundaries.DrivenBoundary")
+            self.driven.validate(self.dim)
         self.options.validate()
 
 

@@ -132,7 +132,14 @@ class Solver:
                                           device=self.device)
             self._tail = wp.zeros(1, dtype=self.dtype, device=self.device)
             self.stats.update({"inflow": 0, "outflow": 0})
-        if self.adapt or self.open is not None:
+        self.driven = scene.driven
+        if self.driven is not None and self.driven.box is not None:
+            self._box_lo = self.vec(*[lo for lo, _ in self.driven.box])
+            self._box_hi = self.vec(*[hi for _, hi in self.driven.box])
+        refill = self.driven is not None and self.driven.refill is not None
+        if refill:
+            self.stats.update({"refills": 0})
+        if self.adapt or self.open is not None or refill:
             # particles are created and removed: prefix-sum compaction and fresh ids
             self.kc = open_kernels(dim, self.dtype)
             self._cnt = wp.zeros(1, dtype=wp.int32, device=self.device)
@@ -183,10 +190,13 @@ class Solver:
         self.s_prev = wp.zeros(cap, dtype=dt, device=dev)
 
     def stage_names(self):
-        ev = ["neighbours", "density"] + (["driven boundary"] if self.scene.driven is not None else []) + \
+        ev = ["neighbours", "density"] + (["driven boundary"] if self.driven is not None else []) + \
             (["walls (ghosts, wall distance)"] if self.walls is not None else []) + \
+            (["prune lists"] if self.opts.prune else []) + \
             ["gradients+hessian" if self.opts.reconstruction > 1 else "gradients", "forces"]
         tail = ["open boundaries (inlet -> fluid, fluid -> outlet)"] if self.open is not None else []
+        if self.driven is not None and self.driven.box is not None:
+            tail.append("driven layers <-> fluid")
         if self.adapt and self.opts.shift:
             tail = ["shock-limited shifting"] + tail
         proj = ["wall projection"] if self.walls is not None and self.opts.shield > 0 else []
@@ -194,6 +204,8 @@ class Solver:
             ["clock", "health"]
         if self.open is not None:
             steps.append("| each chunk: remove outflow (compaction), emit inflow layers")
+        if self.driven is not None and self.driven.refill is not None:
+            steps.append("| each chunk: lay the driven layers down afresh")
         if self.adapt:
             o = self.opts
             parts = (["shock indicator"] if o.adapt_shock else []) + (["body distance"] if o.body_distance else []) \
@@ -310,10 +322,12 @@ class Solver:
         if rebuild:
             self.nb.update(p.x, p.h, p.n)
         self._density()
-        if self.scene.driven is not None:
-            self.scene.driven(self)
+        if self.driven is not None:
+            self.driven.state(self)
         if self.walls is not None:
             self._walls()
+        if self.opts.prune:
+            self.nb.prune(p.x, p.h, p.n)
         self._gradients(switch, init_switch)
         self._forces(want_dt)
 
@@ -367,6 +381,9 @@ class Solver:
         if self.open is not None:
             wp.launch(self.kc.convert, dim=p.n, inputs=[p.x, self._x_in, self._out_lo, self._out_hi, p.tag],
                       device=dev)
+        if self.driven is not None and self.driven.box is not None:
+            wp.launch(self.kc.driven_convert, dim=p.n,
+                      inputs=[p.x, self._box_lo, self._box_hi, p.m, p.rho, p.tag, p.vol], device=dev)
         wp.launch(k.advance_clock, dim=1, inputs=[self.clock, self.step_dev], device=dev)
         wp.launch(k.health, dim=p.n, inputs=[p.x, p.v, p.e, p.rho, p.tag, self.step_dev, self.fail], device=dev)
 
@@ -392,6 +409,8 @@ class Solver:
                     inl = self.open.inlet
                     travel = inl.buffer - 2.0 * SUPPORT * inl.h * self.opts.skin - 2.0 * inl.spacing
                     chunk = max(1, min(chunk, int(travel / (inl.v[0] * self.dt_last * 1.5))))
+                if self.driven is not None and self.driven.refill is not None and self.driven.speed > 0:
+                    chunk = max(1, min(chunk, int(self.driven.travel / (self.driven.speed * self.dt_last))))
             else:
                 chunk = 1
             self._checkpoint()
@@ -405,6 +424,8 @@ class Solver:
                         self._chunk_cap = min(MAX_CHUNK, 2 * self._chunk_cap)
                     if self.open is not None:
                         self._open_pass()
+                    if self.driven is not None and self.driven.refill is not None:
+                        self._refill_driven()
                     if self.adapt and self.step_count - self.last_adapt >= self.opts.adapt_every:
                         self.adapt_pass()
                     break
@@ -455,6 +476,24 @@ class Solver:
         self.stats["inflow"] += new
         p.n += new
         p.n_dev.assign(np.array([p.n], dtype=np.int32))
+
+    def _refill_driven(self):
+        """Remove every driven particle and lay the driven layers down afresh at the current time."""
+        p, dev = self.particles, self.device
+        keep = wp.empty(p.n, dtype=wp.int32, device=dev)
+        wp.launch(self.kc.keep_untagged, dim=p.n, inputs=[p.tag, 5, keep], device=dev)
+        self._compact(keep)
+        new = dict(self.driven.refill(self.time))
+        k = len(np.asarray(new["m"]))
+        new.setdefault("tag", np.full(k, 5, dtype=np.int32))
+        new.setdefault("alpha", self.opts.alpha_min if self.opts.switch else self.opts.alpha_max)
+        new.setdefault("wd", FAR)
+        new["id"] = self.next_id + np.arange(k, dtype=np.int64)
+        self.next_id += k
+        if p.n + k > p.capacity:
+            self._grow(int((p.n + k) * 1.25) + 64)
+        p.append_numpy(**new)
+        self.stats["refills"] += 1
 
     def _flag_scan(self, flag):
         """Exclusive prefix sum of an int32 flag per live particle, and the flags' total (one host read)."""
@@ -621,7 +660,7 @@ class Solver:
         fields = {k: data[k] for k in ("x", "v", "m", "rho", "h", "e", "p", "cs", "alpha", "id", "tag",
                                          "div_v", "ds", "shock", "wn", "wd", "vol") if k in data}
         p.set_numpy(n, **fields)
-        if self.open is not None:
+        if hasattr(self, "next_id"):
             self.next_id = int(np.max(np.asarray(data["id"]))) + 1
         cap = p.capacity
         self.nb.ensure(cap)
