@@ -50,13 +50,18 @@ def force_kernels(dim, dtype, kernel, order):
         return phi
 
     @wp.func
-    def damp_close(phi: dtype, r2: dtype, ha: dtype, hb: dtype, eta_crit: dtype, eta_fold: dtype):
+    def damp_factor(r2: dtype, ha: dtype, hb: dtype, eta_crit: dtype, eta_fold: dtype):
         """MAGMA2's noise trigger: pairs closer than eta_crit (in h) reconstruct less."""
+        f = dtype(1.0)
         etab = wp.sqrt(wp.min(r2 / (ha * ha), r2 / (hb * hb)))
         if etab < eta_crit:
             z = (etab - eta_crit) / eta_fold
-            phi = phi * wp.exp(-z * z)
-        return phi
+            f = wp.exp(-z * z)
+        return f
+
+    @wp.func
+    def damp_close(phi: dtype, r2: dtype, ha: dtype, hb: dtype, eta_crit: dtype, eta_fold: dtype):
+        return phi * damp_factor(r2, ha, hb, eta_crit, eta_fold)
 
     @wp.func
     def limiter(ga: mat, gb: mat, dx: vec, r2: dtype, ha: dtype, hb: dtype, eta_crit: dtype, eta_fold: dtype):
@@ -172,10 +177,11 @@ def force_kernels(dim, dtype, kernel, order):
             eh = ea - e[b]
             if wp.static(order > 0):
                 gb = dv[b]
-                phi = limiter(ga, gb, dx, r2, ha, hb, eta_crit, eta_fold)
-                vh = jump_v(a, b, vab, ga, gb, ddv, dx, phi)
                 geb = de[b]
-                phie = limiter_e(gea, geb, dx, r2, ha, hb, eta_crit, eta_fold)
+                fd = damp_factor(r2, ha, hb, eta_crit, eta_fold)  # the same for both limiters
+                phi = slope_ratio_phi(quad(ga, dx), quad(gb, dx)) * fd
+                vh = jump_v(a, b, vab, ga, gb, ddv, dx, phi)
+                phie = slope_ratio_phi(wp.dot(gea, dx), wp.dot(geb, dx)) * fd
                 eh = jump_e(a, b, eh, gea, geb, dde, dx, phie)
             # artificial viscosity (MAGMA2), on approaching pairs only: the heating it does,
             # (Q_a / rho_a^2) v_ab . G_a, is then never negative

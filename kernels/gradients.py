@@ -38,6 +38,10 @@ def gradient_kernels(dim, dtype, kernel, order=2):
     NP = dim + dim * (dim + 1) // 2      # unknowns of the quadratic fit: gradient + Hessian
     NF = dim + 1                           # fitted fields: v components and e
     matP = wp.types.matrix((NP, NP), dtype)
+    NT = NP * (NP + 1) // 2                # the normal matrix is symmetric: its lower triangle, packed
+    vecT = wp.types.vector(NT, dtype)
+    TI = [i for i in range(NP) for j in range(i + 1)]
+    TJ = [j for i in range(NP) for j in range(i + 1)]
     matPF = wp.types.matrix((NP, NF), dtype)
     vecP = wp.types.vector(NP, dtype)
     chol_eps = 1.0e-10 if dtype == wp.float64 else 1.0e-5
@@ -57,8 +61,12 @@ def gradient_kernels(dim, dtype, kernel, order=2):
         return P
 
     @wp.func
-    def cholesky(M: matP):
-        """Lower factor L of M = L L^T; L[0, 0] = 0 flags a singular system."""
+    def cholesky(T: vecT):
+        """Lower factor L of M = L L^T (M given by its packed lower triangle T, row by row);
+        L[0, 0] = 0 flags a singular system."""
+        M = matP()
+        for q in range(wp.static(NT)):
+            M[wp.static(TI[q]), wp.static(TJ[q])] = T[q]
         L = matP()
         for j in range(NP):
             sj = M[j, j]
@@ -155,7 +163,7 @@ def gradient_kernels(dim, dtype, kernel, order=2):
         tau = mat()
         Mv = mat()
         me = vec()
-        MP = matP()
+        MP = vecT()
         RP = matPF()
         inv_h = dtype(1.0) / ha
         for k in range(count[a]):
@@ -171,7 +179,8 @@ def gradient_kernels(dim, dtype, kernel, order=2):
                 me += (w * (ea - eb)) * dx
                 if wp.static(order > 1):
                     P = basis(-inv_h * dx)
-                    MP += w * wp.outer(P, P)
+                    for q in range(wp.static(NT)):
+                        MP[q] = MP[q] + w * (P[wp.static(TI[q])] * P[wp.static(TJ[q])])
                     wP = w * P
                     for i in range(wp.static(dim)):
                         for q in range(wp.static(NP)):

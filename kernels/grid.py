@@ -141,6 +141,24 @@ def grid_kernels(dim, dtype):
         wp.atomic_max(maxcount, 0, cnt)
 
     @wp.kernel(module=mod)
+    def prune(x: wp.array(dtype=vec), h: wp.array(dtype=dtype), period: vec, nbr: wp.array2d(dtype=wp.int32),
+              count: wp.array(dtype=wp.int32)):
+        # keep only the pairs inside the kernel support, |x_ab| < SUPPORT max(h_a, h_b), in list
+        # order (in place: each thread compacts its own column); valid until h or x change
+        a = wp.tid()
+        xa = x[a]
+        Ra = dtype(SUPPORT) * h[a]
+        cnt = int(0)
+        for k in range(count[a]):
+            b = nbr[k, a]
+            dx = sep(xa, x[b], period)
+            R = wp.max(Ra, dtype(SUPPORT) * h[b])
+            if wp.dot(dx, dx) < R * R:
+                nbr[cnt, a] = b
+                cnt += 1
+        count[a] = cnt
+
+    @wp.kernel(module=mod)
     def brute_force_count(x: wp.array(dtype=vec), h: wp.array(dtype=dtype), skin: dtype, period: vec, n: int,
                           count: wp.array(dtype=wp.int32)):
         # O(N^2) reference, used only by the tests
@@ -156,7 +174,7 @@ def grid_kernels(dim, dtype):
                     cnt += 1
         count[a] = cnt
 
-    return SimpleNamespace(max_h=max_h, setup=setup, assign=assign, ranges=ranges, build=build,
+    return SimpleNamespace(max_h=max_h, setup=setup, assign=assign, ranges=ranges, build=build, prune=prune,
                            identity_index=identity_index, brute_force_count=brute_force_count)
 
 

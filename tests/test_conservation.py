@@ -110,3 +110,17 @@ def test_3d_box_conserves_over_200_steps():
     assert np.max(np.abs(t1["momentum"] - t0["momentum"])) < 1e-12 * pscale
     assert abs(t1["energy"] - t0["energy"]) < 1e-12 * abs(t0["energy"])
     assert s.stats["h_unconverged"] == 0
+
+
+def test_pruned_lists_give_the_same_run():
+    """prune=True (lists cut to the kernel support after the density pass) changes nothing but speed."""
+    runs = []
+    for prune in (False, True):
+        sc = build_scene(os.path.join(TEST_SCENES, "box.py"), {"n": 12, "dim": 2, "amplitude": 0.3, "t_end": 0.1})
+        sc.options.update(prune=prune)
+        s = Solver(sc, device="cpu")
+        s.advance_to(sc.t_end)
+        assert s.step_count > 15
+        runs.append(s.particles.to_numpy(("x", "v", "e", "rho", "h")))
+    for k in runs[0]:
+        assert np.allclose(runs[0][k], runs[1][k], rtol=1e-12, atol=1e-14), k

@@ -96,3 +96,29 @@ def test_period_too_short_is_reported():
               wp.array(np.full(n, 0.3), dtype=wp.float64, device="cpu"), n)
     st, _ = ns.check()
     assert st != 0 and "periodic" in ns.status_message(st)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_prune_keeps_exactly_the_pairs_inside_the_support(dim):
+    rng = np.random.default_rng(7 + dim)
+    n = {2: 400, 3: 500}[dim]
+    L = np.array([1.0, 1.2, 0.9][:dim])
+    x = rng.uniform(0.0, 1.0, size=(n, dim)) * L
+    h0 = 0.6 * (L.prod() / n) ** (1.0 / dim)
+    h = h0 * rng.uniform(1.0, 1.6, size=n)
+    period = (float(L[0]),) + (0.0,) * (dim - 1)
+    xd = wp.array(x, dtype=wp.types.vector(dim, wp.float64), device="cpu")
+    hd = wp.array(h, dtype=wp.float64, device="cpu")
+    ns = NeighborSearch(dim, wp.float64, n, period, (0.0,) * dim, L, h0, skin=1.2, kmax=256, device="cpu")
+    ns.update(xd, hd, n)
+    before = ns.pairs_numpy(n)
+    order_before = [ns.nbr.numpy()[: ns.count.numpy()[a], a].tolist() for a in range(n)]
+    ns.prune(xd, hd, n)
+    got = ns.pairs_numpy(n)
+    ref = brute_pairs(x, h, period, 1.0)
+    assert all(got[a] == ref[a] for a in range(n))
+    assert sum(len(s) for s in got) < sum(len(s) for s in before)  # the skin's pairs are gone
+    # list order is kept (so sums over the pruned list add the same terms in the same order)
+    for a in range(0, n, 37):
+        kept = [b for b in order_before[a] if b in ref[a]]
+        assert ns.nbr.numpy()[: ns.count.numpy()[a], a].tolist() == kept

@@ -91,6 +91,10 @@ class NeighborSearch:
                           self.start, self.end, self.idx, self.kmax, self.nbr, self.count, self.maxcount],
                   device=self.device)
 
+    def prune(self, x, h, n):
+        """Drop the listed pairs outside the kernel support at the current x and h."""
+        wp.launch(self.k.prune, dim=n, inputs=[x, h, self.period, self.nbr, self.count], device=self.device)
+
     def update(self, x, h, n):
         self.sort(x, h, n)
         self.build(x, h, n)
