@@ -2,6 +2,8 @@
 adaptivity), written as a table and a plot.
 
   python -m benchmarks.bodies [--device cpu|cuda] [--dx 0.02] [--t-end 1.6] [--adapt 0,1] [--record]
+                              [--save DIR]          (final particles of each case, one .npz each)
+  python -m benchmarks.bodies --replot DIR [--record] (table and plot from saved cases, e.g. a GPU run)
 """
 import argparse
 import os
@@ -20,29 +22,65 @@ def main(argv=None):
     ap.add_argument("--t-end", type=float, default=1.6)
     ap.add_argument("--adapt", default="0")
     ap.add_argument("--record", action="store_true")
+    ap.add_argument("--save", default="")
+    ap.add_argument("--replot", default="")
     a = ap.parse_args(argv)
     import warpsph
     warpsph.quiet_warp()
     mod = load_scene_module(os.path.join(SCENES, "biconvex_airfoil.py"))
-    lines = [f"### Biconvex airfoil, Mach 2, t/c = 0.1 ({a.device}, float64)", "", header(a.device), "",
+    if a.replot:
+        head = open(os.path.join(a.replot, "header.txt")).read().strip()
+        a.device = head.split("(")[-1].split(")")[0] if "cuda" in head else "cpu"
+    else:
+        head = header(a.device)
+        if a.save:
+            os.makedirs(a.save, exist_ok=True)
+            open(os.path.join(a.save, "header.txt"), "w").write(head + "\n")
+    lines = [f"### Biconvex airfoil, Mach 2, t/c = 0.1 ({a.device.split(':')[0]}, float64)", "", head, "",
              "Surface Cp over x/c in [0.1, 0.9] (16 bins per surface) against shock-expansion theory; errors as a "
              "fraction of the largest |Cp| of the theory (0.21).", "",
              "| dx | adapt | N (end) | steps | wall [s] | mean error | max error | penetrations |",
              "|---|---|---|---|---|---|---|---|"]
     curves = []
-    for dx in [float(v) for v in a.dx.split(",") if v]:
-        for ad in [bool(int(v)) for v in a.adapt.split(",") if v]:
-            r = run_case("biconvex_airfoil.py", {"dx": dx, "t_end": a.t_end, "adapt": ad}, a.device, "float64")
-            if not r["completed"]:
-                row = f"| {dx:g} | {ad} | {r['N']} | {r['steps']} | {r['wall']:.1f} | FAILED: {r['message'][:120]} |"
-            else:
-                m = mod.measure(r["data"], r["scene"].walls)
-                curves.append((dx, ad, m))
-                row = (f"| {dx:g} | {ad} | {r['N']} | {r['steps']} | {r['wall']:.1f} | {100 * m['mean_error']:.1f} % | "
-                       f"{100 * m['max_error']:.1f} % | {r['solver'].stats['penetrations']} |")
-            print(row, flush=True)
-            lines.append(row)
+
+    def cases():
+        if a.replot:
+            for name in sorted(os.listdir(a.replot)):
+                if name.startswith("airfoil_") and name.endswith(".npz"):
+                    z = dict(np.load(os.path.join(a.replot, name), allow_pickle=False))
+                    info = {k: z.pop(k).item() for k in list(z) if k.startswith("meta_")}
+                    yield info["meta_dx"], bool(info["meta_adapt"]), info, z
+            return
+        for dx in [float(v) for v in a.dx.split(",") if v]:
+            for ad in [bool(int(v)) for v in a.adapt.split(",") if v]:
+                r = run_case("biconvex_airfoil.py", {"dx": dx, "t_end": a.t_end, "adapt": ad}, a.device, "float64")
+                info = {"meta_dx": dx, "meta_adapt": int(ad), "meta_N": r["N"], "meta_steps": r["steps"],
+                        "meta_wall": r["wall"], "meta_completed": int(r["completed"]), "meta_message": r["message"][:200],
+                        "meta_penetrations": r["solver"].stats["penetrations"]}
+                d = {k: r["data"][k] for k in ("x", "p", "rho", "m", "tag")}
+                if a.save:
+                    os.makedirs(a.save, exist_ok=True)
+                    np.savez_compressed(os.path.join(a.save, f"airfoil_dx{dx:g}_adapt{int(ad)}.npz"), **d, **info)
+                yield dx, ad, info, d
+
+    walls = None
+    for dx, ad, info, d in cases():
+        if not info["meta_completed"]:
+            row = (f"| {dx:g} | {ad} | {info['meta_N']} | {info['meta_steps']} | {info['meta_wall']:.1f} | "
+                   f"FAILED: {info['meta_message'][:120]} |")
+        else:
+            walls = mod.scene(dx=dx).walls
+            m = mod.measure(d, walls)
+            curves.append((dx, ad, m))
+            row = (f"| {dx:g} | {ad} | {info['meta_N']} | {info['meta_steps']} | {info['meta_wall']:.1f} | "
+                   f"{100 * m['mean_error']:.1f} % | {100 * m['max_error']:.1f} % | {info['meta_penetrations']} |")
+        print(row, flush=True)
+        lines.append(row)
     png = os.path.join(ROOT, "benchmarks", f"airfoil_cp_{a.device.split(':')[0]}.png")
+    try:
+        import matplotlib  # noqa: F401  (the GPU machine has none: save there, replot here)
+    except ImportError:
+        curves = []
     if curves:
         import matplotlib
         matplotlib.use("Agg")
