@@ -2,7 +2,8 @@
 against a finite-volume reference (benchmarks/fv2d.py), density pictures.
 
 Run (meant for CUDA; writes one .npz of the final particles per case into OUT):
-  python -m benchmarks.double_mach run --device cuda --out DIR [--ny 100] [--uniform-ny 100,140]
+  python -m benchmarks.double_mach run --device cuda --out DIR [--ny 100,140] [--uniform-ny 100,140]
+                                      [--shock-ny 100]   (adaptive runs with ds_min = dx/2 at shocks)
 Report (here; reads DIR, renders benchmarks/dmr_*.png, with --record writes RESULTS.md):
   python -m benchmarks.double_mach report DIR [--fv-ny 240] [--record]
 """
@@ -22,11 +23,14 @@ MOD = os.path.join(ROOT, "scenes", "double_mach.py")
 
 def run(a):
     os.makedirs(a.out, exist_ok=True)
-    cases = [("adaptive", a.ny, True)] + [("uniform", int(n), False) for n in a.uniform_ny.split(",") if n]
+    cases = [("volume-adaptive", int(n), True, False) for n in a.ny.split(",") if n] + \
+        [("shock-adaptive", int(n), True, True) for n in a.shock_ny.split(",") if n] + \
+        [("uniform", int(n), False, False) for n in a.uniform_ny.split(",") if n]
     meta = {"header": header(a.device), "cases": []}
-    for name, ny, adapt in cases:
+    for name, ny, adapt, shock in cases:
         print(f"double Mach reflection: {name} ny = {ny} ...", flush=True)
-        r = run_case("double_mach.py", {"ny": ny, "adapt": adapt}, device=a.device, precision=a.precision)
+        r = run_case("double_mach.py", {"ny": ny, "adapt": adapt, "adapt_shock": shock}, device=a.device,
+                     precision=a.precision)
         d = r["data"]
         s = r["solver"]
         fluid = d["tag"] == 0
@@ -106,7 +110,8 @@ def main(argv=None):
     r.add_argument("--device", default="cuda")
     r.add_argument("--precision", default="float64")
     r.add_argument("--out", required=True)
-    r.add_argument("--ny", type=int, default=100)
+    r.add_argument("--ny", default="100,140")
+    r.add_argument("--shock-ny", default="")
     r.add_argument("--uniform-ny", default="100,140")
     p = sub.add_parser("report")
     p.add_argument("dir")

@@ -12,8 +12,10 @@ and the top: a driven particle that enters the box [0, length] x [0, 1] becomes 
 that leaves it (down through the bottom-left) becomes driven. After every chunk of steps the layers
 are laid down afresh: the post-shock part on a lattice that moves with the post-shock velocity (so
 the particles that streamed in continue its rows), the pre-shock part on the fixed lattice.
-Fluid particles sit on one lattice of spacing 1 / `ny` (masses rho dx^2). With `adapt`, ds_min =
-dx / 2 at shocks. The entropy switch is off by default (`switch`; see scene()). `measure(data)` locates the Mach stem's foot on the wall and the triple point.
+Fluid particles sit on one lattice of spacing 1 / `ny` (masses rho dx^2). With `adapt`, volume
+adaptivity as in the paper's figure 2: the reference spacing is dx everywhere, so gas that the
+shocks compress merges back towards it (and expanded gas splits); `adapt_shock` adds ds_min = dx/2
+at shocks (solution adaptivity). The entropy switch is off by default (`switch`; see scene()). `measure(data)` locates the Mach stem's foot on the wall and the triple point.
 """
 import functools
 import math
@@ -82,8 +84,8 @@ def _driven(solver):
               device=solver.device)
 
 
-def scene(ny=60, length=3.2, t_end=0.2, adapt=False, switch=False, output_dt=0.0, kernel="cubic", eta=0.0,
-          ghost_refine=2, precision="float64"):
+def scene(ny=60, length=3.2, t_end=0.2, adapt=False, adapt_shock=False, switch=False, output_dt=0.0, kernel="cubic",
+          eta=0.0, ghost_refine=2, precision="float64"):
     ny, length = int(ny), float(length)
     if ny < 20:
         raise WarpsphError(f"double_mach: ny = {ny} is too small (use at least 20)")
@@ -94,7 +96,10 @@ def scene(ny=60, length=3.2, t_end=0.2, adapt=False, switch=False, output_dt=0.0
     opts = SolverOptions(kernel=kernel, eta=float(eta), precision=precision, switch=bool(switch))
     dx = 1.0 / ny
     if adapt:
-        opts.update(adapt=True, ds_max=dx, ds_min=0.5 * dx)
+        # volume adaptivity (the paper's figure 2): ds = dx everywhere, so gas compressed by the
+        # shocks merges back towards the spacing dx and expanded gas splits; adapt_shock adds
+        # ds_min = dx / 2 at shocks
+        opts.update(adapt=True, ds_max=dx, ds_min=0.5 * dx if adapt_shock else dx, adapt_shock=bool(adapt_shock))
     eta = opts.eta
     g = 1.4
     reach = SUPPORT * eta * dx * opts.skin * 1.3          # the neighbour search radius, with room for h
