@@ -34,7 +34,12 @@ def main(argv=None):
                   (f"{masses} masses, uniform ds_min (nx={2 * nx})", {"nx": 2 * nx, "masses": masses}, None),
                   (f"{masses} masses, adaptive ds_min = ds_max/2", {"nx": nx, "masses": masses}, {"adapt": True}),
                   (f"{masses} masses, adaptive + shifting", {"nx": nx, "masses": masses},
-                   {"adapt": True, "shift": True})]
+                   {"adapt": True, "shift": True}),
+                  # ablations: where the error comes from
+                  (f"{masses} masses, volume adaptivity only (no shock refinement)", {"nx": nx, "masses": masses},
+                   {"adapt": True, "adapt_shock": False}),
+                  (f"{masses} masses, adaptive, splits only", {"nx": nx, "masses": masses},
+                   {"adapt": True, "adapt_merge": False})]
     lines = [f"### Adaptivity: Sod 1D ({a.device}, float64)", "", header(a.device), "",
              "| run | fluid N in [0,1] | steps | wall [s] | splits | merges | L1 rho | L1 u | L1 p |",
              "|---|---|---|---|---|---|---|---|---|"]

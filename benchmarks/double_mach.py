@@ -47,22 +47,24 @@ def run(a):
     return 0
 
 
-def picture(path, d, title, xlim=(0.0, 3.2)):
+def picture(path, d, title, xlim=(0.0, 3.2), bins=(640, 200)):
+    """Density binned onto an image (mean per pixel; empty pixels blank), so the file stays small."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     f = (d["tag"] == 0) | (d["tag"] == 5)
     x, y, rho = d["x"][f, 0], d["x"][f, 1], d["rho"][f]
-    fig, ax = plt.subplots(figsize=(11, 3.8))
-    n = int(f.sum())
-    sc = ax.scatter(x, y, c=rho, s=max(0.3, 6e4 / n), cmap="viridis", vmin=1.4, vmax=22, linewidths=0)
-    ax.set_xlim(*xlim)
-    ax.set_ylim(0, 1)
-    ax.set_aspect("equal")
-    ax.set_title(title)
-    fig.colorbar(sc, ax=ax, label="density", fraction=0.02)
+    rng = [list(xlim), [0.0, 1.0]]
+    num, _, _ = np.histogram2d(x, y, bins=bins, range=rng, weights=rho)
+    cnt, _, _ = np.histogram2d(x, y, bins=bins, range=rng)
+    img = np.where(cnt > 0, num / np.maximum(cnt, 1), np.nan)
+    fig, ax = plt.subplots(figsize=(10, 3.4))
+    im = ax.imshow(img.T, origin="lower", extent=(*xlim, 0, 1), cmap="viridis", vmin=1.4, vmax=22,
+                   interpolation="nearest")
+    ax.set_title(title, fontsize=10)
+    fig.colorbar(im, ax=ax, label="density", fraction=0.02)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=90)
     plt.close(fig)
 
 
@@ -70,8 +72,15 @@ def report(a):
     mod = load_scene_module(MOD)
     meta = json.load(open(os.path.join(a.dir, "meta.json")))
     from benchmarks import fv2d
+    from benchmarks.common import OUT
     t0 = time.time()
-    ref, fv_steps, fv_wall, _ = fv2d.measure(a.fv_ny)
+    cache = os.path.join(OUT, f"fv2d_dmr_ny{a.fv_ny}.json")  # the reference takes minutes: keep it
+    if os.path.exists(cache):
+        ref, fv_steps, fv_wall = json.load(open(cache))
+    else:
+        ref, fv_steps, fv_wall, _ = fv2d.measure(a.fv_ny)
+        os.makedirs(OUT, exist_ok=True)
+        json.dump([ref, fv_steps, fv_wall], open(cache, "w"))
     print(f"FV reference {int(3.2 * a.fv_ny)} x {a.fv_ny}: {ref} ({time.time() - t0:.0f} s)")
     lines = ["### Double Mach reflection (t = 0.2)", "", meta["header"], "",
              f"Reference: benchmarks/fv2d.py (MUSCL-Hancock + HLLC, {int(3.2 * a.fv_ny)} x {a.fv_ny} cells, "
@@ -84,7 +93,8 @@ def report(a):
         d = dict(np.load(os.path.join(a.dir, row["case"] + ".npz")))
         m = mod.measure(d, t=0.2, ny=row["ny"]) if row["completed"] else None
         png = f"dmr_{row['case']}.png"
-        picture(os.path.join(ROOT, "benchmarks", png), d, f"{row['case']}: density at t = {row['t']:.3f}")
+        picture(os.path.join(ROOT, "benchmarks", png), d, f"{row['case']}: density at t = {row['t']:.3f}",
+                bins=(int(3.2 * row["ny"]), row["ny"]))
         st = row["stats"]
         sm = f"{st.get('splits', 0)} / {st.get('merges', 0)}" if row["adapt"] else "-"
         if m:
