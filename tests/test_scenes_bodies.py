@@ -71,3 +71,13 @@ def test_double_mach_driven_boundary_short_run():
     # no gap opens at the inflow: the left-most fluid column stays within a spacing of x = 0
     left = d["x"][f & (d["x"][:, 1] > 0.6), 0]
     assert left.min() < 0.05
+
+
+def test_double_mach_volume_adaptivity_merges_shocked_gas():
+    sc, s, d = _run("double_mach.py", ny=20, t_end=0.03, adapt=True)
+    assert sc.options.adapt_shock is False and s.ds_min == s.ds_max
+    assert s.stats["merges"] > 0  # gas compressed 5.7x by the incident shock merges back towards dx
+    f = d["tag"] == 0
+    assert len(np.unique(d["id"])) == len(d["id"])
+    # a merge of two shocked pre-shock particles (1.4 dx^2 each) makes a mass no lattice particle has
+    assert np.any(np.abs(d["m"][f] - 2 * 1.4 / 20 ** 2) < 1e-12)
