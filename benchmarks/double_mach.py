@@ -82,7 +82,8 @@ def report(a):
         os.makedirs(OUT, exist_ok=True)
         json.dump([ref, fv_steps, fv_wall], open(cache, "w"))
     print(f"FV reference {int(3.2 * a.fv_ny)} x {a.fv_ny}: {ref} ({time.time() - t0:.0f} s)")
-    lines = ["### Double Mach reflection (t = 0.2)", "", meta["header"], "",
+    dev = "cuda" if "cuda" in meta["header"] else "cpu"
+    lines = [f"### Double Mach reflection (t = 0.2, {dev}, float64)", "", meta["header"], "",
              f"Reference: benchmarks/fv2d.py (MUSCL-Hancock + HLLC, {int(3.2 * a.fv_ny)} x {a.fv_ny} cells, "
              f"{fv_steps} steps, {fv_wall:.0f} s on this CPU): Mach stem foot x = {ref['mach_stem_x']:.3f}, "
              f"triple point ({ref['triple_point'][0]:.3f}, {ref['triple_point'][1]:.3f}). Both are found by "
@@ -109,7 +110,8 @@ def report(a):
     text = "\n".join(lines)
     print(text)
     if a.record:
-        replace_section(RESULTS, "double_mach", text)
+        dev = "cuda" if "cuda" in meta["header"] else "cpu"
+        replace_section(RESULTS, f"double_mach:{dev}", text)
     return 0
 
 
