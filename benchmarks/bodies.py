@@ -63,14 +63,12 @@ def main(argv=None):
                     np.savez_compressed(os.path.join(a.save, f"airfoil_dx{dx:g}_adapt{int(ad)}.npz"), **d, **info)
                 yield dx, ad, info, d
 
-    walls = None
     for dx, ad, info, d in cases():
         if not info["meta_completed"]:
             row = (f"| {dx:g} | {ad} | {info['meta_N']} | {info['meta_steps']} | {info['meta_wall']:.1f} | "
                    f"FAILED: {info['meta_message'][:120]} |")
         else:
-            walls = mod.scene(dx=dx).walls
-            m = mod.measure(d, walls)
+            m = mod.measure(d, mod.scene(dx=dx).walls)
             curves.append((dx, ad, m))
             row = (f"| {dx:g} | {ad} | {info['meta_N']} | {info['meta_steps']} | {info['meta_wall']:.1f} | "
                    f"{100 * m['mean_error']:.1f} % | {100 * m['max_error']:.1f} % | {info['meta_penetrations']} |")

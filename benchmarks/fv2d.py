@@ -16,6 +16,8 @@ import time
 
 import numpy as np
 
+from benchmarks.fv1d import _minmod
+
 G = 1.4
 PRE = (1.4, 0.0, 0.0, 1.0)
 POST = (8.0, 8.25 * math.cos(math.pi / 6), -8.25 * math.sin(math.pi / 6), 116.5)
@@ -59,10 +61,6 @@ def hllc(WL, WR):
 
     Usl, Usr = star(rl, ul, vl, pl, sl, Ul), star(rr, ur, vr, pr, sr, Ur)
     return np.where(sl >= 0, Fl, np.where(sm >= 0, Fl + sl * (Usl - Ul), np.where(sr > 0, Fr + sr * (Usr - Ur), Fr)))
-
-
-def _minmod(a, b):
-    return np.where(a * b > 0, np.sign(a) * np.minimum(np.abs(a), np.abs(b)), 0.0)
 
 
 def solve(ny=120, length=3.2, t_end=0.2, cfl=0.4, progress=True):

@@ -107,15 +107,16 @@ def scene(ny=60, length=3.2, t_end=0.2, adapt=False, adapt_shock=False, switch=F
     L = nL * dx
     travel = L - reach - 0.5 * dx                         # the layers may move this far between refills
 
+    def in_box(X):
+        return (X[:, 0] > 0) & (X[:, 0] < length) & (X[:, 1] > 0) & (X[:, 1] < 1.0)
+
     def in_layers(X):
-        inside = (X[:, 0] > 0) & (X[:, 0] < length) & (X[:, 1] > 0) & (X[:, 1] < 1.0)
         outer = (X[:, 0] > -L) & (X[:, 0] < length + L) & (X[:, 1] > -L) & (X[:, 1] < 1.0 + L)
         wall_zone = (X[:, 1] < 0) & (X[:, 0] > X0)
-        return outer & ~inside & ~wall_zone
+        return outer & ~in_box(X) & ~wall_zone
 
     pts = lattice((-L, -L), (length + L, 1.0 + L), dx)
-    inside = (pts[:, 0] > 0) & (pts[:, 0] < length) & (pts[:, 1] > 0) & (pts[:, 1] < 1.0)
-    F = pts[inside]
+    F = pts[in_box(pts)]
     fixed = pts[in_layers(pts)]
     # the moving lattice: one spacing wider all round, shifted by (V t mod dx)
     moving = lattice((-L - dx, -L - dx), (length + L + dx, 1.0 + L + dx), dx)
