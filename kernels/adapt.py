@@ -88,15 +88,23 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
         ds[a] = d
 
     @wp.kernel(module=mod)
-    def grade(tag: wp.array(dtype=wp.int32), nbr: wp.array2d(dtype=wp.int32), count: wp.array(dtype=wp.int32),
-              c_r: dtype, ds_in: wp.array(dtype=dtype), ds_out: wp.array(dtype=dtype)):
+    def grade(x: wp.array(dtype=vec), tag: wp.array(dtype=wp.int32), nbr: wp.array2d(dtype=wp.int32),
+              count: wp.array(dtype=wp.int32), period: vec, c_r: dtype, ds_in: wp.array(dtype=dtype),
+              ds_out: wp.array(dtype=dtype)):
+        # ds grows by c_r per particle layer away from a refined zone: after layers of widths
+        # ds_0, c_r ds_0, ... the distance covered is d = ds_0 (c_r^k - 1) / (c_r - 1), so
+        # ds(d) = ds_0 + (c_r - 1) d. One pass relaxes this along every listed pair; repeated
+        # passes give the distance transform over chains of neighbours.
         a = wp.tid()
         d = ds_in[a]
         if tag[a] == 0:
+            xa = x[a]
+            g = c_r - dtype(1.0)
             for k in range(count[a]):
                 b = nbr[k, a]
                 if tag[b] == 0:
-                    d = wp.min(d, c_r * ds_in[b])
+                    r = wp.length(sep(xa, x[b], period))
+                    d = wp.min(d, ds_in[b] + g * r)
         ds_out[a] = d
 
     @wp.func

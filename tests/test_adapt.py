@@ -95,3 +95,38 @@ def test_uniform_flow_does_not_churn(dim):
         s.adapt_pass()
     assert s.particles.n == N
     assert s.stats["splits"] == 0 and s.stats["merges"] == 0
+
+
+def test_reference_spacing_grows_by_c_r_per_layer():
+    """Grading: away from a refined strip, ds = ds_min + (c_r - 1) d (c_r per particle layer, paper
+    II), capped at ds_max, where d is the distance to the strip (along lattice rows the chain of
+    neighbours is straight, so the relaxation is exact)."""
+    import warp as wp
+
+    from warpsph.kernels.adapt import adapt_kernels
+    from warpsph.neighbors import NeighborSearch
+    dx, c_r, ds_min, ds_max = 1.0 / 64, 1.15, 0.5 / 64, 1.0 / 64
+    nx, ny = 64, 8
+    X, Y = np.meshgrid((np.arange(nx) + 0.5) * dx, (np.arange(ny) + 0.5) * dx, indexing="ij")
+    x = np.column_stack([X.ravel(), Y.ravel()])
+    n = len(x)
+    ds0 = np.where(x[:, 0] < 0.25, ds_min, ds_max)
+    xd = wp.array(x, dtype=wp.vec2d, device="cpu")
+    hd = wp.array(np.full(n, 1.2 * dx), dtype=wp.float64, device="cpu")
+    ns = NeighborSearch(2, wp.float64, n, (0.0, ny * dx), (0.0, 0.0), (1.0, ny * dx), 1.2 * dx, device="cpu")
+    ns.update(xd, hd, n)
+    ka = adapt_kernels(2, wp.float64)
+    src = wp.array(ds0, dtype=wp.float64, device="cpu")
+    dst = wp.empty_like(src)
+    tag = wp.zeros(n, dtype=wp.int32, device="cpu")
+    period = wp.vec2d(0.0, ny * dx)
+    for _ in range(8):
+        wp.launch(ka.grade, dim=n, inputs=[xd, tag, ns.nbr, ns.count, period, c_r, src, dst], device="cpu")
+        src, dst = dst, src
+    got = src.numpy()
+    edge = x[ds0 == ds_min, 0].max()
+    want = np.minimum(ds_max, np.where(x[:, 0] <= edge, ds_min, ds_min + (c_r - 1) * (x[:, 0] - edge)))
+    assert np.allclose(got, want, rtol=0, atol=1e-14)
+    # and the band is (ds_max - ds_min) / (c_r - 1) wide: 3.3 spacings here, not more
+    graded = (got > ds_min) & (got < ds_max)
+    assert np.ptp(x[graded, 0]) < (ds_max - ds_min) / (c_r - 1)

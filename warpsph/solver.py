@@ -113,7 +113,10 @@ class Solver:
             self.ds_min = opts.ds_min or 0.5 * self.ds_max
             if self.ds_min > self.ds_max:
                 raise WarpsphError(f"ds_min = {self.ds_min} exceeds ds_max = {self.ds_max}")
-            self._grade_passes = int(math.ceil(math.log(self.ds_max / self.ds_min) / math.log(opts.c_r))) + 1
+            # the graded band is (ds_max - ds_min) / (c_r - 1) wide; a pass reaches at least the
+            # kernel support of the finest particles, 2 eta ds_min
+            band = (self.ds_max - self.ds_min) / (opts.c_r - 1.0)
+            self._grade_passes = int(math.ceil(band / (SUPPORT * opts.eta * self.ds_min))) + 1
             self._dmin = wp.zeros(1, dtype=self.dtype, device=self.device)
             self.stats.update({"splits": 0, "merges": 0})
             self.last_adapt = 0
@@ -540,7 +543,8 @@ class Solver:
         tmp = wp.empty_like(p.ds)
         src, dst = p.ds, tmp
         for _ in range(self._grade_passes):
-            wp.launch(ka.grade, dim=n, inputs=[p.tag, nb.nbr, nb.count, self.dtype(o.c_r), src, dst], device=dev)
+            wp.launch(ka.grade, dim=n, inputs=[p.x, p.tag, nb.nbr, nb.count, self.period, self.dtype(o.c_r), src, dst],
+                      device=dev)
             src, dst = dst, src
         p.ds = src
         if o.adapt_merge:
