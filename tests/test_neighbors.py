@@ -29,6 +29,9 @@ CASES = [
     (3, (False, False, False), (-1.0, -1.0, -1.0), 2.0),
     (3, (True, False, True), (-0.5, -2.0, 3.0), 1.5),
     (3, (True, True, True), (-0.9, -0.9, -0.9), 1.3),
+    # h over more than the grid's LEVELS factors of 2 (every level used, the last one open-ended)
+    (2, (False, True), (-0.4, -1.0), 8.0),
+    (3, (False, False, False), (0.3, -1.0, -2.0), 6.0),
 ]
 
 
@@ -47,13 +50,14 @@ def test_lists_match_brute_force(dim, periodic, lo, spread, dtype):
     assert all(p == 0 or 2 * SUPPORT * skin * h.max() < p for p in period)
     xd = wp.array(x, dtype=wp.types.vector(dim, dtype), device="cpu")
     hd = wp.array(h, dtype=dtype, device="cpu")
-    ns = NeighborSearch(dim, dtype, n, period, lo, L, h0, skin=skin, kmax=256, device="cpu")
-    ns.update(xd, hd, n)
-    st, mc = ns.check()
-    assert st == 0 and mc <= 256
-    got = ns.pairs_numpy(n)
     # compare with the float-rounded positions the device saw
     ref = brute_pairs(xd.numpy().astype(np.float64), hd.numpy().astype(np.float64), period, skin)
+    kmax = max(256, max(len(r) for r in ref) + 8)
+    ns = NeighborSearch(dim, dtype, n, period, lo, L, h0, skin=skin, kmax=kmax, device="cpu")
+    ns.update(xd, hd, n)
+    st, mc = ns.check()
+    assert st == 0 and mc <= kmax
+    got = ns.pairs_numpy(n)
     mism = [a for a in range(n) if got[a] != ref[a]]
     if dtype == wp.float64:
         assert not mism
