@@ -1,0 +1,136 @@
+"""3D: supersonic flow past a sphere (scenes/sphere3d.py), with and without adaptivity.
+
+  python -m benchmarks.sphere3d [--device cuda] [--dx 0.025] [--adapt 1,0] [--t-end 0.4] [--save DIR] [--record]
+  python -m benchmarks.sphere3d --replot DIR [--record]     (table from saved cases, e.g. a GPU run)
+
+For each case: particle count at the start and the end, steps, wall time, split and merge counts,
+the nose pressure against the Rayleigh pitot value and the bow shock's stand-off distance on the
+stagnation line against Billig's correlation (Delta / R = 0.143 exp(3.24 / M^2)). The stand-off is
+where the pressure along the stagnation line first rises above the mean of the free-stream and the
+pitot pressures. Progress is printed every 10 s of wall time.
+"""
+import argparse
+import json
+import math
+import os
+import sys
+import time
+
+import numpy as np
+
+from benchmarks.common import RESULTS, SCENES, header, replace_section
+from warpsph.run import build_scene, load_scene_module
+
+
+def standoff(data, radius, dx, p_inf, p_pitot):
+    """Distance from the nose to the bow shock on the stagnation line (NaN if none is found)."""
+    f = data["tag"] == 0
+    x = data["x"][f]
+    line = (np.abs(x[:, 1]) < dx) & (np.abs(x[:, 2]) < dx) & (x[:, 0] < -radius)
+    if line.sum() < 4:
+        return math.nan
+    xs, ps = x[line, 0], data["p"][f][line]
+    # bin along x (one spacing) and walk upstream from the nose
+    edges = np.arange(-radius, xs.min() - dx, -dx)[::-1]
+    idx = np.digitize(xs, edges)
+    half = 0.5 * (p_inf + p_pitot)
+    cent = 0.5 * (edges[1:] + edges[:-1])
+    prof = np.array([ps[idx == k + 1].mean() if np.any(idx == k + 1) else np.nan for k in range(len(cent))])
+    for k in range(len(cent) - 1, -1, -1):
+        if np.isfinite(prof[k]) and prof[k] < half:
+            return float(-radius - cent[k])
+    return math.nan
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--device", default="cuda")
+    ap.add_argument("--dx", default="0.025")
+    ap.add_argument("--adapt", default="1,0")
+    ap.add_argument("--t-end", type=float, default=0.0, help="0: the scene's")
+    ap.add_argument("--precision", default="float64")
+    ap.add_argument("--save", default="")
+    ap.add_argument("--replot", default="")
+    ap.add_argument("--record", action="store_true")
+    a = ap.parse_args(argv)
+    import warpsph
+    warpsph.quiet_warp()
+    mod = load_scene_module(os.path.join(SCENES, "sphere3d.py"))
+    from warpsph.exact.shocks import rayleigh_pitot
+    rows = []
+    if a.replot:
+        head = open(os.path.join(a.replot, "header.txt")).read().strip()
+        for name in sorted(os.listdir(a.replot)):
+            if name.startswith("sphere_") and name.endswith(".json"):
+                rows.append(json.load(open(os.path.join(a.replot, name))))
+        dev = "cuda" if "cuda" in head else "cpu"
+    else:
+        import warp as wp
+
+        from warpsph.errors import SimulationFailure
+        from warpsph.solver import Solver
+        head = header(a.device)
+        dev = a.device.split(":")[0]
+        if a.save:
+            os.makedirs(a.save, exist_ok=True)
+            open(os.path.join(a.save, "header.txt"), "w").write(head + "\n")
+        for dx in [float(v) for v in a.dx.split(",") if v]:
+            for ad in [bool(int(v)) for v in a.adapt.split(",") if v]:
+                params = {"dx": dx, "adapt": ad, "precision": a.precision}
+                if a.t_end:
+                    params["t_end"] = a.t_end
+                sc = build_scene(os.path.join(SCENES, "sphere3d.py"), params)
+                s = Solver(sc, device=a.device)
+                s.initialise()
+                n0 = int((s.particles.tag.numpy()[:s.particles.n] == 0).sum())
+                last = [time.perf_counter()]
+                t0 = time.perf_counter()
+
+                def progress(solver, last=last, t0=t0):
+                    now = time.perf_counter()
+                    if now - last[0] > 10.0:
+                        last[0] = now
+                        st = solver.stats
+                        print(f"  t = {solver.time:.4f} / {sc.t_end}  step {solver.step_count}  N {solver.particles.n}  "
+                              f"splits {st.get('splits', 0)} merges {st.get('merges', 0)}  {now - t0:.0f} s", flush=True)
+
+                ok, msg = True, ""
+                try:
+                    s.advance_to(sc.t_end, progress=progress)
+                except SimulationFailure as exc:
+                    ok, msg = False, str(exc)
+                wp.synchronize_device(s.device)
+                wall = time.perf_counter() - t0
+                d = s.particles.to_numpy()
+                p_inf = 1.0 / sc.gamma
+                p_pitot = rayleigh_pitot(2.0, sc.gamma) * p_inf
+                row = {"dx": dx, "adapt": ad, "precision": a.precision, "N0": n0,
+                       "N1": int((d["tag"] == 0).sum()), "steps": int(s.step_count), "t": float(s.time),
+                       "wall": wall, "splits": int(s.stats.get("splits", 0)), "merges": int(s.stats.get("merges", 0)),
+                       "completed": ok, "message": msg[:200], "p_nose": mod.nose_pressure(d),
+                       "p_pitot": p_pitot, "standoff": standoff(d, 0.1, dx, p_inf, p_pitot),
+                       "standoff_billig": 0.1 * 0.143 * math.exp(3.24 / 4.0)}
+                print(json.dumps(row), flush=True)
+                rows.append(row)
+                if a.save:
+                    tag = f"sphere_dx{dx:g}_adapt{int(ad)}"
+                    json.dump(row, open(os.path.join(a.save, tag + ".json"), "w"))
+                    mid = np.abs(d["x"][:, 2]) < 0.75 * dx
+                    np.savez_compressed(os.path.join(a.save, tag + "_midplane.npz"),
+                                        **{k: d[k][mid] for k in ("x", "p", "rho", "m", "tag")})
+    lines = [f"### 3D sphere, Mach 2 ({dev}, {rows[0]['precision'] if rows else a.precision})", "", head, "",
+             "| dx | adapt | fluid N start | fluid N end | steps | t | wall [s] | splits | merges | nose p / pitot | "
+             "stand-off / Billig |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        tail = "" if r["completed"] else f" FAILED: {r['message'][:100]}"
+        lines.append(f"| {r['dx']:g} | {r['adapt']} | {r['N0']} | {r['N1']} | {r['steps']} | {r['t']:.3f} | "
+                     f"{r['wall']:.1f} | {r['splits']} | {r['merges']} | {r['p_nose'] / r['p_pitot']:.3f} | "
+                     f"{r['standoff'] / r['standoff_billig']:.3f} |{tail}")
+    print("\n".join(lines))
+    if a.record:
+        replace_section(RESULTS, f"sphere3d:{dev}", "\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
