@@ -126,10 +126,45 @@ def main(argv=None):
         lines.append(f"| {r['dx']:g} | {r['adapt']} | {r['N0']} | {r['N1']} | {r['steps']} | {r['t']:.3f} | "
                      f"{r['wall']:.1f} | {r['splits']} | {r['merges']} | {r['p_nose'] / r['p_pitot']:.3f} | "
                      f"{r['standoff'] / r['standoff_billig']:.3f} |{tail}")
+    if a.replot:
+        png = _picture(a.replot, rows)
+        if png:
+            lines += ["", f"![sphere mid-plane]({os.path.basename(png)})"]
     print("\n".join(lines))
     if a.record:
         replace_section(RESULTS, f"sphere3d:{dev}", "\n".join(lines))
     return 0
+
+
+def _picture(folder, rows):
+    """Pressure in the mid-plane z = 0 of each saved case, side by side (matplotlib)."""
+    try:
+        import matplotlib
+    except ImportError:
+        return ""
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    cases = [r for r in rows if os.path.exists(os.path.join(folder, f"sphere_dx{r['dx']:g}_adapt{int(r['adapt'])}_midplane.npz"))]
+    if not cases:
+        return ""
+    fig, axes = plt.subplots(1, len(cases), figsize=(5.2 * len(cases), 4.2), squeeze=False)
+    for ax, r in zip(axes[0], cases):
+        z = np.load(os.path.join(folder, f"sphere_dx{r['dx']:g}_adapt{int(r['adapt'])}_midplane.npz"))
+        f = z["tag"] == 0
+        size = 4.0e4 * (z["m"][f] / z["rho"][f]) ** (2.0 / 3.0)
+        sc = ax.scatter(z["x"][f, 0], z["x"][f, 1], c=z["p"][f], s=size, cmap="viridis", linewidths=0)
+        ax.add_patch(plt.Circle((0, 0), 0.1, color="k"))
+        ax.set_aspect("equal")
+        ax.set_xlim(-0.3, 0.4)
+        ax.set_ylim(-0.25, 0.25)
+        ax.set_title(f"dx = {r['dx']:g}, {'adaptive' if r['adapt'] else 'uniform'}: {r['N1']} fluid, t = {r['t']:.2f}",
+                     fontsize=9)
+        fig.colorbar(sc, ax=ax, label="p", shrink=0.8)
+    fig.tight_layout()
+    png = os.path.join(os.path.dirname(os.path.abspath(__file__)), "sphere3d_midplane.png")
+    fig.savefig(png, dpi=100)
+    plt.close(fig)
+    return png
 
 
 if __name__ == "__main__":
