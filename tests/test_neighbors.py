@@ -29,7 +29,7 @@ CASES = [
     (3, (False, False, False), (-1.0, -1.0, -1.0), 2.0),
     (3, (True, False, True), (-0.5, -2.0, 3.0), 1.5),
     (3, (True, True, True), (-0.9, -0.9, -0.9), 1.3),
-    # h over more than the grid's LEVELS factors of 2 (every level used, the last one open-ended)
+    # h spread over a factor 6-8 (refinement ratios, merged and split particles side by side)
     (2, (False, True), (-0.4, -1.0), 8.0),
     (3, (False, False, False), (0.3, -1.0, -2.0), 6.0),
 ]

@@ -3,7 +3,7 @@ import numpy as np
 import warp as wp
 
 from warpsph.kernels.common import SUPPORT
-from warpsph.kernels.grid import LEVEL_RATIO, LEVEL_TOP, LEVELS, STATUS_PERIOD_TOO_SMALL, SUBCELLS, grid_kernels
+from warpsph.kernels.grid import STATUS_PERIOD_TOO_SMALL, grid_kernels
 
 
 class NeighborSearch:
@@ -14,21 +14,19 @@ class NeighborSearch:
     """
 
     def __init__(self, dim, dtype, capacity, period, origin, extent, h_hint, skin=1.15, kmax=None,
-                 device=None, levels=LEVELS, ratio=LEVEL_RATIO, sub=SUBCELLS, cells=4):
+                 device=None):
         self.dim, self.dtype = dim, dtype
         self.device = wp.get_device(device)
-        self.levels = int(levels)
-        self.top = dtype(LEVEL_TOP * h_hint)
-        self.k = grid_kernels(dim, dtype, self.levels, float(ratio), int(sub))
+        self.k = grid_kernels(dim, dtype)
         self.vec = wp.types.vector(dim, dtype)
         self.period = self.vec(*[float(p) for p in period])
         self.origin = self.vec(*[float(o) for o in origin])
         self.skin = float(skin)
         self.capacity = int(capacity)
         self.kmax = int(kmax) if kmax else {1: 16, 2: 64, 3: 192}[dim]
-        R0 = SUPPORT * h_hint * self.skin / int(sub)
+        R0 = SUPPORT * h_hint * self.skin
         dalloc = [1, 1, 1]
-        budget = max(64, int(cells) * self.capacity)
+        budget = max(64, 2 * self.capacity)
         for d in range(dim):
             if period[d] > 0:
                 dalloc[d] = max(1, int(np.floor(period[d] / R0)) * 4)
@@ -44,26 +42,20 @@ class NeighborSearch:
         self.dalloc = wp.vec3i(*dalloc)
         self.table = int(np.prod(dalloc))
         dev = self.device
-        self.hlev = wp.zeros(self.levels, dtype=dtype, device=dev)
-        self.width = wp.zeros(self.levels, dtype=self.vec, device=dev)
-        self.dims = wp.zeros(self.levels, dtype=wp.vec3i, device=dev)
+        self.hmax = wp.zeros(1, dtype=dtype, device=dev)
+        self.width = wp.zeros(1, dtype=self.vec, device=dev)
+        self.dims = wp.zeros(1, dtype=wp.vec3i, device=dev)
         self.status = wp.zeros(1, dtype=wp.int32, device=dev)
-        self.start = wp.zeros(self.levels * self.table, dtype=wp.int32, device=dev)
-        self.end = wp.zeros(self.levels * self.table, dtype=wp.int32, device=dev)
+        self.start = wp.zeros(self.table, dtype=wp.int32, device=dev)
+        self.end = wp.zeros(self.table, dtype=wp.int32, device=dev)
         self.maxcount = wp.zeros(1, dtype=wp.int32, device=dev)
         self._alloc(self.capacity)
 
     def _alloc(self, capacity):
         dev = self.device
         self.capacity = capacity
-        # the cell ranges are cleared through the keys of earlier sorts (see sort): with fresh keys,
-        # clear the whole table once
-        self.start.zero_()
-        self.end.zero_()
-        self._high = 0
         self.keys = wp.zeros(2 * capacity, dtype=wp.int32, device=dev)
         self.idx = wp.zeros(2 * capacity, dtype=wp.int32, device=dev)
-        self.lev = wp.zeros(capacity, dtype=wp.int32, device=dev)
         self.nbr = wp.zeros((self.kmax, capacity), dtype=wp.int32, device=dev)
         self.count = wp.zeros(capacity, dtype=wp.int32, device=dev)
 
@@ -77,18 +69,15 @@ class NeighborSearch:
     def sort(self, x, h, n):
         """Bucket the first n particles; afterwards idx[s] is the particle at sorted position s."""
         k, dev = self.k, self.device
-        # clear only the cells that earlier sorts filled, through their keys (every key below the
-        # high-water mark is a cell some sort used), not the whole table: O(n) instead of O(table)
-        if self._high:
-            wp.launch(k.clear, dim=self._high, inputs=[self.keys, self.start, self.end], device=dev)
-        self._high = max(self._high, n)
-        self.hlev.zero_()
-        wp.launch(k.levels, dim=n, inputs=[h, self.top, self.lev, self.hlev], device=dev)
-        wp.launch(k.setup, dim=self.levels, inputs=[self.hlev, self.dtype(self.skin), self.period, self.dalloc,
-                                               self.width, self.dims, self.status], device=dev)
-        wp.launch(k.assign, dim=n, inputs=[x, self.origin, self.lev, self.width, self.dims, self.table, self.keys,
-                                           self.idx], device=dev)
+        self.hmax.zero_()
+        wp.launch(k.max_h, dim=n, inputs=[h, self.hmax], device=dev)
+        wp.launch(k.setup, dim=1, inputs=[self.hmax, self.dtype(self.skin), self.period, self.dalloc,
+                                          self.width, self.dims, self.status], device=dev)
+        wp.launch(k.assign, dim=n, inputs=[x, self.origin, self.width, self.dims, self.keys, self.idx],
+                  device=dev)
         wp.utils.radix_sort_pairs(self.keys, self.idx, n)
+        self.start.zero_()
+        self.end.zero_()
         wp.launch(k.ranges, dim=n, inputs=[self.keys, n, self.start, self.end], device=dev)
 
     def mark_sorted(self, n):
@@ -98,9 +87,8 @@ class NeighborSearch:
     def build(self, x, h, n):
         """Fill nbr/count for the first n particles (call sort first)."""
         wp.launch(self.k.build, dim=n,
-                  inputs=[x, h, self.dtype(self.skin), self.period, self.origin, self.hlev, self.width, self.dims,
-                          self.table, self.start, self.end, self.idx, self.kmax, self.nbr, self.count,
-                          self.maxcount],
+                  inputs=[x, h, self.dtype(self.skin), self.period, self.origin, self.width, self.dims,
+                          self.start, self.end, self.idx, self.kmax, self.nbr, self.count, self.maxcount],
                   device=self.device)
 
     def prune(self, x, h, n):
