@@ -1,10 +1,13 @@
 """Accuracy: resolution sweeps against exact solutions, with run time.
 
   python -m benchmarks.accuracy [--device cpu|cuda] [--precision float32|float64] [--quick] [--record]
+  python -m benchmarks.accuracy --compare      (plot every recorded device and precision together)
 
 Sod (nx 100..800), Toro's tests 1-5 (nx 200, 400) and Sedov 2D (50^2, 100^2 particles): prints N,
 steps, wall time and L1 errors; writes benchmarks/out/accuracy_<device>_<precision>.png (error
-against wall time) and, with --record, the table into benchmarks/RESULTS.md.
+against wall time) and, with --record, the table into benchmarks/RESULTS.md. --compare reads the recorded tables back and
+draws Sod and Sedov error against wall time for every device and precision in one picture,
+benchmarks/accuracy_compare.png.
 """
 import argparse
 import math
@@ -24,7 +27,10 @@ def main(argv=None):
     ap.add_argument("--precision", default="float64")
     ap.add_argument("--quick", action="store_true", help="smaller sweeps")
     ap.add_argument("--record", action="store_true", help="write the table into benchmarks/RESULTS.md")
+    ap.add_argument("--compare", action="store_true", help="plot the recorded tables of every device and precision")
     a = ap.parse_args(argv)
+    if a.compare:
+        return _compare()
     import warpsph
     warpsph.quiet_warp()
     rows, plot = [], {}
@@ -110,6 +116,52 @@ def _plot(plot, png, a):
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(png, dpi=120)
+
+
+def _recorded():
+    """{(device, precision): {"card", "Sod": [(wall, L1 rho)], "Sedov": [...]}} from RESULTS.md."""
+    import re
+    body = open(RESULTS).read()
+    out = {}
+    for dev, prec, text in re.findall(r"<!-- accuracy:(\w+):(\w+) -->\n(.*?)<!-- /accuracy", body, re.S):
+        card = re.search(r"card: ([^;]+);", text)
+        rec = {"card": card.group(1) if card else dev, "Sod": [], "Sedov": []}
+        for line in text.splitlines():
+            cells = [c.strip() for c in line.strip().strip("|").split("|")]
+            if cells[0] == "Sod 1D" and len(cells) >= 8:
+                rec["Sod"].append((float(cells[4]), float(cells[5])))
+            elif re.fullmatch(r"\d+\^2", cells[0]) and len(cells) >= 9:
+                rec["Sedov"].append((float(cells[3]), float(cells[8])))
+        out[(dev, prec)] = rec
+    return out
+
+
+def _compare():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    rec = _recorded()
+    if not rec:
+        print("no recorded accuracy tables in", RESULTS)
+        return 1
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
+    for (dev, prec), r in sorted(rec.items()):
+        for ax, name in zip(axes, ("Sod", "Sedov")):
+            if r[name]:
+                t, e = zip(*r[name])
+                ax.loglog(t, e, "o-" if prec == "float64" else "s--", label=f"{r['card']}, {prec}")
+    axes[0].set_title("Sod 1D, nx = 100..800: L1(rho) against wall time")
+    axes[1].set_title("Sedov 2D, 50^2 and 100^2: L1(rho) against wall time")
+    for ax in axes:
+        ax.set_xlabel("wall time [s]")
+        ax.set_ylabel("L1 error of density")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    png = os.path.join(os.path.dirname(RESULTS), "accuracy_compare.png")
+    fig.savefig(png, dpi=110)
+    print("plot:", png)
+    return 0
 
 
 if __name__ == "__main__":

@@ -152,7 +152,8 @@ def _picture(folder, rows):
         z = np.load(os.path.join(folder, f"sphere_dx{r['dx']:g}_adapt{int(r['adapt'])}_midplane.npz"))
         f = z["tag"] == 0
         size = 4.0e4 * (z["m"][f] / z["rho"][f]) ** (2.0 / 3.0)
-        sc = ax.scatter(z["x"][f, 0], z["x"][f, 1], c=z["p"][f], s=size, cmap="viridis", linewidths=0)
+        lo, hi = np.percentile(z["p"][f], [1, 99])
+        sc = ax.scatter(z["x"][f, 0], z["x"][f, 1], c=z["p"][f], s=size, cmap="viridis", linewidths=0, vmin=lo, vmax=hi)
         ax.add_patch(plt.Circle((0, 0), 0.1, color="k"))
         ax.set_aspect("equal")
         ax.set_xlim(-0.3, 0.4)
