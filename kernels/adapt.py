@@ -112,15 +112,6 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
         return (m / rho) / wp.pow(ds, dtype(dim))
 
     @wp.func
-    def near_wall(walls: int, wd: wp.array(dtype=dtype), m: wp.array(dtype=dtype), rho: wp.array(dtype=dtype),
-                  a: int):
-        """Next to a wall (any ghost within the neighbour list: the wall distance is known): no merge
-        (the centre of mass of two particles by a convex body can lie inside it)."""
-        if walls == 0:
-            return False
-        return wd[a] < dtype(HALF_FAR)
-
-    @wp.func
     def too_close_to_split(walls: int, wd: wp.array(dtype=dtype), m: wp.array(dtype=dtype),
                            rho: wp.array(dtype=dtype), a: int):
         """A daughter sits up to sqrt(d)/4 of the cell side from the parent: no split closer than half
@@ -129,16 +120,28 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
             return False
         return wd[a] < dtype(0.5) * wp.pow(m[a] / rho[a], dtype(inv_dim))
 
+    @wp.func
+    def clear_of_wall(walls: int, k: int, xn: vec, spacing: dtype, x: wp.array(dtype=vec),
+                      wd: wp.array(dtype=dtype), wn: wp.array(dtype=vec), period: vec):
+        """The merged position xn lies at least half a merged spacing outside the tangent plane of
+        particle k's nearest wall point (outside that plane is outside a convex body; a fluid
+        region bounded by a concave corner is convex, so the segment between two fluid points
+        stays in it)."""
+        if walls == 0:
+            return True
+        if wd[k] >= dtype(HALF_FAR):
+            return True
+        rel = sep(xn, x[k], period)  # xn - x_k
+        return wp.dot(rel, wn[k]) + wd[k] >= dtype(0.5) * spacing
+
     @wp.kernel(module=mod)
     def merge_partner(x: wp.array(dtype=vec), tag: wp.array(dtype=wp.int32), m: wp.array(dtype=dtype),
                       rho: wp.array(dtype=dtype), ds: wp.array(dtype=dtype), nbr: wp.array2d(dtype=wp.int32),
                       count: wp.array(dtype=wp.int32), period: vec, walls: int, wd: wp.array(dtype=dtype),
-                      partner: wp.array(dtype=wp.int32)):
+                      wn: wp.array(dtype=vec), partner: wp.array(dtype=wp.int32)):
         a = wp.tid()
         partner[a] = -1
         if tag[a] != 0 or vol_ratio(m[a], rho[a], ds[a]) >= dtype(merge_v):
-            return
-        if near_wall(walls, wd, m, rho, a):
             return
         best = dtype(FAR)
         pb = int(-1)
@@ -154,8 +157,17 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
         # the nearest fluid neighbour must qualify too: a pair with a third particle between them
         # would put the merged particle on top of it
         if pb >= 0:
-            if vol_ratio(m[pb], rho[pb], ds[pb]) >= dtype(merge_v) or near_wall(walls, wd, m, rho, pb):
+            if vol_ratio(m[pb], rho[pb], ds[pb]) >= dtype(merge_v):
                 pb = -1
+        # next to a wall the merged particle must stay clear of it (the same test from both sides)
+        if pb >= 0 and walls != 0:
+            if wd[a] < dtype(HALF_FAR) or wd[pb] < dtype(HALF_FAR):
+                mt = m[a] + m[pb]
+                xn = x[a] - sep(x[a], x[pb], period) * (m[pb] / mt)
+                spacing = wp.pow(m[a] / rho[a] + m[pb] / rho[pb], dtype(inv_dim))
+                if not (clear_of_wall(walls, a, xn, spacing, x, wd, wn, period)
+                        and clear_of_wall(walls, pb, xn, spacing, x, wd, wn, period)):
+                    pb = -1
         partner[a] = pb
 
     @wp.kernel(module=mod)

@@ -81,3 +81,12 @@ def test_double_mach_volume_adaptivity_merges_shocked_gas():
     assert len(np.unique(d["id"])) == len(d["id"])
     # a merge of two shocked pre-shock particles (1.4 dx^2 each) makes a mass no lattice particle has
     assert np.any(np.abs(d["m"][f] - 2 * 1.4 / 20 ** 2) < 1e-12)
+    # merges happen next to the wall too (the merged particle stays clear of it): without them the
+    # particles split next to a wall could never coarsen again (1 such particle here before, 9 now)
+    dx = 1.0 / 20
+    wall_zone = f & (d["x"][:, 0] > 1.0 / 6.0 + dx)
+    near = wall_zone & (d["x"][:, 1] < 1.5 * dx)
+    lattice_m = np.array([1.4, 8.0]) / 20 ** 2
+    merged = np.min(np.abs(d["m"][:, None] - lattice_m[None, :]), axis=1) > 1e-12
+    assert (near & merged).sum() >= 4
+    assert d["x"][wall_zone, 1].min() > 0.1 * dx

@@ -551,7 +551,7 @@ class Solver:
             partner = wp.empty(n, dtype=wp.int32, device=dev)
             keep = wp.empty(n, dtype=wp.int32, device=dev)
             wp.launch(ka.merge_partner, dim=n, inputs=[p.x, p.tag, p.m, p.rho, p.ds, nb.nbr, nb.count, self.period,
-                                                       1 if p.walls else 0, p.wd, partner], device=dev)
+                                                       1 if p.walls else 0, p.wd, p.wn, partner], device=dev)
             wp.launch(ka.merge_apply, dim=n, inputs=[partner, self.period, self.lo, self.s_prev, p.x, p.v, p.m,
                                                      p.rho, p.h, p.e, p.alpha, p.id, keep], device=dev)
             kept = self._compact(keep)
