@@ -127,7 +127,7 @@ def main(argv=None):
                      f"{r['wall']:.1f} | {r['splits']} | {r['merges']} | {r['p_nose'] / r['p_pitot']:.3f} | "
                      f"{r['standoff'] / r['standoff_billig']:.3f} |{tail}")
     if a.replot:
-        png = _picture(a.replot, rows)
+        png = _picture(a.replot, rows, dev)
         if png:
             lines += ["", f"![sphere mid-plane]({os.path.basename(png)})"]
     print("\n".join(lines))
@@ -136,7 +136,7 @@ def main(argv=None):
     return 0
 
 
-def _picture(folder, rows):
+def _picture(folder, rows, dev):
     """Pressure in the mid-plane z = 0 of each saved case, side by side (matplotlib)."""
     try:
         import matplotlib
@@ -162,7 +162,7 @@ def _picture(folder, rows):
                      fontsize=9)
         fig.colorbar(sc, ax=ax, label="p", shrink=0.8)
     fig.tight_layout()
-    png = os.path.join(os.path.dirname(os.path.abspath(__file__)), "sphere3d_midplane.png")
+    png = os.path.join(os.path.dirname(os.path.abspath(__file__)), f"sphere3d_midplane_{dev}.png")
     fig.savefig(png, dpi=100)
     plt.close(fig)
     return png
