@@ -121,14 +121,12 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
         return wd[a] < dtype(0.5) * wp.pow(m[a] / rho[a], dtype(inv_dim))
 
     @wp.func
-    def clear_of_wall(walls: int, k: int, xn: vec, spacing: dtype, x: wp.array(dtype=vec),
-                      wd: wp.array(dtype=dtype), wn: wp.array(dtype=vec), period: vec):
+    def clear_of_wall(k: int, xn: vec, spacing: dtype, x: wp.array(dtype=vec), wd: wp.array(dtype=dtype),
+                      wn: wp.array(dtype=vec), period: vec):
         """The merged position xn lies at least half a merged spacing outside the tangent plane of
-        particle k's nearest wall point (outside that plane is outside a convex body; a fluid
-        region bounded by a concave corner is convex, so the segment between two fluid points
-        stays in it)."""
-        if walls == 0:
-            return True
+        particle k's nearest wall point, if k has one (outside that plane is outside a convex body;
+        a fluid region bounded by a concave corner is convex, so the segment between two fluid
+        points stays in it)."""
         if wd[k] >= dtype(HALF_FAR):
             return True
         rel = sep(xn, x[k], period)  # xn - x_k
@@ -161,13 +159,11 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
                 pb = -1
         # next to a wall the merged particle must stay clear of it (the same test from both sides)
         if pb >= 0 and walls != 0:
-            if wd[a] < dtype(HALF_FAR) or wd[pb] < dtype(HALF_FAR):
-                mt = m[a] + m[pb]
-                xn = x[a] - sep(x[a], x[pb], period) * (m[pb] / mt)
-                spacing = wp.pow(m[a] / rho[a] + m[pb] / rho[pb], dtype(inv_dim))
-                if not (clear_of_wall(walls, a, xn, spacing, x, wd, wn, period)
-                        and clear_of_wall(walls, pb, xn, spacing, x, wd, wn, period)):
-                    pb = -1
+            xn = x[a] - sep(x[a], x[pb], period) * (m[pb] / (m[a] + m[pb]))
+            spacing = wp.pow(m[a] / rho[a] + m[pb] / rho[pb], dtype(inv_dim))
+            if not (clear_of_wall(a, xn, spacing, x, wd, wn, period)
+                    and clear_of_wall(pb, xn, spacing, x, wd, wn, period)):
+                pb = -1
         partner[a] = pb
 
     @wp.kernel(module=mod)

@@ -27,7 +27,7 @@ from warpsph.kernels.walls import FAR, wall_kernels
 from warpsph.kernels.integrate import (DT, DT_FLOOR, DT_MAX, DT_PREV, FAIL_DT, FAIL_E, FAIL_NAN, FAIL_RHO, T,
                                        T_TARGET, integrate_kernels)
 from warpsph.neighbors import NeighborSearch
-from warpsph.particles import Particles
+from warpsph.particles import TAG_DRIVEN, Particles
 
 FAIL_TEXT = {FAIL_RHO: "non-positive density", FAIL_E: "non-positive internal energy (pressure)",
              FAIL_NAN: "NaN or infinite value", FAIL_DT: "time step below the floor"}
@@ -484,11 +484,11 @@ class Solver:
         """Remove every driven particle and lay the driven layers down afresh at the current time."""
         p, dev = self.particles, self.device
         keep = wp.empty(p.n, dtype=wp.int32, device=dev)
-        wp.launch(self.kc.keep_untagged, dim=p.n, inputs=[p.tag, 5, keep], device=dev)
+        wp.launch(self.kc.keep_untagged, dim=p.n, inputs=[p.tag, TAG_DRIVEN, keep], device=dev)
         self._compact(keep)
         new = dict(self.driven.refill(self.time))
         k = len(np.asarray(new["m"]))
-        new.setdefault("tag", np.full(k, 5, dtype=np.int32))
+        new.setdefault("tag", np.full(k, TAG_DRIVEN, dtype=np.int32))
         new.setdefault("alpha", self.opts.alpha_min if self.opts.switch else self.opts.alpha_max)
         new.setdefault("wd", FAR)
         new["id"] = self.next_id + np.arange(k, dtype=np.int64)
