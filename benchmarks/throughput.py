@@ -23,7 +23,7 @@ from warpsph.scene import Scene, SolverOptions
 from warpsph.solver import Solver
 
 
-def box_scene(dim, N, precision, prune=False):
+def box_scene(dim, N, precision, prune=False, fast_math=False):
     n = int(round(N ** (1.0 / dim)))
     dx = 1.0 / n
     axes = [(np.arange(n, dtype=np.float64) + 0.5) * dx for _ in range(dim)]
@@ -33,7 +33,7 @@ def box_scene(dim, N, precision, prune=False):
     x %= 1.0
     M = len(x)
     v = 0.05 * rng.standard_normal((M, dim))
-    opts = SolverOptions(precision=precision, prune=prune)
+    opts = SolverOptions(precision=precision, prune=prune, fast_math=fast_math)
     return Scene(name="box", dim=dim, domain=tuple((0.0, 1.0) for _ in range(dim)), periodic=(True,) * dim,
                  gamma=1.4, t_end=1e9, particles={"x": x, "v": v, "m": np.full(M, dx ** dim), "e": np.full(M, 2.5),
                                                   "rho": np.ones(M)}, options=opts)
@@ -91,6 +91,7 @@ def stage_times(s, reps=3):
         t[name] = (time.perf_counter() - t0) / reps
 
     timed("neighbours (sort + lists)", lambda: s.nb.update(p.x, p.h, p.n))
+    timed("sort only", lambda: s.nb.sort(p.x, p.h, p.n))
     timed("density (all Newton passes)", lambda: s._density())
     if s.opts.prune:
         timed("prune", lambda: s.nb.prune(p.x, p.h, p.n))
@@ -99,8 +100,8 @@ def stage_times(s, reps=3):
     return t
 
 
-def run(dim, N, precision, device, steps, graph, prune=False):
-    sc = box_scene(dim, N, precision, prune)
+def run(dim, N, precision, device, steps, graph, prune=False, fast_math=False):
+    sc = box_scene(dim, N, precision, prune, fast_math)
     s = Solver(sc, device=device)
     s.initialise()
     c = s.clock.numpy()
@@ -147,6 +148,7 @@ def main(argv=None):
     ap.add_argument("--graph", action="store_true")
     ap.add_argument("--record", action="store_true")
     ap.add_argument("--prune", default="0", help="0, 1 or 0,1: lists cut to the kernel support after density")
+    ap.add_argument("--fast-math", default="0", help="0, 1 or 0,1: approximate float32 math in the pair passes")
     a = ap.parse_args(argv)
     import warpsph
     warpsph.quiet_warp()
@@ -155,15 +157,19 @@ def main(argv=None):
     print(f"{header(a.device)}; measured copy bandwidth {bw / 1e9:.0f} GB/s")
     lines = [f"### Throughput ({a.device})", "", f"{header(a.device)}; measured device copy bandwidth "
              f"{bw / 1e9:.0f} GB/s", "",
-             "| dim | precision | N | prune | mean neighbours | particle-steps/s | step [ms] | graph | "
+             "| dim | precision | N | prune | fast math | mean neighbours | particle-steps/s | step [ms] | graph | "
              "device bytes/particle | floor bytes/particle-step | achieved fraction of floor | "
-             "neighbours / density / [prune] / gradients / forces [ms] |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "neighbours (sort + lists) / sort alone / density / [prune] / gradients / forces [ms] |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for dim in [int(d) for d in a.dims.split(",")]:
         for prec in a.precisions.split(","):
-            for N, pr in [(int(float(x)), int(q)) for x in a.sizes.split(",") for q in a.prune.split(",")]:
+            variants = [(int(float(x)), int(q), int(fm)) for x in a.sizes.split(",") for q in a.prune.split(",")
+                        for fm in a.fast_math.split(",")]
+            for N, pr, fm in variants:
+                if fm and prec != "float32":
+                    continue
                 try:
-                    r = run(dim, N, prec, a.device, a.steps, a.graph, bool(pr))
+                    r = run(dim, N, prec, a.device, a.steps, a.graph, bool(pr), bool(fm))
                 except Exception as exc:
                     print(f"dim {dim} {prec} N {N}: failed: {type(exc).__name__}: {exc}")
                     continue
@@ -171,10 +177,10 @@ def main(argv=None):
                 floor_t = r["floor_pp"] * r["N"] / bw
                 frac = floor_t / (step_ms / 1e3)
                 st = " / ".join(f"{v * 1e3:.2f}" for v in r["stages"].values())
-                print(f"dim {dim} {prec} N {r['N']} prune {pr}: {r['rate']:.3e} particle-steps/s, {step_ms:.2f} ms/step, "
+                print(f"dim {dim} {prec} N {r['N']} prune {pr} fast_math {fm}: {r['rate']:.3e} particle-steps/s, {step_ms:.2f} ms/step, "
                       f"graph {r['graph']}, {r['bytes_pp']:.0f} B/particle, K {r['K']:.1f}, floor fraction "
                       f"{frac:.3f}, stages [ms] {st}")
-                lines.append(f"| {dim} | {prec} | {r['N']} | {'yes' if pr else 'no'} | {r['K']:.1f} | {r['rate']:.3e} | {step_ms:.2f} | "
+                lines.append(f"| {dim} | {prec} | {r['N']} | {'yes' if pr else 'no'} | {'yes' if fm else 'no'} | {r['K']:.1f} | {r['rate']:.3e} | {step_ms:.2f} | "
                              f"{'yes' if r['graph'] else 'no'} | {r['bytes_pp']:.0f} | {r['floor_pp']:.0f} | "
                              f"{frac:.3f} | {st} |")
     if a.record:

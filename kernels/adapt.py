@@ -24,7 +24,7 @@ from types import SimpleNamespace
 
 import warp as wp
 
-from .common import SUPPORT, geometry, inflection_q, sph_kernel, vec_t
+from .common import SUPPORT, geometry, inflection_q, module_name, sph_kernel, vec_t
 from .walls import FAR, HALF_FAR, geometry_query
 
 SPLIT_FACTOR = 8.0 / 5.0
@@ -45,7 +45,7 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
     inv_dim = 1.0 / dim
     split_v = SPLIT_FACTOR
     merge_v = MERGE_FACTOR
-    mod = f"warpsph_adapt_{dim}d_{dtype.__name__}_{kernel}"
+    mod = module_name(f"warpsph_adapt_{dim}d_{dtype.__name__}_{kernel}")
 
     @wp.kernel(module=mod)
     def min_div(div_v: wp.array(dtype=dtype), tag: wp.array(dtype=wp.int32), out: wp.array(dtype=dtype)):

@@ -19,6 +19,21 @@ KERNEL_NAMES = ("cubic", "wendland2", "wendland4")
 DTYPES = {"float32": wp.float32, "float64": wp.float64}
 
 
+def module_name(name, fast_math=False):
+    """Name (and configure) one Warp module of warpsph kernels.
+
+    No kernel here is ever differentiated, so the adjoint code Warp generates by default is
+    switched off (it doubled the compile time). fast_math asks NVRTC for approximate
+    single-precision division, square root and exponential (--use_fast_math); it changes nothing in
+    float64 and nothing on the CPU backend. It is part of the module's name, so both variants can live in
+    one process.
+    """
+    if fast_math:
+        name = name + "_fm"
+    wp.set_module_options({"enable_backward": False, "fast_math": bool(fast_math)}, module=name)
+    return name
+
+
 def vec_t(dim, dtype):
     return wp.types.vector(dim, dtype)
 
@@ -209,6 +224,11 @@ def sph_kernel(name, dim, dtype):
         return dtype(s) * f(r / h) / hpow(h)
 
     @wp.func
+    def Wi(r: dtype, ih: dtype):
+        """W(r, 1/ih), from the inverse smoothing length (no division: for pair loops)."""
+        return dtype(s) * f(r * ih) * hpow(ih)
+
+    @wp.func
     def dWdr(r: dtype, h: dtype):
         return dtype(s) * df(r / h) / (hpow(h) * h)
 
@@ -217,7 +237,7 @@ def sph_kernel(name, dim, dtype):
         q = r / h
         return -dtype(s) * (dtype(D) * f(q) + q * df(q)) / (hpow(h) * h)
 
-    return SimpleNamespace(W=W, dWdr=dWdr, dWdh=dWdh, hpow=hpow, support=SUPPORT, name=name)
+    return SimpleNamespace(W=W, Wi=Wi, dWdr=dWdr, dWdh=dWdh, hpow=hpow, support=SUPPORT, name=name)
 
 
 @functools.lru_cache(maxsize=None)

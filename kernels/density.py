@@ -14,15 +14,15 @@ from types import SimpleNamespace
 
 import warp as wp
 
-from .common import SUPPORT, geometry, sph_kernel, vec_t
+from .common import SUPPORT, geometry, module_name, sph_kernel, vec_t
 
 
 @functools.lru_cache(maxsize=None)
-def density_kernels(dim, dtype, kernel):
+def density_kernels(dim, dtype, kernel, fast_math=False):
     K = sph_kernel(kernel, dim, dtype)
     sep = geometry(dim, dtype).separation
     vec = vec_t(dim, dtype)
-    mod = f"warpsph_density_{dim}d_{dtype.__name__}_{kernel}"
+    mod = module_name(f"warpsph_density_{dim}d_{dtype.__name__}_{kernel}", fast_math)
 
     @wp.kernel(module=mod)
     def newton(x: wp.array(dtype=vec), m: wp.array(dtype=dtype), nbr: wp.array2d(dtype=wp.int32),

@@ -25,16 +25,16 @@ from types import SimpleNamespace
 
 import warp as wp
 
-from .common import SUPPORT, geometry, mat_t, sph_kernel, vec_t
+from .common import SUPPORT, geometry, mat_t, module_name, sph_kernel, vec_t
 
 
 @functools.lru_cache(maxsize=None)
-def force_kernels(dim, dtype, kernel, order):
+def force_kernels(dim, dtype, kernel, order, fast_math=False):
     K = sph_kernel(kernel, dim, dtype)
     sep = geometry(dim, dtype).separation
     vec = vec_t(dim, dtype)
     mat = mat_t(dim, dtype)
-    mod = f"warpsph_forces_{dim}d_{dtype.__name__}_{kernel}_o{order}"
+    mod = module_name(f"warpsph_forces_{dim}d_{dtype.__name__}_{kernel}_o{order}", fast_math)
 
     @wp.func
     def quad(M: mat, d: vec):
@@ -43,10 +43,13 @@ def force_kernels(dim, dtype, kernel, order):
     @wp.func
     def slope_ratio_phi(num: dtype, den: dtype):
         """phi = max(0, min(1, 4A/(1+A)^2)) for the slope ratio A = num/den; 0 when A is 0/0."""
+        # 4A/(1+A)^2 = 4 t (1 - t) with t = num / (num + den) = A / (1 + A): one division, no
+        # product of two small numbers (which could underflow in float32); A = -1 gives 0
         phi = dtype(0.0)
-        if den != dtype(0.0):
-            A = num / den
-            phi = wp.clamp(dtype(4.0) * A / ((dtype(1.0) + A) * (dtype(1.0) + A)), dtype(0.0), dtype(1.0))
+        sn = num + den
+        if den != dtype(0.0) and sn != dtype(0.0):
+            t = num / sn
+            phi = wp.clamp(dtype(4.0) * t * (dtype(1.0) - t), dtype(0.0), dtype(1.0))
         return phi
 
     @wp.func
@@ -151,6 +154,19 @@ def force_kernels(dim, dtype, kernel, order):
         gea = de[a]
         Ra = dtype(SUPPORT) * ha
         eps2 = eps * eps
+        # per-particle factors hoisted out of the pair loop (one division per pair for h_b and
+        # rho_b instead of a dozen)
+        ia = dtype(1.0) / ha
+        ia2 = ia * ia
+        ira2 = dtype(1.0) / (ra * ra)
+        Ha0 = ddv[a, 0]
+        Ha1 = Ha0
+        Ha2 = Ha0
+        if wp.static(order > 1 and dim > 1):
+            Ha1 = ddv[a, 1]
+        if wp.static(order > 1 and dim > 2):
+            Ha2 = ddv[a, 2]
+        Hea = dde[a]
         av = vec()
         ae = dtype(0.0)
         vsmax = ca
@@ -164,11 +180,13 @@ def force_kernels(dim, dtype, kernel, order):
             if r2 >= R * R or r2 == dtype(0.0):
                 continue
             r = wp.sqrt(r2)
-            wa = K.W(r, ha)
-            wb = K.W(r, hb)
+            ib = dtype(1.0) / hb
+            wa = K.Wi(r, ia)
+            wb = K.Wi(r, ib)
             Ga = -(Ca * dx) * wa
             Gb = -(C[b] * dx) * wb
             vab = va - v[b]
+            vdx = wp.dot(vab, dx)
             rb = rho[b]
             pb = p[b]
             cb = cs[b]
@@ -178,31 +196,52 @@ def force_kernels(dim, dtype, kernel, order):
             if wp.static(order > 0):
                 gb = dv[b]
                 geb = de[b]
-                fd = damp_factor(r2, ha, hb, eta_crit, eta_fold)  # the same for both limiters
+                # the noise trigger, from eta_ab = min(r / h_a, r / h_b); the same for both limiters
+                fd = dtype(1.0)
+                etab = r * wp.min(ia, ib)
+                if etab < eta_crit:
+                    z = (etab - eta_crit) / eta_fold
+                    fd = wp.exp(-z * z)
                 phi = slope_ratio_phi(quad(ga, dx), quad(gb, dx)) * fd
-                vh = jump_v(a, b, vab, ga, gb, ddv, dx, phi)
+                half = dtype(0.5) * dx
+                vh = vab - phi * ((ga + gb) * half)
+                if wp.static(order > 1):
+                    corr = vec()
+                    corr[0] = quad(Ha0 - ddv[b, 0], half)
+                    if wp.static(dim > 1):
+                        corr[1] = quad(Ha1 - ddv[b, 1], half)
+                    if wp.static(dim > 2):
+                        corr[2] = quad(Ha2 - ddv[b, 2], half)
+                    vh = vh + (dtype(0.5) * phi) * corr
                 phie = slope_ratio_phi(wp.dot(gea, dx), wp.dot(geb, dx)) * fd
-                eh = jump_e(a, b, eh, gea, geb, dde, dx, phie)
+                eh2 = eh - phie * wp.dot(gea + geb, half)
+                if wp.static(order > 1):
+                    eh2 = eh2 + dtype(0.5) * phie * quad(Hea - dde[b], half)
+                if eh >= dtype(0.0):
+                    eh = wp.clamp(eh2, dtype(0.0), eh)
+                else:
+                    eh = wp.clamp(eh2, eh, dtype(0.0))
             # artificial viscosity (MAGMA2), on approaching pairs only: the heating it does,
             # (Q_a / rho_a^2) v_ab . G_a, is then never negative
             mua = dtype(0.0)
             mub = dtype(0.0)
-            if wp.dot(vab, dx) < dtype(0.0):
-                mua = wp.min(dtype(0.0), wp.dot(vh, dx) / ha / (r2 / (ha * ha) + eps2))
-                mub = wp.min(dtype(0.0), wp.dot(vh, dx) / hb / (r2 / (hb * hb) + eps2))
+            if vdx < dtype(0.0):
+                vhdx = wp.dot(vh, dx)
+                mua = wp.min(dtype(0.0), vhdx * ia / (r2 * ia2 + eps2))
+                mub = wp.min(dtype(0.0), vhdx * ib / (r2 * ib * ib + eps2))
             Qa = ra * mua * (-ala * ca + beta * mua)
             Qb = rb * mub * (-alpha[b] * cb + beta * mub)
             mb = m[b]
-            Pa = (pa + Qa) / (ra * ra)
+            Pa = (pa + Qa) * ira2
             Pb = (pb + Qb) / (rb * rb)
             av -= mb * (Pa * Ga + Pb * Gb)
             ae += mb * Pa * wp.dot(vab, Ga)
             # artificial conductivity
-            rab = dtype(0.5) * (ra + rb)
-            vsu = wp.sqrt(wp.abs(pa - pb) / rab)
-            ae -= alpha_u * mb * vsu * eh * wp.length(dtype(0.5) * (Ga + Gb)) / rab
+            irab = dtype(2.0) / (ra + rb)
+            vsu = wp.sqrt(wp.abs(pa - pb) * irab)
+            ae -= alpha_u * mb * vsu * eh * wp.length(dtype(0.5) * (Ga + Gb)) * irab
             # signal speed
-            vs = ca + cb - dtype(3.0) * wp.min(dtype(0.0), wp.dot(vab, dx) / r)
+            vs = ca + cb - dtype(3.0) * wp.min(dtype(0.0), vdx / r)
             vsmax = wp.max(vsmax, vs)
         acc[a] = av
         if total != 0:

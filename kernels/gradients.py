@@ -23,14 +23,14 @@ from types import SimpleNamespace
 
 import warp as wp
 
-from .common import SUPPORT, geometry, mat_t, sph_kernel, vec_t
+from .common import SUPPORT, geometry, mat_t, module_name, sph_kernel, vec_t
 from .integrate import DT_SWITCH
 
 SINGULAR_DET = 1.0e-6  # det(tau) / (tr(tau)/d)^d below this counts as near-singular
 
 
 @functools.lru_cache(maxsize=None)
-def gradient_kernels(dim, dtype, kernel, order=2):
+def gradient_kernels(dim, dtype, kernel, order=2, fast_math=False):
     K = sph_kernel(kernel, dim, dtype)
     sep = geometry(dim, dtype).separation
     vec = vec_t(dim, dtype)
@@ -48,7 +48,7 @@ def gradient_kernels(dim, dtype, kernel, order=2):
     pairs = [(i, j) for i in range(dim) for j in range(i + 1, dim)]
     PI = [p[0] for p in pairs] + [0]
     PJ = [p[1] for p in pairs] + [0]
-    mod = f"warpsph_gradients_{dim}d_{dtype.__name__}_{kernel}_o{order}"
+    mod = module_name(f"warpsph_gradients_{dim}d_{dtype.__name__}_{kernel}_o{order}", fast_math)
 
     @wp.func
     def basis(d: vec):
@@ -171,7 +171,7 @@ def gradient_kernels(dim, dtype, kernel, order=2):
             dx = sep(xa, x[b], period)
             r2 = wp.dot(dx, dx)
             if r2 < R * R:
-                w = K.W(wp.sqrt(r2), ha) * m[b] / rho[b]
+                w = K.Wi(wp.sqrt(r2), inv_h) * m[b] / rho[b]
                 vb = v[b]
                 eb = e[b]
                 tau += w * wp.outer(dx, dx)

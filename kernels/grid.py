@@ -20,7 +20,7 @@ from types import SimpleNamespace
 
 import warp as wp
 
-from .common import SUPPORT, geometry, vec_t
+from .common import SUPPORT, geometry, module_name, vec_t
 
 # status flags written by the grid kernels (bit field in status[0])
 STATUS_PERIOD_TOO_SMALL = 1
@@ -30,7 +30,7 @@ STATUS_PERIOD_TOO_SMALL = 1
 def grid_kernels(dim, dtype):
     vec = vec_t(dim, dtype)
     sep = geometry(dim, dtype).separation
-    mod = f"warpsph_grid_{dim}d_{dtype.__name__}"
+    mod = module_name(f"warpsph_grid_{dim}d_{dtype.__name__}")
 
     @wp.kernel(module=mod)
     def max_h(h: wp.array(dtype=dtype), out: wp.array(dtype=dtype)):
@@ -182,7 +182,7 @@ def grid_kernels(dim, dtype):
 def permute_kernel(dtype):
     """Gather dst[s] = src[idx[s]] for one array dtype (reordering particle data by cell)."""
 
-    @wp.kernel(module=f"warpsph_permute_{wp.types.type_repr(dtype).replace(' ', '')}")
+    @wp.kernel(module=module_name(f"warpsph_permute_{wp.types.type_repr(dtype).replace(' ', '')}"))
     def permute(src: wp.array(dtype=dtype), idx: wp.array(dtype=wp.int32), dst: wp.array(dtype=dtype)):
         s = wp.tid()
         dst[s] = src[idx[s]]

@@ -15,7 +15,7 @@ from types import SimpleNamespace
 
 import warp as wp
 
-from .common import vec_t
+from .common import module_name, vec_t
 
 # clock layout (float64): t, dt, t_target, dt_prev, dt_floor, dt_max, dt of the switch update
 T, DT, T_TARGET, DT_PREV, DT_FLOOR, DT_MAX, DT_SWITCH = range(7)
@@ -30,7 +30,7 @@ TAG_DRIVEN = 5  # moves with the velocity its scene prescribes
 def integrate_kernels(dim, dtype):
     vec = vec_t(dim, dtype)
     inv_dim = 1.0 / dim  # hoisted: in-kernel literal arithmetic is float32
-    mod = f"warpsph_integrate_{dim}d_{dtype.__name__}"
+    mod = module_name(f"warpsph_integrate_{dim}d_{dtype.__name__}")
 
     @wp.func
     def wrap(xi: vec, lo: vec, period: vec):

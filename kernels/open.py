@@ -14,7 +14,7 @@ from types import SimpleNamespace
 
 import warp as wp
 
-from .common import vec_t
+from .common import module_name, vec_t
 
 TAG_FLUID, TAG_BUFFER, TAG_INLET, TAG_DRIVEN = 0, 3, 4, 5
 
@@ -22,7 +22,7 @@ TAG_FLUID, TAG_BUFFER, TAG_INLET, TAG_DRIVEN = 0, 3, 4, 5
 @functools.lru_cache(maxsize=None)
 def open_kernels(dim, dtype):
     vec = vec_t(dim, dtype)
-    mod = f"warpsph_open_{dim}d_{dtype.__name__}"
+    mod = module_name(f"warpsph_open_{dim}d_{dtype.__name__}")
 
     @wp.kernel(module=mod)
     def convert(x: wp.array(dtype=vec), x_in: dtype, out_lo: vec, out_hi: vec, tag: wp.array(dtype=wp.int32)):

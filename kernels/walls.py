@@ -24,7 +24,7 @@ from types import SimpleNamespace
 
 import warp as wp
 
-from .common import SUPPORT, geometry, sph_kernel, vec_t
+from .common import SUPPORT, geometry, module_name, sph_kernel, vec_t
 
 FAR = 1.0e30  # "no wall nearby"
 INV_DIM = {1: 1.0, 2: 0.5, 3: 1.0 / 3.0}
@@ -148,7 +148,7 @@ def wall_kernels(dim, dtype, kernel):
     vec = vec_t(dim, dtype)
     query = geometry_query(dim, dtype)
     inv_dim = INV_DIM[dim]
-    mod = f"warpsph_walls_{dim}d_{dtype.__name__}_{kernel}"
+    mod = module_name(f"warpsph_walls_{dim}d_{dtype.__name__}_{kernel}")
 
     @wp.kernel(module=mod)
     def classify(x: wp.array(dtype=vec), seg: wp.array(dtype=wp.vec4d), nseg: int, mesh: wp.uint64,

@@ -12,8 +12,9 @@ from warpsph.solver import Solver
 needs_cuda = pytest.mark.skipif(not wp.is_cuda_available(), reason="no CUDA device")
 
 
-def _sod(device, precision, nx=200):
+def _sod(device, precision, nx=200, fast_math=False):
     sc = build_scene(os.path.join(SCENES, "shock_tube.py"), {"nx": nx})
+    sc.options.fast_math = fast_math
     s = Solver(sc, device=device, precision=precision)
     s.advance_to(sc.t_end)
     d = s.particles.to_numpy()
@@ -30,6 +31,17 @@ def test_cuda_sod_matches_cpu(precision, tol):
     for k in cpu:
         scale = np.abs(cpu[k]).max()
         assert np.max(np.abs(cpu[k] - gpu[k])) <= tol * scale, k
+
+
+@needs_cuda
+def test_cuda_sod_fast_math_matches_cpu():
+    # approximate float32 division/sqrt/exp on the GPU stays within float32 noise of the CPU run
+    cpu, n_cpu = _sod("cpu", "float32")
+    gpu, n_gpu = _sod("cuda", "float32", fast_math=True)
+    assert abs(n_cpu - n_gpu) <= 2
+    for k in cpu:
+        scale = np.abs(cpu[k]).max()
+        assert np.max(np.abs(cpu[k] - gpu[k])) <= 5e-3 * scale, k
 
 
 @needs_cuda

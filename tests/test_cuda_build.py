@@ -12,6 +12,7 @@ def _modules():
     # the cubic kernel at every order, and the other kernels at order 2
     mods = all_modules(kernels=("cubic",))
     mods.update(all_modules(orders=(2,)))
+    mods.update(all_modules(dims=(2, 3), dtypes=(wp.float32,), kernels=("cubic",), orders=(), fast_math=True))
     return mods
 
 

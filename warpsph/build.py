@@ -6,7 +6,8 @@ import warp as wp
 from warpsph.kernels.common import KERNEL_NAMES
 
 
-def all_modules(dims=(1, 2, 3), dtypes=(wp.float32, wp.float64), kernels=KERNEL_NAMES, orders=(0, 1, 2)):
+def all_modules(dims=(1, 2, 3), dtypes=(wp.float32, wp.float64), kernels=KERNEL_NAMES, orders=(0, 1, 2),
+                fast_math=False):
     from warpsph.kernels.adapt import adapt_kernels
     from warpsph.kernels.density import density_kernels
     from warpsph.kernels.open import open_kernels
@@ -35,4 +36,8 @@ def all_modules(dims=(1, 2, 3), dtypes=(wp.float32, wp.float64), kernels=KERNEL_
             for order in orders:
                 add(gradient_kernels(dim, dt, kern, order))
                 add(force_kernels(dim, dt, kern, order))
+            if dt == wp.float32 and fast_math:
+                add(density_kernels(dim, dt, kern, True))
+                add(gradient_kernels(dim, dt, kern, 2, True))
+                add(force_kernels(dim, dt, kern, 2, True))
     return mods

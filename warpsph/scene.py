@@ -54,6 +54,7 @@ class SolverOptions:
     adapt_every: int = 5           # steps between adaptivity passes
     shift: bool = False            # shock-limited particle shifting (paper eq. 4-6), needs adapt
     precision: str = "float64"
+    fast_math: bool = False        # CUDA float32 only: approximate division, sqrt and exp in the pair passes
 
     def __post_init__(self):
         if self.eta == 0 and self.kernel in KERNEL_NAMES:

@@ -91,9 +91,10 @@ class Solver:
         self.nb = NeighborSearch(dim, self.dtype, cap, scene.period, [lo for lo, _ in scene.domain], extent,
                                  h0, skin=opts.skin, kmax=opts.kmax or None, device=self.device)
         self._alloc_work(cap)
-        self.kd = density_kernels(dim, self.dtype, opts.kernel)
-        self.kg = gradient_kernels(dim, self.dtype, opts.kernel, opts.reconstruction)
-        self.kf = force_kernels(dim, self.dtype, opts.kernel, opts.reconstruction)
+        fm = bool(opts.fast_math) and self.dtype == wp.float32 and self.device.is_cuda
+        self.kd = density_kernels(dim, self.dtype, opts.kernel, fm)
+        self.kg = gradient_kernels(dim, self.dtype, opts.kernel, opts.reconstruction, fm)
+        self.kf = force_kernels(dim, self.dtype, opts.kernel, opts.reconstruction, fm)
         self.ki = integrate_kernels(dim, self.dtype)
         if self.walls is not None:
             self.kw = wall_kernels(dim, self.dtype, opts.kernel)
