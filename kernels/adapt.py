@@ -210,12 +210,31 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
 
     @wp.kernel(module=mod)
     def split_flags(tag: wp.array(dtype=wp.int32), m: wp.array(dtype=dtype), rho: wp.array(dtype=dtype),
-                    ds: wp.array(dtype=dtype), walls: int, wd: wp.array(dtype=dtype), flag: wp.array(dtype=wp.int32)):
+                    ds: wp.array(dtype=dtype), walls: int, wd: wp.array(dtype=dtype),
+                    x: wp.array(dtype=vec), h: wp.array(dtype=dtype), eta: dtype, crowd: dtype,
+                    nbr: wp.array2d(dtype=wp.int32), count: wp.array(dtype=wp.int32), period: vec,
+                    flag: wp.array(dtype=wp.int32), ncrowd: wp.array(dtype=wp.int32)):
         a = wp.tid()
         f = int(0)
         if tag[a] == 0 and vol_ratio(m[a], rho[a], ds[a]) > dtype(split_v):
             if not too_close_to_split(walls, wd, m, rho, a):
                 f = 1
+                if crowd > dtype(0.0):
+                    # daughters go to +-side/4 on every axis; where a neighbour is much closer than
+                    # the cell side (a lattice squeezed along one direction, inside a shock), they
+                    # would land on the neighbour's daughters: wait (such particles are being
+                    # compressed and would merge again behind the shock)
+                    side = wp.min(wp.pow(m[a] / rho[a], dtype(inv_dim)), h[a] / eta)
+                    lim2 = crowd * crowd * side * side
+                    xa = x[a]
+                    crowded = int(0)
+                    for k in range(count[a]):
+                        dx = sep(xa, x[nbr[k, a]], period)
+                        if wp.dot(dx, dx) < lim2:
+                            crowded = 1
+                    if crowded != 0:
+                        f = 0
+                        wp.atomic_add(ncrowd, 0, 1)
         flag[a] = f
 
     @wp.kernel(module=mod)

@@ -1,6 +1,7 @@
 """Neighbour search: a cell-sorted, modular hash grid and fixed-stride neighbour lists.
 
-Cells of width w (at least the largest search radius) are hashed into a table of
+Cells of width w (at least half the largest search radius R; a query scans the 5 cells per axis
+around its own, skipping those whose nearest point is farther than R) are hashed into a table of
 D_x * D_y * D_z buckets by wrapping the integer cell coordinates modulo D on each axis. On a
 periodic axis D divides the period exactly, so wrapping *is* the periodic image; on an open axis
 it folds far-away cells onto the same bucket, which only adds candidates that the distance test
@@ -24,6 +25,7 @@ from .common import SUPPORT, geometry, module_name, vec_t
 
 # status flags written by the grid kernels (bit field in status[0])
 STATUS_PERIOD_TOO_SMALL = 1
+SUB = 2  # cells per search radius along each axis
 
 
 @functools.lru_cache(maxsize=None)
@@ -39,8 +41,11 @@ def grid_kernels(dim, dtype):
 
     @wp.kernel(module=mod)
     def setup(hmax: wp.array(dtype=dtype), skin: dtype, period: vec, dalloc: wp.vec3i,
-              width: wp.array(dtype=vec), dims: wp.array(dtype=wp.vec3i), status: wp.array(dtype=wp.int32)):
+              width: wp.array(dtype=vec), dims: wp.array(dtype=wp.vec3i), status: wp.array(dtype=wp.int32),
+              rmax: wp.array(dtype=dtype)):
+        # cells of width R / SUB (at least): a query scans 2 SUB + 1 cells per axis
         R = dtype(SUPPORT) * hmax[0] * skin
+        rmax[0] = R
         w = vec()
         d = wp.vec3i(1, 1, 1)
         for k in range(wp.static(dim)):
@@ -48,12 +53,12 @@ def grid_kernels(dim, dtype):
             if L > dtype(0.0):
                 if dtype(2.0) * R > L:
                     wp.atomic_or(status, 0, STATUS_PERIOD_TOO_SMALL)
-                nd = wp.clamp(int(wp.floor(L / R)), 1, dalloc[k])
+                nd = wp.clamp(int(wp.floor(dtype(SUB) * L / R)), 1, dalloc[k])
                 d[k] = nd
                 w[k] = L / dtype(nd)
             else:
                 d[k] = dalloc[k]
-                w[k] = R
+                w[k] = R / dtype(SUB)
         width[0] = w
         dims[0] = d
 
@@ -99,34 +104,72 @@ def grid_kernels(dim, dtype):
         s = wp.tid()
         idx[s] = s
 
+    v3 = wp.types.vector(3, dtype)
+
+    @wp.func
+    def gap(xk: dtype, ok: dtype, wk: dtype, ck: int, o: int):
+        """Distance along one axis from xk to the cell ck + o (0 for the own cell)."""
+        g = dtype(0.0)
+        if o > 0:
+            g = ok + dtype(ck + o) * wk - xk
+        elif o < 0:
+            g = xk - (ok + dtype(ck + o + 1) * wk)
+        return g
+
     @wp.kernel(module=mod)
     def build(x: wp.array(dtype=vec), h: wp.array(dtype=dtype), skin: dtype, period: vec, origin: vec,
               width: wp.array(dtype=vec), dims: wp.array(dtype=wp.vec3i),
               start: wp.array(dtype=wp.int32), end: wp.array(dtype=wp.int32), idx: wp.array(dtype=wp.int32),
-              kmax: int, nbr: wp.array2d(dtype=wp.int32), count: wp.array(dtype=wp.int32),
-              maxcount: wp.array(dtype=wp.int32)):
+              kmax: int, rmax: wp.array(dtype=dtype), nbr: wp.array2d(dtype=wp.int32),
+              count: wp.array(dtype=wp.int32), maxcount: wp.array(dtype=wp.int32)):
         a = wp.tid()
         xa = x[a]
         d = dims[0]
-        ca = cell_coords(xa, origin, width[0], d)
+        w = width[0]
+        # unwrapped cell coordinates of a (for the distance to a stencil cell) and wrapped ones
+        cu = wp.vec3i(0, 0, 0)
+        xs = v3()
+        ws = v3(dtype(1.0), dtype(1.0), dtype(1.0))
+        os_ = v3()
+        for k in range(wp.static(dim)):
+            cu[k] = int(wp.floor((xa[k] - origin[k]) / w[k]))
+            xs[k] = xa[k]
+            ws[k] = w[k]
+            os_[k] = origin[k]
+        ca = cell_coords(xa, origin, w, d)
         Ra = dtype(SUPPORT) * h[a] * skin
-        # per axis: 3 neighbouring cells, or every cell when the axis has fewer than 3
-        n0 = wp.min(3, d[0])
-        n1 = wp.min(3, d[1])
-        n2 = wp.min(3, d[2])
+        Rm = rmax[0] * dtype(1.0001)
+        Rm2 = Rm * Rm
+        # per axis: 2 SUB + 1 neighbouring cells, or every cell when the axis has fewer; stencil cells
+        # farther than the largest search radius from x_a are skipped
+        S = int(SUB)
+        NS = 2 * S + 1
+        n0 = wp.min(NS, d[0])
+        n1 = wp.min(NS, d[1])
+        n2 = wp.min(NS, d[2])
         cnt = int(0)
         for o2 in range(n2):
             c2 = o2
-            if d[2] >= 3:
-                c2 = (ca[2] + o2 - 1 + d[2]) % d[2]
+            g2 = dtype(0.0)
+            if d[2] >= NS:
+                c2 = (ca[2] + o2 - S + d[2]) % d[2]
+                g2 = gap(xs[2], os_[2], ws[2], cu[2], o2 - S)
             for o1 in range(n1):
                 c1 = o1
-                if d[1] >= 3:
-                    c1 = (ca[1] + o1 - 1 + d[1]) % d[1]
+                g1 = dtype(0.0)
+                if d[1] >= NS:
+                    c1 = (ca[1] + o1 - S + d[1]) % d[1]
+                    g1 = gap(xs[1], os_[1], ws[1], cu[1], o1 - S)
+                if g2 * g2 + g1 * g1 > Rm2:
+                    continue
                 for o0 in range(n0):
                     c0 = o0
-                    if d[0] >= 3:
-                        c0 = (ca[0] + o0 - 1 + d[0]) % d[0]
+                    g0 = dtype(0.0)
+                    if d[0] >= NS:
+                        c0 = (ca[0] + o0 - S + d[0]) % d[0]
+                        g0 = gap(xs[0], os_[0], ws[0], cu[0], o0 - S)
+                    if g2 * g2 + g1 * g1 + g0 * g0 > Rm2:
+                        continue
                     cell = flat(wp.vec3i(c0, c1, c2), d)
                     for s in range(start[cell], end[cell]):
                         b = idx[s]

@@ -168,13 +168,15 @@ def wall_kernels(dim, dtype, kernel):
                seg: wp.array(dtype=wp.vec4d), nseg: int, mesh: wp.uint64, clock: wp.array(dtype=wp.float64),
                v: wp.array(dtype=vec), e: wp.array(dtype=dtype), m: wp.array(dtype=dtype),
                rho: wp.array(dtype=dtype), h: wp.array(dtype=dtype), vol: wp.array(dtype=dtype),
-               wn: wp.array(dtype=vec), wd: wp.array(dtype=dtype), npen: wp.array(dtype=wp.int32)):
+               wn: wp.array(dtype=vec), wd: wp.array(dtype=dtype), npen: wp.array(dtype=wp.int32),
+               pgrad: int, acc: wp.array(dtype=vec)):
         a = wp.tid()
         if clock[0] >= clock[2]:
             return  # a no-op step past the output time: touch nothing
         t = tag[a]
         xa = x[a]
         if t == 1:
+            nrm = wn[a]
             sw = dtype(0.0)
             sp = dtype(0.0)
             se = dtype(0.0)
@@ -190,7 +192,12 @@ def wall_kernels(dim, dtype, kernel):
                     if rr < dtype(SUPPORT) * hb:
                         w = K.W(rr, hb)
                         sw += w
-                        sp += w * gm1 * rho[b] * e[b]
+                        pb = gm1 * rho[b] * e[b]
+                        if pgrad != 0:
+                            # Adami's hydrostatic term with the fluid's own normal acceleration (the
+                            # centripetal one along a curved wall): p_g = p_f - rho_f (a_f . n)(r_gf . n)
+                            pb = pb - rho[b] * wp.dot(acc[b], nrm) * wp.dot(dx, nrm)
+                        sp += w * pb
                         se += w * e[b]
                         sh += w * hb
                         sv += w * v[b]
@@ -199,7 +206,6 @@ def wall_kernels(dim, dtype, kernel):
                 pg = sp * inv
                 eg = se * inv
                 vg = sv * inv
-                nrm = wn[a]
                 if noslip != 0:
                     vg = -vg
                 else:

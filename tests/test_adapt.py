@@ -130,3 +130,45 @@ def test_reference_spacing_grows_by_c_r_per_layer():
     # and the band is (ds_max - ds_min) / (c_r - 1) wide: 3.3 spacings here, not more
     graded = (got > ds_min) & (got < ds_max)
     assert np.ptp(x[graded, 0]) < (ds_max - ds_min) / (c_r - 1)
+
+
+def _lattice_box(sx, sy, n=16, ds_scale=1.0):
+    """Periodic 2D lattice of spacings (sx, sy), density 1, at rest; ds_max = ds_min = ds."""
+    X, Y = np.meshgrid((np.arange(n) + 0.5) * sx, (np.arange(n) + 0.5) * sy, indexing="ij")
+    x = np.column_stack([X.ravel(), Y.ravel()])
+    N = len(x)
+    P = {"x": x, "v": np.zeros((N, 2)), "m": np.full(N, sx * sy), "rho": np.ones(N), "e": np.full(N, 2.5)}
+    ds = ds_scale * np.sqrt(sx * sy)
+    return Scene(name="lattice", dim=2, particles=P, domain=((0.0, n * sx), (0.0, n * sy)), periodic=(True, True),
+                 t_end=1.0, options=SolverOptions(adapt=True, adapt_shock=False, adapt_merge=False, ds_max=ds,
+                                                  ds_min=ds))
+
+
+def test_squeezed_lattice_defers_splits_that_would_stack_daughters():
+    """Daughters go to +-side/4 on each axis. On a lattice squeezed 2.5:1 (as inside a shock) the
+    daughters of neighbours along the short axis would sit 0.13 side apart, a quarter of the
+    daughters' own spacing (side / 2); such splits wait. The same volume on a square lattice splits."""
+    V = 0.05 ** 2
+    ds_scale = 1.0 / np.sqrt(2.0)  # V / V_ref = 2 > 8/5
+    s = Solver(_lattice_box(np.sqrt(V), np.sqrt(V), ds_scale=ds_scale), device="cpu")
+    s.initialise()
+    s.adapt_pass()
+    assert s.stats["splits"] == 256 and s.stats["splits_deferred"] == 0
+    sx, sy = np.sqrt(V / 2.5), np.sqrt(V * 2.5)
+    s = Solver(_lattice_box(sx, sy, ds_scale=ds_scale), device="cpu")
+    s.initialise()
+    s.adapt_pass()
+    assert s.stats["splits"] == 0 and s.stats["splits_deferred"] == 256
+    # with the check off the squeezed lattice splits, and its closest pair is then 0.13 side apart
+    sc = _lattice_box(sx, sy, ds_scale=ds_scale)
+    sc.options.split_crowd = 0.0
+    s = Solver(sc, device="cpu")
+    s.initialise()
+    s.adapt_pass()
+    assert s.stats["splits"] == 256
+    x = s.particles.to_numpy()["x"]
+    d = x[:, None, :] - x[None, :, :]
+    L = np.array([16 * sx, 16 * sy])
+    d -= L * np.round(d / L)
+    r = np.sqrt((d ** 2).sum(-1)) + np.eye(len(x))
+    assert r.min() < 0.15 * np.sqrt(V)

@@ -3,7 +3,7 @@ import numpy as np
 import warp as wp
 
 from warpsph.kernels.common import SUPPORT
-from warpsph.kernels.grid import STATUS_PERIOD_TOO_SMALL, grid_kernels
+from warpsph.kernels.grid import STATUS_PERIOD_TOO_SMALL, SUB, grid_kernels
 
 
 class NeighborSearch:
@@ -26,23 +26,32 @@ class NeighborSearch:
         self.kmax = int(kmax) if kmax else {1: 16, 2: 64, 3: 192}[dim]
         R0 = SUPPORT * h_hint * self.skin
         dalloc = [1, 1, 1]
-        budget = max(64, 2 * self.capacity)
+        # the table: cells of R / SUB at the starting h (periodic axes: room for h to halve), at most
+        # about three buckets per particle (wider cells when capped: slower queries, same lists)
+        budget = max(64, 3 * self.capacity)
         for d in range(dim):
             if period[d] > 0:
-                dalloc[d] = max(1, int(np.floor(period[d] / R0)) * 4)
+                dalloc[d] = max(1, int(np.floor(SUB * period[d] / R0)) * 2)
             else:
-                dalloc[d] = max(3, int(np.ceil(extent[d] / R0)) + 3)
+                dalloc[d] = max(2 * SUB + 1, int(np.ceil(SUB * extent[d] / R0)) + 2 * SUB + 1)
         open_axes = [d for d in range(dim) if period[d] <= 0]
         total = int(np.prod(dalloc))
         if total > budget and open_axes:
             fixed = int(np.prod([dalloc[d] for d in range(dim) if period[d] > 0]))
-            per = max(3, int((budget / max(fixed, 1)) ** (1.0 / len(open_axes))))
+            per = max(2 * SUB + 1, int((budget / max(fixed, 1)) ** (1.0 / len(open_axes))))
             for d in open_axes:
                 dalloc[d] = min(dalloc[d], per)
+        total = int(np.prod(dalloc))
+        if total > budget:
+            f = (budget / total) ** (1.0 / dim)
+            for d in range(dim):
+                lo = 1 if period[d] > 0 else 2 * SUB + 1
+                dalloc[d] = max(lo, int(dalloc[d] * f))
         self.dalloc = wp.vec3i(*dalloc)
         self.table = int(np.prod(dalloc))
         dev = self.device
         self.hmax = wp.zeros(1, dtype=dtype, device=dev)
+        self.rmax = wp.zeros(1, dtype=dtype, device=dev)
         self.width = wp.zeros(1, dtype=self.vec, device=dev)
         self.dims = wp.zeros(1, dtype=wp.vec3i, device=dev)
         self.status = wp.zeros(1, dtype=wp.int32, device=dev)
@@ -72,7 +81,7 @@ class NeighborSearch:
         self.hmax.zero_()
         wp.launch(k.max_h, dim=n, inputs=[h, self.hmax], device=dev)
         wp.launch(k.setup, dim=1, inputs=[self.hmax, self.dtype(self.skin), self.period, self.dalloc,
-                                          self.width, self.dims, self.status], device=dev)
+                                          self.width, self.dims, self.status, self.rmax], device=dev)
         wp.launch(k.assign, dim=n, inputs=[x, self.origin, self.width, self.dims, self.keys, self.idx],
                   device=dev)
         wp.utils.radix_sort_pairs(self.keys, self.idx, n)
@@ -88,7 +97,8 @@ class NeighborSearch:
         """Fill nbr/count for the first n particles (call sort first)."""
         wp.launch(self.k.build, dim=n,
                   inputs=[x, h, self.dtype(self.skin), self.period, self.origin, self.width, self.dims,
-                          self.start, self.end, self.idx, self.kmax, self.nbr, self.count, self.maxcount],
+                          self.start, self.end, self.idx, self.kmax, self.rmax, self.nbr, self.count,
+                          self.maxcount],
                   device=self.device)
 
     def prune(self, x, h, n):

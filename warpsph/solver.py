@@ -120,6 +120,7 @@ class Solver:
             self._grade_passes = int(math.ceil(band / (SUPPORT * opts.eta * self.ds_min))) + 1
             self._dmin = wp.zeros(1, dtype=self.dtype, device=self.device)
             self.stats.update({"splits": 0, "merges": 0})
+            self._ncrowd = wp.zeros(1, dtype=wp.int32, device=self.device)
             self.last_adapt = 0
             self.particles.ds.fill_(self.dtype(self.ds_max))
         self.open = scene.open
@@ -350,7 +351,8 @@ class Solver:
         wp.launch(self.kw.update, dim=p.n,
                   inputs=[p.x, p.tag, self.nb.nbr, self.nb.count, self.period, self.dtype(self.scene.gamma - 1.0),
                           0 if self.walls.slip else 1, self.hlim, self.dtype(o.skin), seg, nseg, mesh, self.clock,
-                          p.v, p.e, p.m, p.rho, p.h, p.vol, p.wn, p.wd, self.npen], device=self.device)
+                          p.v, p.e, p.m, p.rho, p.h, p.vol, p.wn, p.wd, self.npen,
+                          1 if o.wall_pressure_gradient else 0, self.acc], device=self.device)
 
     def _reorder(self):
         p = self.particles
@@ -560,7 +562,12 @@ class Solver:
         if o.adapt_split:
             n = p.n
             flag = wp.empty(n, dtype=wp.int32, device=dev)
-            wp.launch(ka.split_flags, dim=n, inputs=[p.tag, p.m, p.rho, p.ds, 1 if p.walls else 0, p.wd, flag],
+            if o.split_crowd > 0 and o.adapt_merge:
+                nb.update(p.x, p.h, n)  # merges compacted the arrays: the lists must follow
+            self._ncrowd.zero_()
+            wp.launch(ka.split_flags, dim=n, inputs=[p.tag, p.m, p.rho, p.ds, 1 if p.walls else 0, p.wd, p.x, p.h,
+                                                     self.dtype(o.eta), self.dtype(o.split_crowd), nb.nbr, nb.count,
+                                                     self.period, flag, self._ncrowd],
                       device=dev)
             scan, ns = self._flag_scan(flag)
             if ns:
@@ -575,6 +582,8 @@ class Solver:
                 p.n = n + new
                 p.n_dev.assign(np.array([p.n], dtype=np.int32))
                 self.stats["splits"] += ns
+            if o.split_crowd > 0:
+                self.stats["splits_deferred"] = self.stats.get("splits_deferred", 0) + int(self._ncrowd.numpy()[0])
 
     def _checkpoint(self):
         """Copy the step state on the device (cheap next to a chunk of steps), for _rollback."""
