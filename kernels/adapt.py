@@ -31,6 +31,17 @@ SPLIT_FACTOR = 8.0 / 5.0
 MERGE_FACTOR = 2.0 / 3.0
 
 
+def split_factor(dim, requested=0.0):
+    """V / V_ref above which a particle splits. The paper's 8/5 leaves daughters of a particle just
+    over it at 8/5 / 2^d V_ref: 0.4 in 2D, 0.2 in 3D, below the merge threshold 2/3, so along a graded
+    band particles split and merge again pass after pass. By default the threshold is raised to
+    1.1 * 2^d * 2/3 where that is larger (2.93 in 2D, 5.87 in 3D; 1D keeps 8/5), so daughters are never
+    born mergeable. `requested` > 0 sets it (8/5 gives the paper's rule)."""
+    if requested > 0:
+        return float(requested)
+    return max(SPLIT_FACTOR, 1.1 * 2 ** dim * MERGE_FACTOR)
+
+
 @functools.lru_cache(maxsize=None)
 def adapt_kernels(dim, dtype, kernel="cubic"):
     sep = geometry(dim, dtype).separation
@@ -43,7 +54,6 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
     nd_minus_1 = nd - 1  # hoisted: in-kernel literal arithmetic is float32
     inv_nd = 1.0 / nd
     inv_dim = 1.0 / dim
-    split_v = SPLIT_FACTOR
     merge_v = MERGE_FACTOR
     mod = module_name(f"warpsph_adapt_{dim}d_{dtype.__name__}_{kernel}")
 
@@ -211,12 +221,12 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
     @wp.kernel(module=mod)
     def split_flags(tag: wp.array(dtype=wp.int32), m: wp.array(dtype=dtype), rho: wp.array(dtype=dtype),
                     ds: wp.array(dtype=dtype), walls: int, wd: wp.array(dtype=dtype),
-                    x: wp.array(dtype=vec), h: wp.array(dtype=dtype), eta: dtype, crowd: dtype,
+                    x: wp.array(dtype=vec), h: wp.array(dtype=dtype), eta: dtype, crowd: dtype, split_f: dtype,
                     nbr: wp.array2d(dtype=wp.int32), count: wp.array(dtype=wp.int32), period: vec,
                     flag: wp.array(dtype=wp.int32), ncrowd: wp.array(dtype=wp.int32)):
         a = wp.tid()
         f = int(0)
-        if tag[a] == 0 and vol_ratio(m[a], rho[a], ds[a]) > dtype(split_v):
+        if tag[a] == 0 and vol_ratio(m[a], rho[a], ds[a]) > split_f:
             if not too_close_to_split(walls, wd, m, rho, a):
                 f = 1
                 if crowd > dtype(0.0):

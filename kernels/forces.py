@@ -159,13 +159,12 @@ def force_kernels(dim, dtype, kernel, order, fast_math=False):
         ia = dtype(1.0) / ha
         ia2 = ia * ia
         ira2 = dtype(1.0) / (ra * ra)
+        # a's Hessians in registers in 1D/2D; in 3D (27 values) they are read in the loop, which
+        # measured faster (register pressure)
         Ha0 = ddv[a, 0]
         Ha1 = Ha0
-        Ha2 = Ha0
-        if wp.static(order > 1 and dim > 1):
+        if wp.static(order > 1 and dim == 2):
             Ha1 = ddv[a, 1]
-        if wp.static(order > 1 and dim > 2):
-            Ha2 = ddv[a, 2]
         Hea = dde[a]
         av = vec()
         ae = dtype(0.0)
@@ -207,11 +206,13 @@ def force_kernels(dim, dtype, kernel, order, fast_math=False):
                 vh = vab - phi * ((ga + gb) * half)
                 if wp.static(order > 1):
                     corr = vec()
-                    corr[0] = quad(Ha0 - ddv[b, 0], half)
-                    if wp.static(dim > 1):
-                        corr[1] = quad(Ha1 - ddv[b, 1], half)
-                    if wp.static(dim > 2):
-                        corr[2] = quad(Ha2 - ddv[b, 2], half)
+                    if wp.static(dim < 3):
+                        corr[0] = quad(Ha0 - ddv[b, 0], half)
+                        if wp.static(dim == 2):
+                            corr[1] = quad(Ha1 - ddv[b, 1], half)
+                    else:
+                        for i in range(3):
+                            corr[i] = quad(ddv[a, i] - ddv[b, i], half)
                     vh = vh + (dtype(0.5) * phi) * corr
                 phie = slope_ratio_phi(wp.dot(gea, dx), wp.dot(geb, dx)) * fd
                 eh2 = eh - phie * wp.dot(gea + geb, half)

@@ -25,7 +25,8 @@ from .common import SUPPORT, geometry, module_name, vec_t
 
 # status flags written by the grid kernels (bit field in status[0])
 STATUS_PERIOD_TOO_SMALL = 1
-SUB = 2  # cells per search radius along each axis
+SUB_CPU = 2  # cells per search radius along each axis on the CPU (fewer candidates)
+SUB_CUDA = 1  # on CUDA (measured: half-radius cells were slower there, 3.2 against 2.3 ms at 4M in 2D)
 
 
 @functools.lru_cache(maxsize=None)
@@ -42,8 +43,8 @@ def grid_kernels(dim, dtype):
     @wp.kernel(module=mod)
     def setup(hmax: wp.array(dtype=dtype), skin: dtype, period: vec, dalloc: wp.vec3i,
               width: wp.array(dtype=vec), dims: wp.array(dtype=wp.vec3i), status: wp.array(dtype=wp.int32),
-              rmax: wp.array(dtype=dtype)):
-        # cells of width R / SUB (at least): a query scans 2 SUB + 1 cells per axis
+              rmax: wp.array(dtype=dtype), sub: int):
+        # cells of width R / sub (at least): a query scans 2 sub + 1 cells per axis
         R = dtype(SUPPORT) * hmax[0] * skin
         rmax[0] = R
         w = vec()
@@ -53,12 +54,12 @@ def grid_kernels(dim, dtype):
             if L > dtype(0.0):
                 if dtype(2.0) * R > L:
                     wp.atomic_or(status, 0, STATUS_PERIOD_TOO_SMALL)
-                nd = wp.clamp(int(wp.floor(dtype(SUB) * L / R)), 1, dalloc[k])
+                nd = wp.clamp(int(wp.floor(dtype(sub) * L / R)), 1, dalloc[k])
                 d[k] = nd
                 w[k] = L / dtype(nd)
             else:
                 d[k] = dalloc[k]
-                w[k] = R / dtype(SUB)
+                w[k] = R / dtype(sub)
         width[0] = w
         dims[0] = d
 
@@ -120,7 +121,7 @@ def grid_kernels(dim, dtype):
     def build(x: wp.array(dtype=vec), h: wp.array(dtype=dtype), skin: dtype, period: vec, origin: vec,
               width: wp.array(dtype=vec), dims: wp.array(dtype=wp.vec3i),
               start: wp.array(dtype=wp.int32), end: wp.array(dtype=wp.int32), idx: wp.array(dtype=wp.int32),
-              kmax: int, rmax: wp.array(dtype=dtype), nbr: wp.array2d(dtype=wp.int32),
+              kmax: int, rmax: wp.array(dtype=dtype), sub: int, nbr: wp.array2d(dtype=wp.int32),
               count: wp.array(dtype=wp.int32), maxcount: wp.array(dtype=wp.int32)):
         a = wp.tid()
         xa = x[a]
@@ -142,7 +143,7 @@ def grid_kernels(dim, dtype):
         Rm2 = Rm * Rm
         # per axis: 2 SUB + 1 neighbouring cells, or every cell when the axis has fewer; stencil cells
         # farther than the largest search radius from x_a are skipped
-        S = int(SUB)
+        S = sub
         NS = 2 * S + 1
         n0 = wp.min(NS, d[0])
         n1 = wp.min(NS, d[1])
@@ -170,6 +171,48 @@ def grid_kernels(dim, dtype):
                         g0 = gap(xs[0], os_[0], ws[0], cu[0], o0 - S)
                     if g2 * g2 + g1 * g1 + g0 * g0 > Rm2:
                         continue
+                    cell = flat(wp.vec3i(c0, c1, c2), d)
+                    for s in range(start[cell], end[cell]):
+                        b = idx[s]
+                        if b != a:
+                            dx = sep(xa, x[b], period)
+                            R = wp.max(Ra, dtype(SUPPORT) * h[b] * skin)
+                            if wp.dot(dx, dx) < R * R:
+                                if cnt < kmax:
+                                    nbr[cnt, a] = b
+                                cnt += 1
+        count[a] = wp.min(cnt, kmax)
+        wp.atomic_max(maxcount, 0, cnt)
+
+    @wp.kernel(module=mod)
+    def build_plain(x: wp.array(dtype=vec), h: wp.array(dtype=dtype), skin: dtype, period: vec, origin: vec,
+              width: wp.array(dtype=vec), dims: wp.array(dtype=wp.vec3i),
+              start: wp.array(dtype=wp.int32), end: wp.array(dtype=wp.int32), idx: wp.array(dtype=wp.int32),
+              kmax: int, nbr: wp.array2d(dtype=wp.int32), count: wp.array(dtype=wp.int32),
+              maxcount: wp.array(dtype=wp.int32)):
+        # cells of the full search radius, 3 per axis (the CUDA path: fewer, fuller cells ran faster)
+        a = wp.tid()
+        xa = x[a]
+        d = dims[0]
+        ca = cell_coords(xa, origin, width[0], d)
+        Ra = dtype(SUPPORT) * h[a] * skin
+        # per axis: 3 neighbouring cells, or every cell when the axis has fewer than 3
+        n0 = wp.min(3, d[0])
+        n1 = wp.min(3, d[1])
+        n2 = wp.min(3, d[2])
+        cnt = int(0)
+        for o2 in range(n2):
+            c2 = o2
+            if d[2] >= 3:
+                c2 = (ca[2] + o2 - 1 + d[2]) % d[2]
+            for o1 in range(n1):
+                c1 = o1
+                if d[1] >= 3:
+                    c1 = (ca[1] + o1 - 1 + d[1]) % d[1]
+                for o0 in range(n0):
+                    c0 = o0
+                    if d[0] >= 3:
+                        c0 = (ca[0] + o0 - 1 + d[0]) % d[0]
                     cell = flat(wp.vec3i(c0, c1, c2), d)
                     for s in range(start[cell], end[cell]):
                         b = idx[s]
@@ -217,7 +260,7 @@ def grid_kernels(dim, dtype):
                     cnt += 1
         count[a] = cnt
 
-    return SimpleNamespace(max_h=max_h, setup=setup, assign=assign, ranges=ranges, build=build, prune=prune,
+    return SimpleNamespace(max_h=max_h, setup=setup, assign=assign, ranges=ranges, build=build, build_plain=build_plain, prune=prune,
                            identity_index=identity_index, brute_force_count=brute_force_count)
 
 

@@ -168,8 +168,7 @@ def wall_kernels(dim, dtype, kernel):
                seg: wp.array(dtype=wp.vec4d), nseg: int, mesh: wp.uint64, clock: wp.array(dtype=wp.float64),
                v: wp.array(dtype=vec), e: wp.array(dtype=dtype), m: wp.array(dtype=dtype),
                rho: wp.array(dtype=dtype), h: wp.array(dtype=dtype), vol: wp.array(dtype=dtype),
-               wn: wp.array(dtype=vec), wd: wp.array(dtype=dtype), npen: wp.array(dtype=wp.int32),
-               pgrad: int, acc: wp.array(dtype=vec)):
+               wn: wp.array(dtype=vec), wd: wp.array(dtype=dtype), npen: wp.array(dtype=wp.int32)):
         a = wp.tid()
         if clock[0] >= clock[2]:
             return  # a no-op step past the output time: touch nothing
@@ -192,12 +191,7 @@ def wall_kernels(dim, dtype, kernel):
                     if rr < dtype(SUPPORT) * hb:
                         w = K.W(rr, hb)
                         sw += w
-                        pb = gm1 * rho[b] * e[b]
-                        if pgrad != 0:
-                            # Adami's hydrostatic term with the fluid's own normal acceleration (the
-                            # centripetal one along a curved wall): p_g = p_f - rho_f (a_f . n)(r_gf . n)
-                            pb = pb - rho[b] * wp.dot(acc[b], nrm) * wp.dot(dx, nrm)
-                        sp += w * pb
+                        sp += w * gm1 * rho[b] * e[b]
                         se += w * e[b]
                         sh += w * hb
                         sv += w * v[b]

@@ -28,7 +28,8 @@ def two_resolution_box(seed=0, dim=2):
     n = len(x)
     P = {"x": x, "v": 0.3 * rng.normal(size=(n, dim)), "m": m, "rho": np.ones(n),
          "e": 1.0 + 0.5 * rng.uniform(size=n)}
-    opts = SolverOptions(adapt=True, ds_max=1.4 * dx, ds_min=1.4 * dx, adapt_shock=False)
+    # the paper's split threshold 8/5 (V / V_ref = 2.04 here; the default would wait for 2.93)
+    opts = SolverOptions(adapt=True, ds_max=1.4 * dx, ds_min=1.4 * dx, adapt_shock=False, split_factor=1.6)
     return Scene(name="box", dim=dim, particles=P, domain=((0.0, L),) * dim, periodic=(True,) * dim,
                  gamma=1.4, t_end=1.0, options=opts)
 
@@ -149,7 +150,7 @@ def test_squeezed_lattice_defers_splits_that_would_stack_daughters():
     daughters of neighbours along the short axis would sit 0.13 side apart, a quarter of the
     daughters' own spacing (side / 2); such splits wait. The same volume on a square lattice splits."""
     V = 0.05 ** 2
-    ds_scale = 1.0 / np.sqrt(2.0)  # V / V_ref = 2 > 8/5
+    ds_scale = 0.5  # V / V_ref = 4: above the split threshold
     s = Solver(_lattice_box(np.sqrt(V), np.sqrt(V), ds_scale=ds_scale), device="cpu")
     s.initialise()
     s.adapt_pass()
@@ -172,3 +173,30 @@ def test_squeezed_lattice_defers_splits_that_would_stack_daughters():
     d -= L * np.round(d / L)
     r = np.sqrt((d ** 2).sum(-1)) + np.eye(len(x))
     assert r.min() < 0.15 * np.sqrt(V)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_daughters_are_not_born_mergeable(dim):
+    """A particle just over the split threshold must not leave daughters under the merge threshold
+    (with the paper's 8/5 and 2^d daughters they would be at 0.4 V_ref in 2D, 0.2 in 3D, and merge on
+    the next pass): split a lattice at V / V_ref just over the default threshold, then a second pass
+    merges nothing."""
+    from warpsph.kernels.adapt import MERGE_FACTOR, split_factor
+    f = split_factor(dim)
+    assert f / 2 ** dim > MERGE_FACTOR and split_factor(1) == 1.6 and split_factor(dim, 1.6) == 1.6
+    n = 12 if dim == 2 else 6
+    dx = 1.0 / n
+    axes = [(np.arange(n) + 0.5) * dx] * dim
+    x = np.column_stack([a.ravel() for a in np.meshgrid(*axes, indexing="ij")])
+    N = len(x)
+    P = {"x": x, "v": np.zeros((N, dim)), "m": np.full(N, dx ** dim), "rho": np.ones(N), "e": np.full(N, 2.5)}
+    ds = dx / (1.02 * f) ** (1.0 / dim)
+    sc = Scene(name="box", dim=dim, particles=P, domain=((0.0, 1.0),) * dim, periodic=(True,) * dim, t_end=1.0,
+               options=SolverOptions(adapt=True, adapt_shock=False, ds_max=ds, ds_min=ds))
+    s = Solver(sc, device="cpu")
+    s.initialise()
+    s.adapt_pass()
+    assert s.stats["splits"] == N
+    s.initialise()
+    s.adapt_pass()
+    assert s.stats["merges"] == 0 and s.stats["splits"] == N

@@ -3,7 +3,7 @@ import numpy as np
 import warp as wp
 
 from warpsph.kernels.common import SUPPORT
-from warpsph.kernels.grid import STATUS_PERIOD_TOO_SMALL, SUB, grid_kernels
+from warpsph.kernels.grid import STATUS_PERIOD_TOO_SMALL, SUB_CPU, SUB_CUDA, grid_kernels
 
 
 class NeighborSearch:
@@ -25,6 +25,7 @@ class NeighborSearch:
         self.capacity = int(capacity)
         self.kmax = int(kmax) if kmax else {1: 16, 2: 64, 3: 192}[dim]
         R0 = SUPPORT * h_hint * self.skin
+        self.sub = SUB = SUB_CUDA if self.device.is_cuda else SUB_CPU
         dalloc = [1, 1, 1]
         # the table: cells of R / SUB at the starting h (periodic axes: room for h to halve), at most
         # about three buckets per particle (wider cells when capped: slower queries, same lists)
@@ -81,7 +82,8 @@ class NeighborSearch:
         self.hmax.zero_()
         wp.launch(k.max_h, dim=n, inputs=[h, self.hmax], device=dev)
         wp.launch(k.setup, dim=1, inputs=[self.hmax, self.dtype(self.skin), self.period, self.dalloc,
-                                          self.width, self.dims, self.status, self.rmax], device=dev)
+                                          self.width, self.dims, self.status, self.rmax, self.sub],
+                  device=dev)
         wp.launch(k.assign, dim=n, inputs=[x, self.origin, self.width, self.dims, self.keys, self.idx],
                   device=dev)
         wp.utils.radix_sort_pairs(self.keys, self.idx, n)
@@ -95,11 +97,17 @@ class NeighborSearch:
 
     def build(self, x, h, n):
         """Fill nbr/count for the first n particles (call sort first)."""
-        wp.launch(self.k.build, dim=n,
-                  inputs=[x, h, self.dtype(self.skin), self.period, self.origin, self.width, self.dims,
-                          self.start, self.end, self.idx, self.kmax, self.rmax, self.nbr, self.count,
-                          self.maxcount],
-                  device=self.device)
+        if self.sub == 1:
+            wp.launch(self.k.build_plain, dim=n,
+                      inputs=[x, h, self.dtype(self.skin), self.period, self.origin, self.width, self.dims,
+                              self.start, self.end, self.idx, self.kmax, self.nbr, self.count, self.maxcount],
+                      device=self.device)
+        else:
+            wp.launch(self.k.build, dim=n,
+                      inputs=[x, h, self.dtype(self.skin), self.period, self.origin, self.width, self.dims,
+                              self.start, self.end, self.idx, self.kmax, self.rmax, self.sub, self.nbr, self.count,
+                              self.maxcount],
+                      device=self.device)
 
     def prune(self, x, h, n):
         """Drop the listed pairs outside the kernel support at the current x and h."""

@@ -40,7 +40,6 @@ class SolverOptions:
     kmax: int = 0                  # neighbours per particle stored (0: chosen from dim)
     reorder_every: int = 10        # steps between reordering particle data by cell
     prune: bool = False            # after the density pass, cut the lists to the kernel support
-    wall_pressure_gradient: bool = False  # ghosts' p extrapolated with the fluid's normal acceleration
     shield: float = 0.25           # walls: closest approach to a wall, in local spacings (0: no shield)
     # adaptive resolution (off unless adapt = True); what is off is not launched
     adapt: bool = False
@@ -52,6 +51,7 @@ class SolverOptions:
     body_distance: float = 0.0     # local adaptivity: ds = ds_min within this distance of walls (0: off)
     adapt_split: bool = True
     adapt_merge: bool = True
+    split_factor: float = 0.0      # split above this V / V_ref (0: max(8/5, 1.1 * 2^d * 2/3), see kernels/adapt.py)
     split_crowd: float = 0.75      # no split while a neighbour is closer than this many cell sides (0: off)
     adapt_every: int = 5           # steps between adaptivity passes
     shift: bool = False            # shock-limited particle shifting (paper eq. 4-6), needs adapt

@@ -21,7 +21,7 @@ from warpsph.kernels.common import SUPPORT, mat_t, vec_t
 from warpsph.kernels.density import density_kernels
 from warpsph.kernels.forces import force_kernels
 from warpsph.kernels.gradients import gradient_kernels
-from warpsph.kernels.adapt import adapt_kernels
+from warpsph.kernels.adapt import adapt_kernels, split_factor
 from warpsph.kernels.open import open_kernels
 from warpsph.kernels.walls import FAR, wall_kernels
 from warpsph.kernels.integrate import (DT, DT_FLOOR, DT_MAX, DT_PREV, FAIL_DT, FAIL_E, FAIL_NAN, FAIL_RHO, T,
@@ -351,8 +351,7 @@ class Solver:
         wp.launch(self.kw.update, dim=p.n,
                   inputs=[p.x, p.tag, self.nb.nbr, self.nb.count, self.period, self.dtype(self.scene.gamma - 1.0),
                           0 if self.walls.slip else 1, self.hlim, self.dtype(o.skin), seg, nseg, mesh, self.clock,
-                          p.v, p.e, p.m, p.rho, p.h, p.vol, p.wn, p.wd, self.npen,
-                          1 if o.wall_pressure_gradient else 0, self.acc], device=self.device)
+                          p.v, p.e, p.m, p.rho, p.h, p.vol, p.wn, p.wd, self.npen], device=self.device)
 
     def _reorder(self):
         p = self.particles
@@ -566,7 +565,8 @@ class Solver:
                 nb.update(p.x, p.h, n)  # merges compacted the arrays: the lists must follow
             self._ncrowd.zero_()
             wp.launch(ka.split_flags, dim=n, inputs=[p.tag, p.m, p.rho, p.ds, 1 if p.walls else 0, p.wd, p.x, p.h,
-                                                     self.dtype(o.eta), self.dtype(o.split_crowd), nb.nbr, nb.count,
+                                                     self.dtype(o.eta), self.dtype(o.split_crowd),
+                                                     self.dtype(split_factor(self.dim, o.split_factor)), nb.nbr, nb.count,
                                                      self.period, flag, self._ncrowd],
                       device=dev)
             scan, ns = self._flag_scan(flag)
