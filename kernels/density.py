@@ -8,6 +8,9 @@ is below tol * h keeps its h and is flagged converged after taking that last ste
 (error O(dh^2)), so h never lags the flow by the tolerance (that lag made the time integration
 first order).
 On the final pass h is left alone and particles still not converged are counted.
+With `gvol`, ghost particles (walls) count in n by their volume relative to the particle's own,
+V_g / V_a, instead of one each: the ghost lattice is finer than the fluid's (ghost_refine), and
+counted one each its ghosts shrank the first fluid layer's h to about 0.76 of the interior's.
 """
 import functools
 from types import SimpleNamespace
@@ -28,7 +31,7 @@ def density_kernels(dim, dtype, kernel, fast_math=False):
     def newton(x: wp.array(dtype=vec), m: wp.array(dtype=dtype), nbr: wp.array2d(dtype=wp.int32),
                count: wp.array(dtype=wp.int32), period: vec, eta: dtype, hlim: wp.array(dtype=dtype),
                skin: dtype, tol: dtype, final: int, clock: wp.array(dtype=wp.float64), hcap: dtype,
-               ncap: wp.array(dtype=wp.int32),
+               ncap: wp.array(dtype=wp.int32), gvol: int, tag: wp.array(dtype=wp.int32), vol: wp.array(dtype=dtype),
                h: wp.array(dtype=dtype), rho: wp.array(dtype=dtype), numden: wp.array(dtype=dtype),
                conv: wp.array(dtype=wp.int32), nfail: wp.array(dtype=wp.int32)):
         a = wp.tid()
@@ -46,6 +49,11 @@ def density_kernels(dim, dtype, kernel, fast_math=False):
         dn = K.dWdh(dtype(0.0), ha)
         r = m[a] * w0
         dr = m[a] * dn
+        # gvol: a ghost counts in the number density by its volume relative to a's (a ghost lattice
+        # finer than the fluid's then does not shrink the first fluid layer's h)
+        inv_va = dtype(0.0)
+        if gvol != 0:
+            inv_va = rho[a] / m[a]
         for k in range(count[a]):
             b = nbr[k, a]
             dx = sep(xa, x[b], period)
@@ -54,8 +62,12 @@ def density_kernels(dim, dtype, kernel, fast_math=False):
                 rr = wp.sqrt(r2)
                 w = K.W(rr, ha)
                 dw = K.dWdh(rr, ha)
-                n += w
-                dn += dw
+                cw = dtype(1.0)
+                if gvol != 0:
+                    if tag[b] == 1:
+                        cw = vol[b] * inv_va
+                n += cw * w
+                dn += cw * dw
                 r += m[b] * w
                 dr += m[b] * dw
         rho[a] = r

@@ -252,3 +252,30 @@ def test_ghosts_need_walls():
     sc.walls = None
     with pytest.raises(Exception, match="ghost particles .* but no walls"):
         sc.validate()
+
+
+@pytest.mark.parametrize("gvol", [True, False])
+def test_refined_ghost_lattice_does_not_shrink_the_first_layer_h(gvol):
+    """Gas at rest over a flat wall whose ghost lattice is twice as fine as the fluid's. Counted one
+    each in the number density, four ghosts take the place of one fluid particle and the first fluid
+    layer's h shrinks to 0.76 of the interior's; counted by their volume (the default), it stays
+    within 10 %. (Its summation density is 10 % high either way, fed back through the ghosts' EOS
+    density: a known bias, benchmarks/RESULTS.md.)"""
+    dx, eta = 0.05, 1.2
+    floor = Polygon([(-1.0, -0.5), (2.0, -0.5), (2.0, 0.0), (-1.0, 0.0)], "floor")
+    walls = Walls([floor], 2)
+    P = particles_with_walls(walls, (0.0, 0.0), (1.0, 0.6), dx, eta, 1.0, 2.5, ghost_refine=2)
+    sc = Scene(name="rest", dim=2, particles=P, domain=((0.0, 1.0), (-0.5, 2.0)), periodic=(True, False),
+               walls=walls, gamma=1.4, t_end=0.01, options=SolverOptions(eta=eta, ghost_volume_count=gvol))
+    s = Solver(sc, device="cpu")
+    s.initialise()
+    d = s.particles.to_numpy()
+    f = d["tag"] == 0
+    y = d["x"][f, 1]
+    first = y < dx
+    inner = (y > 0.25) & (y < 0.35)
+    ratio = d["h"][f][first].mean() / d["h"][f][inner].mean()
+    if gvol:
+        assert ratio > 0.9, ratio
+    else:
+        assert ratio < 0.8, ratio

@@ -298,7 +298,8 @@ class Solver:
             wp.launch(self.kd.newton, dim=p.n,
                       inputs=[p.x, p.m, self.nb.nbr, self.nb.count, self.period, self.dtype(o.eta), self.hlim,
                               self.dtype(o.skin), self.dtype(o.h_tol), final, self.clock, self.dtype(self.h_cap),
-                              self.ncap, p.h, p.rho, self.numden, self.conv, self.nfail], device=dev)
+                              self.ncap, 1 if (o.ghost_volume_count and self.walls is not None) else 0, p.tag, p.vol,
+                              p.h, p.rho, self.numden, self.conv, self.nfail], device=dev)
 
     def _gradients(self, switch, init_switch=False):
         p, o = self.particles, self.opts
