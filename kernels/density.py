@@ -9,7 +9,7 @@ is below tol * h keeps its h and is flagged converged after taking that last ste
 first order).
 On the final pass h is left alone and particles still not converged are counted.
 With `gvol`, ghost particles (walls) count in n by their volume relative to the particle's own,
-V_g / V_a, instead of one each: the ghost lattice is finer than the fluid's (ghost_refine), and
+V_g / V_a with V_a = (h_a / eta)^d at the start of the evaluation, instead of one each: the ghost lattice is finer than the fluid's (ghost_refine), and
 counted one each its ghosts shrank the first fluid layer's h to about 0.76 of the interior's.
 """
 import functools
@@ -53,7 +53,8 @@ def density_kernels(dim, dtype, kernel, fast_math=False):
         # finer than the fluid's then does not shrink the first fluid layer's h)
         inv_va = dtype(0.0)
         if gvol != 0:
-            inv_va = rho[a] / m[a]
+            # a's volume from its h at the start of the evaluation (fixed over the Newton passes)
+            inv_va = dtype(1.0) / K.hpow(hlim[a] / eta)
         for k in range(count[a]):
             b = nbr[k, a]
             dx = sep(xa, x[b], period)
