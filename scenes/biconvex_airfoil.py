@@ -29,7 +29,10 @@ def scene(mach=2.0, thickness=0.1, alpha=0.0, gamma=1.4, dx=0.02, t_end=2.0, hal
         raise WarpsphError(f"biconvex_airfoil: thickness = {thickness} must lie in (0, 0.2]")
     if not 0 < dx <= 0.05:
         raise WarpsphError(f"biconvex_airfoil: dx = {dx} must lie in (0, 0.05]")
-    opts = SolverOptions(kernel=kernel, eta=float(eta), precision=precision)
+    # ghosts counted by volume in the number density: Cp 13.3 % -> 10.2 % (mean) uniform at dx = 0.02, but
+    # the adaptive run (fluid refined to the ghost spacing at the wall) then failed at t = 0.11
+    # (benchmarks/RESULTS.md), so only for uniform runs
+    opts = SolverOptions(kernel=kernel, eta=float(eta), precision=precision, ghost_volume_count=not adapt)
     if adapt:
         opts.update(adapt=True, ds_max=dx, ds_min=0.5 * dx, body_distance=float(body_distance))
     eta = opts.eta

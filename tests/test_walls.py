@@ -258,7 +258,7 @@ def test_ghosts_need_walls():
 def test_refined_ghost_lattice_does_not_shrink_the_first_layer_h(gvol):
     """Gas at rest over a flat wall whose ghost lattice is twice as fine as the fluid's. Counted one
     each in the number density, four ghosts take the place of one fluid particle and the first fluid
-    layer's h shrinks to 0.76 of the interior's; counted by their volume (the default), it stays
+    layer's h shrinks to 0.76 of the interior's; counted by their volume (ghost_volume_count), it stays
     within 10 %. (Its summation density is 10 % high either way, fed back through the ghosts' EOS
     density: a known bias, benchmarks/RESULTS.md.)"""
     dx, eta = 0.05, 1.2

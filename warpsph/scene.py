@@ -40,7 +40,7 @@ class SolverOptions:
     kmax: int = 0                  # neighbours per particle stored (0: chosen from dim)
     reorder_every: int = 10        # steps between reordering particle data by cell
     prune: bool = False            # after the density pass, cut the lists to the kernel support
-    ghost_volume_count: bool = True   # ghosts count in the number density by their volume (kernels/density.py)
+    ghost_volume_count: bool = False  # ghosts count in the number density by their volume (kernels/density.py)
     shield: float = 0.25           # walls: closest approach to a wall, in local spacings (0: no shield)
     # adaptive resolution (off unless adapt = True); what is off is not launched
     adapt: bool = False
