@@ -105,6 +105,23 @@ def grid_kernels(dim, dtype):
         s = wp.tid()
         idx[s] = s
 
+    @wp.func
+    def scan_cell(cell: int, a: int, xa: vec, Ra: dtype, x: wp.array(dtype=vec), h: wp.array(dtype=dtype),
+                  skin: dtype, period: vec, start: wp.array(dtype=wp.int32), end: wp.array(dtype=wp.int32),
+                  idx: wp.array(dtype=wp.int32), kmax: int, nbr: wp.array2d(dtype=wp.int32), cnt: int):
+        """List the particles of one bucket within skin max(R_a, R_b) of a; returns the new count."""
+        c = cnt
+        for s in range(start[cell], end[cell]):
+            b = idx[s]
+            if b != a:
+                dx = sep(xa, x[b], period)
+                R = wp.max(Ra, dtype(SUPPORT) * h[b] * skin)
+                if wp.dot(dx, dx) < R * R:
+                    if c < kmax:
+                        nbr[c, a] = b
+                    c += 1
+        return c
+
     v3 = wp.types.vector(3, dtype)
 
     @wp.func
@@ -171,16 +188,8 @@ def grid_kernels(dim, dtype):
                         g0 = gap(xs[0], os_[0], ws[0], cu[0], o0 - S)
                     if g2 * g2 + g1 * g1 + g0 * g0 > Rm2:
                         continue
-                    cell = flat(wp.vec3i(c0, c1, c2), d)
-                    for s in range(start[cell], end[cell]):
-                        b = idx[s]
-                        if b != a:
-                            dx = sep(xa, x[b], period)
-                            R = wp.max(Ra, dtype(SUPPORT) * h[b] * skin)
-                            if wp.dot(dx, dx) < R * R:
-                                if cnt < kmax:
-                                    nbr[cnt, a] = b
-                                cnt += 1
+                    cnt = scan_cell(flat(wp.vec3i(c0, c1, c2), d), a, xa, Ra, x, h, skin, period, start, end, idx,
+                                    kmax, nbr, cnt)
         count[a] = wp.min(cnt, kmax)
         wp.atomic_max(maxcount, 0, cnt)
 
@@ -213,16 +222,8 @@ def grid_kernels(dim, dtype):
                     c0 = o0
                     if d[0] >= 3:
                         c0 = (ca[0] + o0 - 1 + d[0]) % d[0]
-                    cell = flat(wp.vec3i(c0, c1, c2), d)
-                    for s in range(start[cell], end[cell]):
-                        b = idx[s]
-                        if b != a:
-                            dx = sep(xa, x[b], period)
-                            R = wp.max(Ra, dtype(SUPPORT) * h[b] * skin)
-                            if wp.dot(dx, dx) < R * R:
-                                if cnt < kmax:
-                                    nbr[cnt, a] = b
-                                cnt += 1
+                    cnt = scan_cell(flat(wp.vec3i(c0, c1, c2), d), a, xa, Ra, x, h, skin, period, start, end, idx,
+                                    kmax, nbr, cnt)
         count[a] = wp.min(cnt, kmax)
         wp.atomic_max(maxcount, 0, cnt)
 

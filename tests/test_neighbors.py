@@ -37,7 +37,8 @@ CASES = [
 
 @pytest.mark.parametrize("dim,periodic,lo,spread", CASES)
 @pytest.mark.parametrize("dtype", [wp.float32, wp.float64])
-def test_lists_match_brute_force(dim, periodic, lo, spread, dtype):
+@pytest.mark.parametrize("sub", [1, 2])  # cells of the search radius (the CUDA path) or of half of it (CPU)
+def test_lists_match_brute_force(dim, periodic, lo, spread, dtype, sub):
     rng = np.random.default_rng(dim * 10 + sum(periodic))
     n = {1: 300, 2: 500, 3: 600}[dim]
     L = np.array([2.0, 1.7, 1.5][:dim])
@@ -53,7 +54,7 @@ def test_lists_match_brute_force(dim, periodic, lo, spread, dtype):
     # compare with the float-rounded positions the device saw
     ref = brute_pairs(xd.numpy().astype(np.float64), hd.numpy().astype(np.float64), period, skin)
     kmax = max(256, max(len(r) for r in ref) + 8)
-    ns = NeighborSearch(dim, dtype, n, period, lo, L, h0, skin=skin, kmax=kmax, device="cpu")
+    ns = NeighborSearch(dim, dtype, n, period, lo, L, h0, skin=skin, kmax=kmax, device="cpu", sub=sub)
     ns.update(xd, hd, n)
     st, mc = ns.check()
     assert st == 0 and mc <= kmax

@@ -14,7 +14,7 @@ class NeighborSearch:
     """
 
     def __init__(self, dim, dtype, capacity, period, origin, extent, h_hint, skin=1.15, kmax=None,
-                 device=None):
+                 device=None, sub=None):
         self.dim, self.dtype = dim, dtype
         self.device = wp.get_device(device)
         self.k = grid_kernels(dim, dtype)
@@ -25,7 +25,8 @@ class NeighborSearch:
         self.capacity = int(capacity)
         self.kmax = int(kmax) if kmax else {1: 16, 2: 64, 3: 192}[dim]
         R0 = SUPPORT * h_hint * self.skin
-        self.sub = SUB = SUB_CUDA if self.device.is_cuda else SUB_CPU
+        # cells per search radius: measured best per backend (kernels/grid.py); tests set both
+        self.sub = SUB = int(sub) if sub else (SUB_CUDA if self.device.is_cuda else SUB_CPU)
         dalloc = [1, 1, 1]
         # the table: cells of R / SUB at the starting h (periodic axes: room for h to halve), at most
         # about three buckets per particle (wider cells when capped: slower queries, same lists)
