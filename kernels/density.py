@@ -9,8 +9,9 @@ is below tol * h keeps its h and is flagged converged after taking that last ste
 first order).
 On the final pass h is left alone and particles still not converged are counted.
 With `gvol`, ghost particles (walls) count in n by their volume relative to the particle's own,
-V_g / V_a with V_a = (h_a / eta)^d at the start of the evaluation, instead of one each: the ghost lattice is finer than the fluid's (ghost_refine), and
-counted one each its ghosts shrank the first fluid layer's h to about 0.76 of the interior's.
+V_g / V_a with V_a = (h_a / eta)^d at the start of the evaluation, instead of one each: the ghost
+lattice is finer than the fluid's (ghost_refine), and counted one each its ghosts shrank the first
+fluid layer's h to about 0.76 of the interior's.
 """
 import functools
 from types import SimpleNamespace

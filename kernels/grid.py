@@ -125,13 +125,25 @@ def grid_kernels(dim, dtype):
     v3 = wp.types.vector(3, dtype)
 
     @wp.func
-    def gap(xk: dtype, ok: dtype, wk: dtype, ck: int, o: int):
-        """Distance along one axis from xk to the cell ck + o (0 for the own cell)."""
+    def stencil_cell(ck: int, o: int, S: int, dk: int):
+        """Wrapped cell coordinate of stencil offset o - S on an axis of dk cells (every cell, o itself,
+        when the axis has fewer than the 2 S + 1 the stencil spans)."""
+        c = o
+        if dk >= 2 * S + 1:
+            c = (ck + o - S + dk) % dk
+        return c
+
+    @wp.func
+    def stencil_gap(xk: dtype, ok: dtype, wk: dtype, cuk: int, o: int, S: int, dk: int):
+        """Distance along one axis from xk to the stencil cell of offset o - S (0 for the own cell,
+        and 0 where the axis is scanned whole)."""
         g = dtype(0.0)
-        if o > 0:
-            g = ok + dtype(ck + o) * wk - xk
-        elif o < 0:
-            g = xk - (ok + dtype(ck + o + 1) * wk)
+        if dk >= 2 * S + 1:
+            q = o - S
+            if q > 0:
+                g = ok + dtype(cuk + q) * wk - xk
+            elif q < 0:
+                g = xk - (ok + dtype(cuk + q + 1) * wk)
         return g
 
     @wp.kernel(module=mod)
@@ -167,25 +179,16 @@ def grid_kernels(dim, dtype):
         n2 = wp.min(NS, d[2])
         cnt = int(0)
         for o2 in range(n2):
-            c2 = o2
-            g2 = dtype(0.0)
-            if d[2] >= NS:
-                c2 = (ca[2] + o2 - S + d[2]) % d[2]
-                g2 = gap(xs[2], os_[2], ws[2], cu[2], o2 - S)
+            c2 = stencil_cell(ca[2], o2, S, d[2])
+            g2 = stencil_gap(xs[2], os_[2], ws[2], cu[2], o2, S, d[2])
             for o1 in range(n1):
-                c1 = o1
-                g1 = dtype(0.0)
-                if d[1] >= NS:
-                    c1 = (ca[1] + o1 - S + d[1]) % d[1]
-                    g1 = gap(xs[1], os_[1], ws[1], cu[1], o1 - S)
+                c1 = stencil_cell(ca[1], o1, S, d[1])
+                g1 = stencil_gap(xs[1], os_[1], ws[1], cu[1], o1, S, d[1])
                 if g2 * g2 + g1 * g1 > Rm2:
                     continue
                 for o0 in range(n0):
-                    c0 = o0
-                    g0 = dtype(0.0)
-                    if d[0] >= NS:
-                        c0 = (ca[0] + o0 - S + d[0]) % d[0]
-                        g0 = gap(xs[0], os_[0], ws[0], cu[0], o0 - S)
+                    c0 = stencil_cell(ca[0], o0, S, d[0])
+                    g0 = stencil_gap(xs[0], os_[0], ws[0], cu[0], o0, S, d[0])
                     if g2 * g2 + g1 * g1 + g0 * g0 > Rm2:
                         continue
                     cnt = scan_cell(flat(wp.vec3i(c0, c1, c2), d), a, xa, Ra, x, h, skin, period, start, end, idx,
@@ -211,17 +214,11 @@ def grid_kernels(dim, dtype):
         n2 = wp.min(3, d[2])
         cnt = int(0)
         for o2 in range(n2):
-            c2 = o2
-            if d[2] >= 3:
-                c2 = (ca[2] + o2 - 1 + d[2]) % d[2]
+            c2 = stencil_cell(ca[2], o2, 1, d[2])
             for o1 in range(n1):
-                c1 = o1
-                if d[1] >= 3:
-                    c1 = (ca[1] + o1 - 1 + d[1]) % d[1]
+                c1 = stencil_cell(ca[1], o1, 1, d[1])
                 for o0 in range(n0):
-                    c0 = o0
-                    if d[0] >= 3:
-                        c0 = (ca[0] + o0 - 1 + d[0]) % d[0]
+                    c0 = stencil_cell(ca[0], o0, 1, d[0])
                     cnt = scan_cell(flat(wp.vec3i(c0, c1, c2), d), a, xa, Ra, x, h, skin, period, start, end, idx,
                                     kmax, nbr, cnt)
         count[a] = wp.min(cnt, kmax)
@@ -261,8 +258,8 @@ def grid_kernels(dim, dtype):
                     cnt += 1
         count[a] = cnt
 
-    return SimpleNamespace(max_h=max_h, setup=setup, assign=assign, ranges=ranges, build=build, build_plain=build_plain, prune=prune,
-                           identity_index=identity_index, brute_force_count=brute_force_count)
+    return SimpleNamespace(max_h=max_h, setup=setup, assign=assign, ranges=ranges, build=build, build_plain=build_plain,
+                           prune=prune, identity_index=identity_index, brute_force_count=brute_force_count)
 
 
 @functools.lru_cache(maxsize=None)

@@ -175,7 +175,6 @@ def wall_kernels(dim, dtype, kernel):
         t = tag[a]
         xa = x[a]
         if t == 1:
-            nrm = wn[a]
             sw = dtype(0.0)
             sp = dtype(0.0)
             se = dtype(0.0)
@@ -200,6 +199,7 @@ def wall_kernels(dim, dtype, kernel):
                 pg = sp * inv
                 eg = se * inv
                 vg = sv * inv
+                nrm = wn[a]
                 if noslip != 0:
                     vg = -vg
                 else:

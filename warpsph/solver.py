@@ -550,6 +550,7 @@ class Solver:
                       device=dev)
             src, dst = dst, src
         p.ds = src
+        merged = 0
         if o.adapt_merge:
             partner = wp.empty(n, dtype=wp.int32, device=dev)
             keep = wp.empty(n, dtype=wp.int32, device=dev)
@@ -558,12 +559,13 @@ class Solver:
             wp.launch(ka.merge_apply, dim=n, inputs=[partner, self.period, self.lo, self.s_prev, p.x, p.v, p.m,
                                                      p.rho, p.h, p.e, p.alpha, p.id, keep], device=dev)
             kept = self._compact(keep)
-            self.stats["merges"] += n - kept
+            merged = n - kept
+            self.stats["merges"] += merged
         if o.adapt_split:
             n = p.n
             flag = wp.empty(n, dtype=wp.int32, device=dev)
-            if o.split_crowd > 0 and o.adapt_merge:
-                nb.update(p.x, p.h, n)  # merges compacted the arrays: the lists must follow
+            if o.split_crowd > 0 and merged:
+                nb.update(p.x, p.h, n)  # merges moved and compacted particles: the lists must follow
             self._ncrowd.zero_()
             wp.launch(ka.split_flags, dim=n, inputs=[p.tag, p.m, p.rho, p.ds, 1 if p.walls else 0, p.wd, p.x, p.h,
                                                      self.dtype(o.eta), self.dtype(o.split_crowd),
