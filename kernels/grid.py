@@ -213,14 +213,30 @@ def grid_kernels(dim, dtype):
         n1 = wp.min(3, d[1])
         n2 = wp.min(3, d[2])
         cnt = int(0)
+        # written out, not through stencil_cell/scan_cell: the helper-function form measured slower
+        # on an H100 (3D list build 15.7 -> 18.1 ms at 4M particles)
         for o2 in range(n2):
-            c2 = stencil_cell(ca[2], o2, 1, d[2])
+            c2 = o2
+            if d[2] >= 3:
+                c2 = (ca[2] + o2 - 1 + d[2]) % d[2]
             for o1 in range(n1):
-                c1 = stencil_cell(ca[1], o1, 1, d[1])
+                c1 = o1
+                if d[1] >= 3:
+                    c1 = (ca[1] + o1 - 1 + d[1]) % d[1]
                 for o0 in range(n0):
-                    c0 = stencil_cell(ca[0], o0, 1, d[0])
-                    cnt = scan_cell(flat(wp.vec3i(c0, c1, c2), d), a, xa, Ra, x, h, skin, period, start, end, idx,
-                                    kmax, nbr, cnt)
+                    c0 = o0
+                    if d[0] >= 3:
+                        c0 = (ca[0] + o0 - 1 + d[0]) % d[0]
+                    cell = flat(wp.vec3i(c0, c1, c2), d)
+                    for s in range(start[cell], end[cell]):
+                        b = idx[s]
+                        if b != a:
+                            dx = sep(xa, x[b], period)
+                            R = wp.max(Ra, dtype(SUPPORT) * h[b] * skin)
+                            if wp.dot(dx, dx) < R * R:
+                                if cnt < kmax:
+                                    nbr[cnt, a] = b
+                                cnt += 1
         count[a] = wp.min(cnt, kmax)
         wp.atomic_max(maxcount, 0, cnt)
 
