@@ -28,15 +28,18 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true", help="smaller sweeps")
     ap.add_argument("--record", action="store_true", help="write the table into benchmarks/RESULTS.md")
     ap.add_argument("--compare", action="store_true", help="plot the recorded tables of every device and precision")
+    ap.add_argument("--integrator", default="rk2", choices=("rk2", "kdk"), help="time integrator (solver option)")
     a = ap.parse_args(argv)
     if a.compare:
         return _compare()
     import warpsph
     warpsph.quiet_warp()
     rows, plot = [], {}
+    opts = {"integrator": a.integrator}
+    suffix = "" if a.integrator == "rk2" else f"_{a.integrator}"
     sod_nx = (100, 200, 400) if a.quick else (100, 200, 400, 800)
     for nx in sod_nx:
-        r = run_case("shock_tube.py", {"nx": nx}, a.device, a.precision)
+        r = run_case("shock_tube.py", {"nx": nx}, a.device, a.precision, options=opts)
         e = tube_errors(r["scene"], r["data"], r["t"])
         rows.append(("Sod 1D", f"nx={nx}", r, e))
         plot.setdefault("Sod 1D", []).append((r["wall"], e["rho"]))
@@ -46,7 +49,7 @@ def main(argv=None):
     for test, (left, right, x0, t_end) in TORO_TESTS.items():
         for nx in ((200,) if a.quick else (200, 400)):
             r = run_case("shock_tube.py", {"nx": nx, "left": left, "right": right, "x0": x0, "t_end": t_end},
-                         a.device, a.precision)
+                         a.device, a.precision, options=opts)
             e = tube_errors(r["scene"], r["data"], r["t"]) if r["completed"] else {"rho": math.nan, "u": math.nan,
                                                                                       "p": math.nan}
             rows.append((f"Toro {test}", f"nx={nx}", r, e))
@@ -54,7 +57,7 @@ def main(argv=None):
             _print(rows[-1])
     sedov_rows = []
     for n in ((50,) if a.quick else (50, 100)):
-        r = run_case("sedov.py", {"n": n, "dim": 2}, a.device, a.precision)
+        r = run_case("sedov.py", {"n": n, "dim": 2}, a.device, a.precision, options=opts)
         b = blast_metrics(r["scene"], r["data"], r["t"], 1.0 / n)
         R = sedov(2, r["scene"].gamma).shock_radius(r["t"])
         sedov_rows.append((n, r, b, R))
@@ -63,11 +66,11 @@ def main(argv=None):
               f"at r={b['r_peak']:.4f} (exact shock radius {R:.4f}, {100 * (b['r_peak'] / R - 1):+.2f} %) "
               f"L1(rho) {b['rho_L1']:.3e} energy change {abs(r['e1'] - r['e0']) / r['e0']:.1e}")
     os.makedirs(OUT, exist_ok=True)
-    png = os.path.join(OUT, f"accuracy_{a.device.replace(':', '')}_{a.precision}.png")
+    png = os.path.join(OUT, f"accuracy_{a.device.replace(':', '')}_{a.precision}{suffix}.png")
     _plot(plot, png, a)
     print("plot:", png)
     if a.record:
-        replace_section(RESULTS, f"accuracy:{a.device.split(':')[0]}:{a.precision}",
+        replace_section(RESULTS, f"accuracy:{a.device.split(':')[0]}:{a.precision}{suffix}",
                         _table(rows, sedov_rows, rates, a))
         print("recorded in", RESULTS)
     return 0
@@ -81,7 +84,8 @@ def _print(row):
 
 
 def _table(rows, sedov_rows, rates, a):
-    out = [f"### Accuracy ({a.device}, {a.precision})", "", header(a.device), "",
+    out = [f"### Accuracy ({a.device}, {a.precision}" + (", kick-drift-kick leapfrog)" if a.integrator == "kdk" else ")"),
+           "", header(a.device), "",
            "| case | resolution | N | steps | wall [s] | L1 rho | L1 u | L1 p |", "|---|---|---|---|---|---|---|---|"]
     for name, res, r, e in rows:
         out.append(f"| {name} | {res} | {r['N']} | {r['steps']} | {r['wall']:.2f} | {e['rho']:.3e} | {e['u']:.3e} | "
@@ -123,7 +127,7 @@ def _recorded():
     import re
     body = open(RESULTS).read()
     out = {}
-    for dev, prec, text in re.findall(r"<!-- accuracy:(\w+):(\w+) -->\n(.*?)<!-- /accuracy", body, re.S):
+    for dev, prec, text in re.findall(r"<!-- accuracy:(\w+):(\w+(?:_kdk)?) -->\n(.*?)<!-- /accuracy", body, re.S):
         card = re.search(r"card: ([^;]+);", text)
         rec = {"card": card.group(1) if card else dev, "Sod": [], "Sedov": []}
         for line in text.splitlines():
@@ -149,7 +153,8 @@ def _compare():
         for ax, name in zip(axes, ("Sod", "Sedov")):
             if r[name]:
                 t, e = zip(*r[name])
-                ax.loglog(t, e, "o-" if prec == "float64" else "s--", label=f"{r['card']}, {prec}")
+                style = ("o" if prec.startswith("float64") else "s") + (":" if prec.endswith("kdk") else "-")
+                ax.loglog(t, e, style, label=f"{r['card']}, {prec.replace('_kdk', ', leapfrog')}")
     axes[0].set_title("Sod 1D, nx = 100..800: L1(rho) against wall time")
     axes[1].set_title("Sedov 2D, 50^2 and 100^2: L1(rho) against wall time")
     for ax in axes:

@@ -1,6 +1,6 @@
 """Sedov 2D: what sets the radially binned peak density (issue: at least 3.0 at ~1e4 particles).
 
-  python -m benchmarks.sedov_study [--device cuda] [--n 100] [--record]
+  python -m benchmarks.sedov_study [--device cuda] [--n 100] [--variants JSON] [--section NAME] [--record]
 
 Runs the Sedov scene (gamma 5/3, t 0.1, pressure ratio 1e6) with one option changed at a time
 (kernel, eta, dissipation parameters, time step, energy deposit), then the default at 2n. For each:
@@ -29,6 +29,9 @@ def main(argv=None):
     ap.add_argument("--device", default="cuda")
     ap.add_argument("--n", type=int, default=100)
     ap.add_argument("--record", action="store_true")
+    ap.add_argument("--variants", default=None, metavar="JSON",
+                    help='a JSON list of option changes instead of the built-in list, e.g. \'[{}, {"integrator": "kdk"}]\'')
+    ap.add_argument("--section", default="sedov_study", help="RESULTS.md section name for --record")
     a = ap.parse_args(argv)
     import warpsph
     warpsph.quiet_warp()
@@ -36,7 +39,10 @@ def main(argv=None):
              header(a.device), "",
              "| change | completed | steps | wall [s] | peak rho (bin dx) | peak rho (bin dx/2) | r peak / R | "
              "sector peaks | max particle rho | L1 rho |", "|---|---|---|---|---|---|---|---|---|---|"]
-    cases = [(v, a.n) for v in VARIANTS] + [({}, 2 * a.n)]
+    if a.variants:
+        cases = [(dict(v), a.n) for v in json.loads(a.variants)]
+    else:
+        cases = [(v, a.n) for v in VARIANTS] + [({}, 2 * a.n)]
     for spec, n in cases:
         cfg = dict(spec)
         params = {"n": n, "dim": 2}
@@ -63,7 +69,7 @@ def main(argv=None):
         print(row, flush=True)
         lines.append(row)
     if a.record:
-        replace_section(RESULTS, f"sedov_study:{a.device.split(':')[0]}", "\n".join(lines))
+        replace_section(RESULTS, f"{a.section}:{a.device.split(':')[0]}", "\n".join(lines))
     return 0
 
 

@@ -64,15 +64,17 @@ def main(argv=None):
     ap.add_argument("--precision", default="float64")
     ap.add_argument("--nx", type=int, default=400)
     ap.add_argument("--record", action="store_true")
+    ap.add_argument("--integrator", default="rk2", choices=("rk2", "kdk"), help="time integrator (solver option)")
     a = ap.parse_args(argv)
     import warpsph
     warpsph.quiet_warp()
-    lines = [f"### Stress ({a.device}, {a.precision})", "", header(a.device), "",
+    suffix = "" if a.integrator == "rk2" else f":{a.integrator}"
+    lines = [f"### Stress ({a.device}, {a.precision}" + (", kick-drift-kick leapfrog)" if suffix else ")"), "", header(a.device), "",
              "| case | N | steps | wall [s] | completed | min rho | min p | energy balance error | L1 rho |",
              "|---|---|---|---|---|---|---|---|---|"]
     all_ok = True
     for name, scene, params in cases(a.nx):
-        r = run_case(scene, params, a.device, a.precision)
+        r = run_case(scene, params, a.device, a.precision, options={"integrator": a.integrator})
         if scene == "shock_tube.py" and r["completed"]:
             l1 = f"{tube_errors(r['scene'], r['data'], r['t'])['rho']:.3e}"
         elif r["completed"]:
@@ -92,7 +94,7 @@ def main(argv=None):
         lines.append(f"| {name} | {r['N']} | {r['steps']} | {r['wall']:.1f} | {'yes' if ok else 'NO'} | "
                      f"{r['min_rho']:.3e} | {r['min_p']:.3e} | {ee:.2e} | {l1} |")
     if a.record:
-        replace_section(RESULTS, f"stress:{a.device.split(':')[0]}:{a.precision}", "\n".join(lines))
+        replace_section(RESULTS, f"stress:{a.device.split(':')[0]}:{a.precision}{suffix}", "\n".join(lines))
     return 0 if all_ok else 1
 
 

@@ -136,6 +136,8 @@ def force_kernels(dim, dtype, kernel, order, fast_math=False):
             tag: wp.array(dtype=wp.int32),
             acc: wp.array(dtype=vec), dedt: wp.array(dtype=dtype), dt_min: wp.array(dtype=dtype)):
         a = wp.tid()
+        if want_dt == 2 and clock[1] == wp.float64(0.0):
+            return  # leapfrog, a no-op step past the output time: keep the rates of the last real step
         if tag[a] != 0:
             # ghosts, frozen buffers and inlet particles are not integrated: no force, no dt limit
             acc[a] = vec()

@@ -1,7 +1,14 @@
-"""TVD Runge-Kutta 2 (Shu & Osher) stage updates, time step bookkeeping and health checks.
+"""Time integrators (stage updates), time step bookkeeping and health checks.
 
+TVD Runge-Kutta 2 (Shu & Osher), two evaluations per step (integrator "rk2", the default):
   u*      = u^n + dt f(u^n)
   u^{n+1} = (u^n + u* + dt f(u*)) / 2
+Kick-drift-kick leapfrog, one evaluation per step (integrator "kdk"); the rates of the step's end
+are kept for the next step's opening kick, and the velocity-dependent terms (dissipation, the energy
+equation) are evaluated with the state predicted to the end of the step:
+  v_h = v^n + dt/2 a^n,  E_h = E^n + dt/2 dE^n,  x^{n+1} = x^n + dt v_h
+  evaluate a, dE at (x^{n+1}, v_h + dt/2 a^n, E_h + dt/2 dE^n)
+  v^{n+1} = v_h + dt/2 a^{n+1},  E^{n+1} = E_h + dt/2 dE^{n+1}
 With the total specific energy E = e + v^2/2 as the energy variable, total energy is conserved to
 round-off by the integrator; where the thermal energy falls below `dual` times the kinetic energy
 (cold, highly supersonic gas) e is integrated itself instead (a dual-energy rule, as in grid codes),
@@ -59,6 +66,14 @@ def integrate_kernels(dim, dtype):
             return vi - (vn + allow) * nrm
         return vi
 
+    @wp.func
+    def passive_drift(t: int, i: int, dt: dtype, lo: vec, period: vec, x: wp.array(dtype=vec), v: wp.array(dtype=vec)):
+        """Non-fluid particles: buffer, inlet and driven particles move with their own velocity, the
+        rest (ghosts) stay. True for every non-fluid particle (the caller is then done with it)."""
+        if t == TAG_BUFFER or t == TAG_INLET or t == TAG_DRIVEN:
+            x[i] = wrap(x[i] + dt * v[i], lo, period)
+        return t != 0
+
     @wp.kernel(module=mod)
     def save(x: wp.array(dtype=vec), v: wp.array(dtype=vec), e: wp.array(dtype=dtype), total: int,
              x0: wp.array(dtype=vec), v0: wp.array(dtype=vec), e0: wp.array(dtype=dtype)):
@@ -81,11 +96,7 @@ def integrate_kernels(dim, dtype):
         dt = dtype(clock[DT])
         if dt == dtype(0.0):
             return
-        t = tag[i]
-        if t == TAG_BUFFER or t == TAG_INLET or t == TAG_DRIVEN:
-            x[i] = wrap(x[i] + dt * v[i], lo, period)
-            return
-        if t != 0:
+        if passive_drift(tag[i], i, dt, lo, period, x, v):
             return
         vt = v[i]
         if shield > dtype(0.0):
@@ -152,13 +163,82 @@ def integrate_kernels(dim, dtype):
         v[i] = vn
 
     @wp.kernel(module=mod)
+    def kdk_drift(clock: wp.array(dtype=wp.float64), lo: vec, period: vec,
+                  tag: wp.array(dtype=wp.int32), acc: wp.array(dtype=vec), dedt: wp.array(dtype=dtype), total: int,
+                  dual: dtype, shield: dtype, wn: wp.array(dtype=vec), wd: wp.array(dtype=dtype),
+                  m: wp.array(dtype=dtype), rho: wp.array(dtype=dtype),
+                  vh: wp.array(dtype=vec), eh: wp.array(dtype=dtype), eh_int: wp.array(dtype=dtype),
+                  x: wp.array(dtype=vec), v: wp.array(dtype=vec), e: wp.array(dtype=dtype)):
+        """Kick-drift-kick leapfrog, first half: kick by dt/2 with the rates of the last evaluation
+        (kept in vh, eh), drift the full step with the half-step velocity, and leave the state
+        predicted to the end of the step (v + dt a, E + dt dE/dt) for the one evaluation."""
+        i = wp.tid()
+        dt = dtype(clock[DT])
+        if dt == dtype(0.0):
+            return
+        if passive_drift(tag[i], i, dt, lo, period, x, v):
+            return
+        hdt = dtype(0.5) * dt
+        vi = v[i]
+        ai = acc[i]
+        vhalf = vi + hdt * ai
+        vt = vhalf
+        if shield > dtype(0.0):
+            vt = shielded(vt, dt, shield, wn, wd, m, rho, i)
+        x[i] = wrap(x[i] + dt * vt, lo, period)
+        vp = vhalf + hdt * ai
+        if total != 0:
+            Eh = e[i] + dtype(0.5) * wp.dot(vi, vi) + hdt * dedt[i]
+            kp = dtype(0.5) * wp.dot(vp, vp)
+            ep = Eh + hdt * dedt[i] - kp
+            # the internal energy's own half step, for the dual-energy rule of the closing kick
+            ei = e[i] + hdt * (dedt[i] - wp.dot(vi, ai))
+            if ep < dual * kp:
+                ep = e[i] + dt * (dedt[i] - wp.dot(vi, ai))
+            eh[i] = Eh
+            eh_int[i] = ei
+        else:
+            ehalf = e[i] + hdt * dedt[i]
+            eh[i] = ehalf
+            ep = ehalf + hdt * dedt[i]
+        vh[i] = vhalf
+        v[i] = vp
+        e[i] = ep
+
+    @wp.kernel(module=mod)
+    def kdk_kick(clock: wp.array(dtype=wp.float64), tag: wp.array(dtype=wp.int32), acc: wp.array(dtype=vec),
+                 dedt: wp.array(dtype=dtype), total: int, dual: dtype,
+                 vh: wp.array(dtype=vec), eh: wp.array(dtype=dtype), eh_int: wp.array(dtype=dtype),
+                 v: wp.array(dtype=vec), e: wp.array(dtype=dtype)):
+        """Kick-drift-kick leapfrog, closing kick: v = v_half + dt/2 a(end), E likewise; the rates
+        stay in acc/dedt for the next step's opening kick."""
+        i = wp.tid()
+        dt = dtype(clock[DT])
+        if dt == dtype(0.0) or tag[i] != 0:
+            return
+        hdt = dtype(0.5) * dt
+        ai = acc[i]
+        vn = vh[i] + hdt * ai
+        if total != 0:
+            kn = dtype(0.5) * wp.dot(vn, vn)
+            et = eh[i] + hdt * dedt[i] - kn
+            if et < dual * kn:
+                # dual energy: de/dt = dE/dt - v . a, with v where the rates were evaluated
+                et = eh_int[i] + hdt * (dedt[i] - wp.dot(v[i], ai))
+            e[i] = et
+        else:
+            e[i] = eh[i] + hdt * dedt[i]
+        v[i] = vn
+
+    @wp.kernel(module=mod)
     def reset_dt(dt_min: wp.array(dtype=dtype), clock: wp.array(dtype=wp.float64)):
         if clock[T] < clock[T_TARGET]:
             dt_min[0] = dtype(1.0e30)
 
     @wp.kernel(module=mod)
     def choose_dt(dt_min: wp.array(dtype=dtype), clock: wp.array(dtype=wp.float64),
-                  fail: wp.array(dtype=wp.int32), step: wp.array(dtype=wp.int64)):
+                  fail: wp.array(dtype=wp.int32), step: wp.array(dtype=wp.int64), kdk: int):
+        # kdk != 0: the step's one evaluation is at its end, so the switch update spans this step
         dt = wp.float64(dt_min[0])
         dt = wp.min(dt, clock[DT_MAX])
         remaining = clock[T_TARGET] - clock[T]
@@ -176,6 +256,7 @@ def integrate_kernels(dim, dtype):
             fail[2] = -1
             fail[3] = FAIL_DT
             clock[DT] = wp.float64(0.0)
+            clock[DT_SWITCH] = wp.float64(0.0)
             return
         # land on the target exactly; avoid a sliver of a last step
         if dt >= remaining:
@@ -183,6 +264,8 @@ def integrate_kernels(dim, dtype):
         elif dt > wp.float64(0.5) * remaining:
             dt = wp.float64(0.5) * remaining
         clock[DT] = dt
+        if kdk != 0:
+            clock[DT_SWITCH] = dt
 
     @wp.kernel(module=mod)
     def advance_clock(clock: wp.array(dtype=wp.float64), step: wp.array(dtype=wp.int64)):
@@ -219,5 +302,5 @@ def integrate_kernels(dim, dtype):
                 fail[2] = i
                 fail[3] = reason
 
-    return SimpleNamespace(save=save, stage1=stage1, stage2=stage2, reset_dt=reset_dt, choose_dt=choose_dt,
+    return SimpleNamespace(save=save, stage1=stage1, stage2=stage2, kdk_drift=kdk_drift, kdk_kick=kdk_kick, reset_dt=reset_dt, choose_dt=choose_dt,
                            advance_clock=advance_clock, health=health)

@@ -62,6 +62,22 @@ def test_split_and_merge_conserve_to_round_off():
     assert not np.any(d1["m"] > 2.5 * fine) or np.all(np.isclose(d1["m"][d1["m"] > 2.5 * fine], 4 * fine))
 
 
+@pytest.mark.parametrize("integrator", ["rk2", "kdk"])
+def test_adaptive_run_conserves_to_round_off(integrator):
+    # steps and adaptivity passes together; the leapfrog re-evaluates its rates after each pass
+    sc = two_resolution_box(seed=2)
+    sc.options.update(integrator=integrator)
+    s = Solver(sc, device="cpu")
+    s.initialise()
+    M0, P0, E0 = totals(s.particles.to_numpy())
+    s.advance_to(0.03)
+    M1, P1, E1 = totals(s.particles.to_numpy())
+    assert s.stats["splits"] > 50 and s.stats["merges"] > 50, s.stats
+    assert abs(M1 - M0) / M0 < 1e-13
+    assert np.max(np.abs(P1 - P0)) / (M0 * 0.3) < 1e-12
+    assert abs(E1 - E0) / E0 < 1e-12
+
+
 def test_adaptivity_is_deterministic():
     runs = []
     for _ in range(2):

@@ -34,6 +34,8 @@ BAD = [
      "x[0] = 1.0625"),
     (["run", TUBE, "-p", "left=0,0,1"], "left state needs positive density", None),
     (["run", BOX, "--t-end", "-1"], "--t-end must be positive", None),
+    (["run", BOX, "-o", "integrator=euler", "--dry-run"], "integrator='euler' must be 'rk2' or 'kdk'", None),
+    (["run", BOX, "-o", "cfll=0.2", "--dry-run"], "unknown solver option 'cfll'", None),
 ]
 
 
@@ -73,6 +75,19 @@ def test_run_writes_snapshots_and_progress(tmp_path):
     from warpsph import io
     a = io.load(os.path.join(tmp_path, "box_00002.h5"))["attrs"]
     assert a["params"]["output_dt"] == 0.005 and a["params"]["t_end"] == 0.01 and a["params"]["n"] == 6
+
+
+def test_solver_options_from_the_command_line(tmp_path):
+    rc, out, err = cli("run", BOX, "-p", "n=6", "-o", "integrator=kdk", "--dry-run")
+    assert rc == 0, err
+    assert "kick-drift-kick leapfrog" in out and "kdk_drift" in out and "rk2_stage1" not in out
+    rc, out, err = cli("run", BOX, "-p", "n=6", "-o", "integrator=kdk", "-o", "cfl=0.2", "--out", str(tmp_path),
+                       "--t-end", "0.005", "--quiet")
+    assert rc == 0, err
+    from warpsph import io
+    a = io.load(os.path.join(tmp_path, "box_00001.h5"))
+    assert a["attrs"]["params"]["solver_options"] == {"integrator": "kdk", "cfl": 0.2}
+    assert "acc" in a and "dedt" in a  # the leapfrog's pending rates, for a restart
 
 
 def test_params_record_resolved_values():

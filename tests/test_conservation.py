@@ -1,4 +1,4 @@
-"""Conservation to round-off, the dissipation switch applied once per step, and the RK2 order."""
+"""Conservation to round-off, the dissipation switch applied once per step, and the integrators' order."""
 import math
 
 import numpy as np
@@ -10,9 +10,10 @@ from warpsph.solver import Solver
 import os
 
 
-def _box_steps(n, dim, steps):
+def _box_steps(n, dim, steps, integrator="rk2"):
     """A periodic box of gas with a random velocity field, advanced exactly `steps` steps."""
     sc = build_scene(os.path.join(TEST_SCENES, "box.py"), {"n": n, "dim": dim, "amplitude": 0.3, "t_end": 10.0})
+    sc.options.update(integrator=integrator)
     s = Solver(sc, device="cpu")
     s.initialise()
     t0 = s.totals()
@@ -26,8 +27,9 @@ def _box_steps(n, dim, steps):
     return sc, s, t0, s.totals()
 
 
-def test_periodic_box_conserves_mass_momentum_energy_over_1000_steps():
-    sc, s, t0, t1 = _box_steps(12, 2, 1000)
+@pytest.mark.parametrize("integrator", ["rk2", "kdk"])
+def test_periodic_box_conserves_mass_momentum_energy_over_1000_steps(integrator):
+    sc, s, t0, t1 = _box_steps(12, 2, 1000, integrator)
     m0 = t0["mass"]
     assert abs(t1["mass"] - m0) <= 1e-14 * m0
     pscale = np.sqrt(m0 * 2 * t0["energy"])  # momentum scale
@@ -38,10 +40,12 @@ def test_periodic_box_conserves_mass_momentum_energy_over_1000_steps():
     assert not np.allclose(d["v"], sc.particles["v"])
 
 
-def test_switch_decays_once_per_step():
+@pytest.mark.parametrize("integrator", ["rk2", "kdk"])
+def test_switch_decays_once_per_step(integrator):
     # gas at rest: the entropy does not change, so alpha decays as
     # alpha_min + (alpha0 - alpha_min) exp(-sum(dt) / (decay * h / c)), applied once per step
     sc = build_scene(os.path.join(TEST_SCENES, "box.py"), {"n": 8, "dim": 2, "t_end": 10.0})
+    sc.options.update(integrator=integrator)
     a0 = 0.9
     sc.particles["alpha"] = np.full(len(sc.particles["m"]), a0)
     s = Solver(sc, device="cpu")
@@ -56,29 +60,33 @@ def test_switch_decays_once_per_step():
     d = s.particles.to_numpy(("alpha", "h", "cs"))
     tau = d["h"][0] / d["cs"][0]
     o = s.opts
-    # the switch of step k uses dt of step k-1: after 6 steps, 5 updates (dt_1 .. dt_5)
-    expect = o.alpha_min + (a0 - o.alpha_min) * math.exp(-sum(dts[:5]) / (o.decay * tau))
+    # rk2: the switch of step k (its first evaluation, at t^k) spans dt of step k-1: after 6 steps,
+    # 5 updates (dt_1 .. dt_5); kdk: the one evaluation is at the step's end, 6 updates
+    span = sum(dts[:5]) if integrator == "rk2" else sum(dts)
+    expect = o.alpha_min + (a0 - o.alpha_min) * math.exp(-span / (o.decay * tau))
     assert np.allclose(d["alpha"], expect, rtol=1e-9)
-    twice = o.alpha_min + (a0 - o.alpha_min) * math.exp(-2 * sum(dts[:5]) / (o.decay * tau))
+    twice = o.alpha_min + (a0 - o.alpha_min) * math.exp(-2 * span / (o.decay * tau))
     assert abs(expect - twice) > 1e-4
 
 
-def _wave_run(dt, t_end=0.2):
+def _wave_run(dt, t_end=0.2, integrator="rk2"):
     sc = build_scene(os.path.join(TEST_SCENES, "box.py"), {"n": 32, "dim": 1, "t_end": t_end})
     x = sc.particles["x"][:, 0]
     sc.particles["v"] = (0.01 * np.sin(2 * np.pi * x))[:, None]
-    sc.options.update(cfl=100.0, dt_max=dt, switch=False, alpha_max=0.0, alpha_min=0.0, alpha_u=0.0)
+    sc.options.update(cfl=100.0, dt_max=dt, switch=False, alpha_max=0.0, alpha_min=0.0, alpha_u=0.0,
+                      integrator=integrator)
     s = Solver(sc, device="cpu")
     s.advance_to(t_end)
     return s.particles.to_numpy(("v", "id"))
 
 
-def test_rk2_is_second_order_in_time():
+@pytest.mark.parametrize("integrator", ["rk2", "kdk"])
+def test_integrator_is_second_order_in_time(integrator):
     # the same particles, smaller and smaller fixed steps: the time error falls 4x per halving
-    ref = _wave_run(0.2 / 512)
+    ref = _wave_run(0.2 / 512, integrator=integrator)
     errs = []
     for k in (32, 64, 128):
-        d = _wave_run(0.2 / k)
+        d = _wave_run(0.2 / k, integrator=integrator)
         assert np.all(d["id"] == ref["id"])
         errs.append(np.abs(d["v"] - ref["v"]).max())
     r1, r2 = errs[0] / errs[1], errs[1] / errs[2]
@@ -86,12 +94,13 @@ def test_rk2_is_second_order_in_time():
     assert 3.3 < r1 < 4.7 and 3.3 < r2 < 4.7
 
 
-def test_overflowing_lists_are_redone_not_truncated():
+@pytest.mark.parametrize("integrator", ["rk2", "kdk"])
+def test_overflowing_lists_are_redone_not_truncated(integrator):
     # start with lists far too short: the chunk is rolled back and redone with longer lists, and the
     # result is bit for bit the run that had long enough lists from the start
     def run(kmax):
         sc = build_scene(os.path.join(TEST_SCENES, "box.py"), {"n": 10, "dim": 2, "amplitude": 0.3, "t_end": 0.02})
-        sc.options.update(kmax=kmax)
+        sc.options.update(kmax=kmax, integrator=integrator)
         s = Solver(sc, device="cpu")
         s.advance_to(sc.t_end)
         return s, s.particles.to_numpy(("x", "v", "e", "h"))
@@ -104,8 +113,9 @@ def test_overflowing_lists_are_redone_not_truncated():
         assert np.array_equal(a[k], b[k]), k
 
 
-def test_3d_box_conserves_over_200_steps():
-    sc, s, t0, t1 = _box_steps(8, 3, 200)
+@pytest.mark.parametrize("integrator", ["rk2", "kdk"])
+def test_3d_box_conserves_over_200_steps(integrator):
+    sc, s, t0, t1 = _box_steps(8, 3, 200, integrator)
     pscale = np.sqrt(t0["mass"] * 2 * t0["energy"])
     assert np.max(np.abs(t1["momentum"] - t0["momentum"])) < 1e-12 * pscale
     assert abs(t1["energy"] - t0["energy"]) < 1e-12 * abs(t0["energy"])

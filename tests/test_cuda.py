@@ -12,9 +12,10 @@ from warpsph.solver import Solver
 needs_cuda = pytest.mark.skipif(not wp.is_cuda_available(), reason="no CUDA device")
 
 
-def _sod(device, precision, nx=200, fast_math=False):
+def _sod(device, precision, nx=200, fast_math=False, integrator="rk2"):
     sc = build_scene(os.path.join(SCENES, "shock_tube.py"), {"nx": nx})
     sc.options.fast_math = fast_math
+    sc.options.integrator = integrator
     s = Solver(sc, device=device, precision=precision)
     s.advance_to(sc.t_end)
     d = s.particles.to_numpy()
@@ -23,10 +24,11 @@ def _sod(device, precision, nx=200, fast_math=False):
 
 
 @needs_cuda
-@pytest.mark.parametrize("precision,tol", [("float64", 1e-8), ("float32", 2e-3)])
-def test_cuda_sod_matches_cpu(precision, tol):
-    cpu, n_cpu = _sod("cpu", precision)
-    gpu, n_gpu = _sod("cuda", precision)
+@pytest.mark.parametrize("precision,tol,integrator", [("float64", 1e-8, "rk2"), ("float32", 2e-3, "rk2"),
+                                                      ("float64", 1e-8, "kdk"), ("float32", 2e-3, "kdk")])
+def test_cuda_sod_matches_cpu(precision, tol, integrator):
+    cpu, n_cpu = _sod("cpu", precision, integrator=integrator)
+    gpu, n_gpu = _sod("cuda", precision, integrator=integrator)
     assert n_cpu == n_gpu
     for k in cpu:
         scale = np.abs(cpu[k]).max()

@@ -12,8 +12,9 @@ from warpsph.run import build_scene, run_scene
 BOX = os.path.join(TEST_SCENES, "box.py")
 
 
-def _run(out, t_end=0.02, output_dt=0.01, restart=None):
+def _run(out, t_end=0.02, output_dt=0.01, restart=None, integrator="rk2"):
     sc = build_scene(BOX, {"n": 10, "dim": 2, "amplitude": 0.2, "t_end": t_end, "output_dt": output_dt})
+    sc.options.update(integrator=integrator)
     return run_scene(sc, str(out), device="cpu", restart=restart, progress=False)
 
 
@@ -36,13 +37,14 @@ def test_round_trip_and_xdmf(tmp_path):
     assert xdmf.count("<Time Value=") == 3
 
 
-def test_restart_continues_bit_for_bit(tmp_path):
+@pytest.mark.parametrize("integrator", ["rk2", "kdk"])
+def test_restart_continues_bit_for_bit(tmp_path, integrator):
     full = tmp_path / "full"
-    _run(full, t_end=0.03, output_dt=0.01)
+    _run(full, t_end=0.03, output_dt=0.01, integrator=integrator)
     part = tmp_path / "part"
-    _run(part, t_end=0.01, output_dt=0.01)
+    _run(part, t_end=0.01, output_dt=0.01, integrator=integrator)
     os.makedirs(part, exist_ok=True)
-    _run(part, t_end=0.03, output_dt=0.01, restart=os.path.join(part, "box_00001.h5"))
+    _run(part, t_end=0.03, output_dt=0.01, restart=os.path.join(part, "box_00001.h5"), integrator=integrator)
     a = io.load(os.path.join(full, "box_00003.h5"))
     b = io.load(os.path.join(part, "box_00003.h5"))
     for k in ("x", "v", "e", "rho", "h", "alpha", "id"):
@@ -75,12 +77,15 @@ def test_load_missing_file():
         io.load("/nonexistent/x.h5")
 
 
-def test_results_do_not_depend_on_chunking():
-    # a chunk may run past an output time; those no-op steps must change nothing at all
+@pytest.mark.parametrize("integrator", ["rk2", "kdk"])
+def test_results_do_not_depend_on_chunking(integrator):
+    # a chunk may run past an output time; those no-op steps must change nothing at all (with the
+    # leapfrog, not even the rates kept for the next opening kick)
     from warpsph.solver import Solver
 
     def run(extra):
         sc = build_scene(BOX, {"n": 10, "dim": 2, "amplitude": 0.2, "t_end": 0.03, "output_dt": 0.01})
+        sc.options.update(integrator=integrator)
         s = Solver(sc, device="cpu")
         for t in sc.output_times():
             s.advance_to(t)

@@ -33,8 +33,10 @@ def channel(u=2.0, dx=0.05, L=1.0, H=0.4, eta=1.2):
                  periodic=(False, True), gamma=gamma, t_end=1.0, open=ob, options=SolverOptions(eta=eta))
 
 
-def test_uniform_stream_through_inlet_and_outlet():
+@pytest.mark.parametrize("integrator", ["rk2", "kdk"])
+def test_uniform_stream_through_inlet_and_outlet(integrator):
     sc = channel()
+    sc.options.update(integrator=integrator)
     s = Solver(sc, device="cpu")
     s.initialise()
     counts = []

@@ -11,8 +11,9 @@ from warpsph.solver import Solver
 TUBE = os.path.join(SCENES, "shock_tube.py")
 
 
-def sod_errors(**params):
+def sod_errors(options=None, **params):
     sc = build_scene(TUBE, params)
+    sc.options.update(**(options or {}))
     s = Solver(sc, device="cpu")
     s.advance_to(sc.t_end)
     d = s.particles.to_numpy()
@@ -39,6 +40,15 @@ def test_sod_1d_beats_bounds():
     dxr = 1.0 / 400 * 8.0
     assert np.max(np.abs((right - 0.5) / dxr - 0.5 - np.round((right - 0.5) / dxr - 0.5))) < 1e-6
     assert np.ptp(s.scene.particles["m"]) == 0.0
+
+
+def test_sod_leapfrog_beats_the_same_bounds_in_half_the_evaluations():
+    # the kick-drift-kick leapfrog: one evaluation per step instead of two, same time step rule
+    err, s, d = sod_errors(options={"integrator": "kdk"})
+    rk2_steps = 585  # the default run above (test_sod_1d_beats_bounds)
+    print("Sod 1D nx=400 leapfrog L1:", err, "steps", s.step_count)
+    assert err["rho"] <= 5.0e-3 and err["u"] <= 1.1e-2 and err["p"] <= 6.0e-3, err
+    assert abs(s.step_count - rk2_steps) <= 0.05 * rk2_steps
 
 
 def test_sod_sharp_lattice_runs_and_is_close():

@@ -174,8 +174,9 @@ def test_lattice_split_is_uniform_next_to_a_slanted_wall():
 WALL_SHOCK = os.path.join(SCENES, "wall_shock.py")
 
 
-def _wall_shock(**kw):
+def _wall_shock(integrator="rk2", **kw):
     sc = build_scene(WALL_SHOCK, kw)
+    sc.options.update(integrator=integrator)
     s = Solver(sc, device="cpu")
     s.advance_to(sc.t_end)
     d = s.particles.to_numpy()
@@ -184,9 +185,9 @@ def _wall_shock(**kw):
     return s, d, ref, speed, rho2, p2
 
 
-@pytest.mark.parametrize("dim,nx", [(1, 200), (2, 80)])
-def test_wall_shock_matches_exact(dim, nx):
-    s, d, ref, speed, rho2, p2 = _wall_shock(dim=dim, nx=nx, t_end=0.4)
+@pytest.mark.parametrize("dim,nx,integrator", [(1, 200, "rk2"), (2, 80, "rk2"), (1, 200, "kdk"), (2, 80, "kdk")])
+def test_wall_shock_matches_exact(dim, nx, integrator):
+    s, d, ref, speed, rho2, p2 = _wall_shock(integrator, dim=dim, nx=nx, t_end=0.4)
     print(f"wall shock {dim}D: speed {speed:.4f} ({ref.speed:.4f}) rho {rho2:.4f} ({ref.rho:.4f}) "
           f"p {p2:.4f} ({ref.p:.4f})")
     assert abs(speed / ref.speed - 1) < 0.02

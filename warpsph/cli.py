@@ -11,6 +11,9 @@ def _parser():
     r.add_argument("scene", help="path to a scene script defining scene(**params)")
     r.add_argument("-p", "--param", action="append", default=[], metavar="NAME=VALUE",
                    help="scene parameter (number, comma list of numbers, true/false or string); repeatable")
+    r.add_argument("-o", "--option", action="append", default=[], metavar="NAME=VALUE",
+                   help="solver option over the scene's choice (warpsph.scene.SolverOptions), e.g. "
+                        "integrator=kdk or fast_math=true; repeatable")
     r.add_argument("--device", default=None, help="cpu, cuda or cuda:N (default: cuda if available)")
     r.add_argument("--out", default=None, help="output directory (default: out/<scene name>)")
     r.add_argument("--t-end", type=float, default=None, help="override the scene's end time")
@@ -99,6 +102,10 @@ def _run(args):
     if args.output_dt is not None:
         scene.output_dt = args.output_dt
         scene.params["output_dt"] = args.output_dt
+    if args.option:
+        opts = parse_params(args.option)
+        scene.options.update(**opts)
+        scene.params["solver_options"] = opts  # recorded in every snapshot with the scene's parameters
     out = args.out or os.path.join("out", scene.name)
     run_scene(scene, out, device=args.device, precision=args.precision, restart=args.restart,
               dry_run=args.dry_run, progress=not args.quiet)

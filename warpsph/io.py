@@ -4,7 +4,8 @@ File layout (OUT/<scene>_<5-digit index>.h5):
   attributes  time, step, dim, gamma, scene, params (JSON of every scene parameter), version,
               dt, dt_prev, dt_next, last_reorder (what a restart needs to continue bit for bit)
   particles/  x, v (N x dim), m, rho, p, e, h, id, tag, and alpha, cs, div_v, shock, ds,
-              entropy_prev (the dissipation switch's memory)
+              entropy_prev (the dissipation switch's memory), and with the leapfrog integrator acc
+              and dedt (the rates its next opening kick uses)
 Writes go to a temporary name in the same folder and are renamed into place, so a killed run
 never leaves a half-written file under a final name.
 """
@@ -18,7 +19,7 @@ from warpsph import __version__
 from warpsph.errors import WarpsphError
 
 CORE_FIELDS = ("x", "v", "m", "rho", "p", "e", "h", "id", "tag")
-EXTRA_FIELDS = ("alpha", "cs", "div_v", "shock", "ds", "entropy_prev", "wn", "wd", "vol")
+EXTRA_FIELDS = ("alpha", "cs", "div_v", "shock", "ds", "entropy_prev", "wn", "wd", "vol", "acc", "dedt")
 
 
 def snapshot_path(out_dir, scene_name, index):

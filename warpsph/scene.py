@@ -34,6 +34,7 @@ class SolverOptions:
     l1: float = math.log(5.0e-2)
     decay: float = 30.0            # alpha decays to alpha_min on decay * h / c
     reconstruction: int = 2        # 0: none, 1: linear, 2: quadratic (MAGMA2)
+    integrator: str = "rk2"        # "rk2" (TVD-RK2, two evaluations a step) or "kdk" (leapfrog, one)
     energy: str = "total"          # integrate E = e + v^2/2 ("total", exactly conservative) or e ("internal")
     dual_energy: float = 1.0e-2    # with "total": integrate e where e < dual_energy * v^2/2 (0: never)
     skin: float = 1.15             # neighbour-list radius factor over max(R_a, R_b)
@@ -84,6 +85,8 @@ class SolverOptions:
         for name in ("eta", "cfl", "h_tol", "skin", "beta", "decay"):
             if not getattr(self, name) > 0:
                 raise WarpsphError(f"solver option {name}={getattr(self, name)!r} must be positive")
+        if self.integrator not in ("rk2", "kdk"):
+            raise WarpsphError(f"integrator={self.integrator!r} must be 'rk2' or 'kdk'")
         if self.energy not in ("total", "internal"):
             raise WarpsphError(f"energy={self.energy!r} must be 'total' or 'internal'")
         if self.reconstruction not in (0, 1, 2):

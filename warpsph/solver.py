@@ -1,7 +1,9 @@
-"""Solver: builds the stage list a scene needs and advances it with TVD-RK2 on the device.
+"""Solver: builds the stage list a scene needs and advances it on the device, with TVD-RK2 (two
+evaluations per step, the default) or a kick-drift-kick leapfrog (one evaluation per step).
 
 One step (every stage below is a Warp launch; nothing is copied to the host):
-  choose_dt -> save -> [evaluate] -> rk2_stage1 -> [evaluate] -> rk2_stage2 -> clock -> health
+  rk2: choose_dt -> save -> [evaluate] -> rk2_stage1 -> [evaluate] -> rk2_stage2 -> clock -> health
+  kdk: choose_dt -> kdk_drift -> [evaluate] -> kdk_kick -> clock -> health
   evaluate = neighbours (cell sort + lists) -> density (Newton for h, summation density)
              -> gradients (MI1 C, dv, de; EOS; dissipation switch; Hessians by a quadratic fit when
              the reconstruction is quadratic) -> forces (MI1 momentum/energy, dissipation, dt limit)
@@ -174,6 +176,7 @@ class Solver:
         self._chunk_cap = 8
         self._initialised = False
         self._total = 1 if opts.energy == "total" else 0
+        self.kdk = opts.integrator == "kdk"
 
     # ------------------------------------------------------------------ set-up
     def _alloc_work(self, cap):
@@ -186,9 +189,14 @@ class Solver:
         self.dde = wp.zeros(cap if order2 else 1, dtype=self.mat, device=dev)
         self.acc = wp.zeros(cap, dtype=self.vec, device=dev)
         self.dedt = wp.zeros(cap, dtype=dt, device=dev)
-        self.x0 = wp.zeros(cap, dtype=self.vec, device=dev)
+        kdk = self.opts.integrator == "kdk"
+        # rk2: x0, v0, e0 hold u^n; kdk: v0, e0 and e1 hold the half-step v, E and e (no x0)
+        self.x0 = wp.zeros(1 if kdk else cap, dtype=self.vec, device=dev)
         self.v0 = wp.zeros(cap, dtype=self.vec, device=dev)
         self.e0 = wp.zeros(cap, dtype=dt, device=dev)
+        self.e1 = wp.zeros(cap if kdk else 1, dtype=dt, device=dev)
+        self.vshift = wp.zeros(cap if (self.opts.adapt and self.opts.shift) else 1, dtype=self.vec, device=dev)
+        self._stale = True  # kdk: acc/dedt do not hold the rates of the current state
         self.numden = wp.zeros(cap, dtype=dt, device=dev)
         self.hlim = wp.zeros(cap, dtype=dt, device=dev)
         self.conv = wp.zeros(cap, dtype=wp.int32, device=dev)
@@ -205,8 +213,12 @@ class Solver:
         if self.adapt and self.opts.shift:
             tail = ["shock-limited shifting"] + tail
         proj = ["wall projection"] if self.walls is not None and self.opts.shield > 0 else []
-        steps = ["choose_dt", "save"] + ev + ["rk2_stage1"] + proj + ev + ["rk2_stage2"] + proj + tail + \
-            ["clock", "health"]
+        if self.kdk:
+            steps = ["choose_dt", "kdk_drift (kick dt/2, drift, predict)"] + proj + ev + ["kdk_kick"] + tail + \
+                ["clock", "health"]
+        else:
+            steps = ["choose_dt", "save"] + ev + ["rk2_stage1"] + proj + ev + ["rk2_stage2"] + proj + tail + \
+                ["clock", "health"]
         if self.open is not None:
             steps.append("| each chunk: remove outflow (compaction), emit inflow layers")
         if self.driven is not None and self.driven.refill is not None:
@@ -225,6 +237,7 @@ class Solver:
                  f"device     {self.device}", f"precision  {self.opts.precision}",
                  f"kernel     {self.opts.kernel} (eta = {self.opts.eta})",
                  f"gamma      {s.gamma}", f"t_end      {s.t_end}",
+                 f"integrator {'kick-drift-kick leapfrog (one evaluation per step)' if self.kdk else 'TVD-RK2 (two evaluations per step)'}",
                  f"outputs    {len(s.output_times())} ({', '.join(f'{t:g}' for t in s.output_times()[:6])}"
                  f"{', ...' if len(s.output_times()) > 6 else ''})",
                  "stages     " + " -> ".join(self.stage_names())]
@@ -248,6 +261,7 @@ class Solver:
         if self.scene.pressure_from_initial_density and "p" in self.scene.particles:
             self._set_energy_from_pressure()
         self._evaluate(want_dt=True, switch=False, rebuild=False, init_switch=True)
+        self._stale = False
         self.nfail.zero_()
         self._initialised = True
 
@@ -320,7 +334,7 @@ class Solver:
                   inputs=[p.x, p.v, p.e, p.m, p.rho, p.h, p.p, p.cs, p.alpha, self.C, self.dv, self.de,
                           self.ddv, self.dde, self.nb.nbr, self.nb.count, self.period,
                           self.dtype(o.beta), self.dtype(o.alpha_u), self.dtype(o.eps), self.dtype(o.eta_crit),
-                          self.dtype(o.eta_fold), self.dtype(o.cfl), 1 if want_dt else 0, self._total, self.clock,
+                          self.dtype(o.eta_fold), self.dtype(o.cfl), int(want_dt), self._total, self.clock,
                           p.tag, self.acc, self.dedt, self.dt_min], device=self.device)
 
     def _evaluate(self, want_dt, switch, rebuild=True, init_switch=False):
@@ -357,32 +371,52 @@ class Solver:
     def _reorder(self):
         p = self.particles
         self.nb.sort(p.x, p.h, p.n)
-        p.permute(self.nb.idx, extra=[(self, "s_prev")])
+        p.permute(self.nb.idx, extra=self._carried())
         self.nb.mark_sorted(p.n)
+
+    def _carried(self):
+        """Work arrays that travel with the particles when they are reordered or compacted."""
+        return [(self, "s_prev")] + ([(self, "acc"), (self, "dedt")] if self.kdk else [])
 
     def _step(self):
         p, k, dev = self.particles, self.ki, self.device
-        wp.launch(k.choose_dt, dim=1, inputs=[self.dt_min, self.clock, self.fail, self.step_dev], device=dev)
-        wp.launch(k.save, dim=p.n, inputs=[p.x, p.v, p.e, self._total, self.x0, self.v0, self.e0], device=dev)
-        self._evaluate(want_dt=False, switch=True)
         sh = [self._shield, p.wn, p.wd, p.m, p.rho]
-        wp.launch(k.stage1, dim=p.n, inputs=[self.clock, self.lo, self.period, p.tag, self.acc, self.dedt,
-                                             self._total, self.dtype(self.opts.dual_energy)] + sh + [p.x, p.v, p.e],
-                  device=dev)
-        self._project()
-        self._evaluate(want_dt=True, switch=False)
-        wp.launch(k.stage2, dim=p.n, inputs=[self.clock, self.lo, self.period, p.tag, self.acc, self.dedt,
-                                             self._total, self.dtype(self.opts.dual_energy)] + sh +
-                  [self.x0, self.v0, self.e0, p.x, p.v, p.e],
-                  device=dev)
-        self._project()
+        dual = self.dtype(self.opts.dual_energy)
+        if self.kdk:
+            if self._stale:
+                # particles were created, removed or restored without their rates: evaluate afresh
+                # (host-side flag, set only between chunks; never inside a captured chunk)
+                self._evaluate(want_dt=True, switch=False)
+                self._stale = False
+            wp.launch(k.choose_dt, dim=1, inputs=[self.dt_min, self.clock, self.fail, self.step_dev, 1], device=dev)
+            wp.launch(k.kdk_drift, dim=p.n, inputs=[self.clock, self.lo, self.period, p.tag, self.acc, self.dedt,
+                                                    self._total, dual] + sh + [self.v0, self.e0, self.e1, p.x, p.v, p.e],
+                      device=dev)
+            self._project()
+            self._evaluate(want_dt=2, switch=True)
+            wp.launch(k.kdk_kick, dim=p.n, inputs=[self.clock, p.tag, self.acc, self.dedt, self._total, dual,
+                                                   self.v0, self.e0, self.e1, p.v, p.e], device=dev)
+        else:
+            wp.launch(k.choose_dt, dim=1, inputs=[self.dt_min, self.clock, self.fail, self.step_dev, 0], device=dev)
+            wp.launch(k.save, dim=p.n, inputs=[p.x, p.v, p.e, self._total, self.x0, self.v0, self.e0], device=dev)
+            self._evaluate(want_dt=False, switch=True)
+            wp.launch(k.stage1, dim=p.n, inputs=[self.clock, self.lo, self.period, p.tag, self.acc, self.dedt,
+                                                 self._total, dual] + sh + [p.x, p.v, p.e],
+                      device=dev)
+            self._project()
+            self._evaluate(want_dt=True, switch=False)
+            wp.launch(k.stage2, dim=p.n, inputs=[self.clock, self.lo, self.period, p.tag, self.acc, self.dedt,
+                                                 self._total, dual] + sh +
+                      [self.x0, self.v0, self.e0, p.x, p.v, p.e],
+                      device=dev)
+            self._project()
         if self.adapt and self.opts.shift:
             # positions only (after the step, from the last evaluation's lists): not conservative of
             # anything but the particle order, so it is kept off near shocks
             wp.launch(self.ka.shift_velocity, dim=p.n,
                       inputs=[p.x, p.v, p.m, p.rho, p.h, p.tag, p.shock, self.dtype(self.opts.shock_threshold),
-                              self.nb.nbr, self.nb.count, self.period, self.acc], device=dev)
-            wp.launch(self.ka.shift_apply, dim=p.n, inputs=[self.clock, self.acc, self.lo, self.period, p.x],
+                              self.nb.nbr, self.nb.count, self.period, self.vshift], device=dev)
+            wp.launch(self.ka.shift_apply, dim=p.n, inputs=[self.clock, self.vshift, self.lo, self.period, p.x],
                       device=dev)
         if self.open is not None:
             wp.launch(self.kc.convert, dim=p.n, inputs=[p.x, self._x_in, self._out_lo, self._out_hi, p.tag],
@@ -444,12 +478,13 @@ class Solver:
         old_sprev = self.s_prev
         p.grow(capacity)
         self.nb.ensure(p.capacity)
-        self._alloc_work(p.capacity)
+        self._alloc_work(p.capacity)  # fresh work arrays: a leapfrog run re-evaluates its rates
         wp.copy(self.s_prev, old_sprev, count=old_sprev.shape[0])
 
     def _open_pass(self):
         """Remove frozen outflow far past the outlets (compaction) and refill the inlet buffer."""
         p, ko, dev = self.particles, self.kc, self.device
+        self._stale = True
         o = self.open
         if (o.outlet_lo or o.outlet_hi) and p.n > 0:
             n = p.n
@@ -486,6 +521,7 @@ class Solver:
     def _refill_driven(self):
         """Remove every driven particle and lay the driven layers down afresh at the current time."""
         p, dev = self.particles, self.device
+        self._stale = True
         keep = wp.empty(p.n, dtype=wp.int32, device=dev)
         wp.launch(self.kc.keep_untagged, dim=p.n, inputs=[p.tag, TAG_DRIVEN, keep], device=dev)
         self._compact(keep)
@@ -518,13 +554,14 @@ class Solver:
             wp.launch(self.kc.compact_index, dim=p.n, inputs=[keep, scan, idx], device=dev)
             p.n = kept
             p.n_dev.assign(np.array([kept], dtype=np.int32))
-            p.permute(idx, extra=[(self, "s_prev")])
+            p.permute(idx, extra=self._carried())
         return kept
 
     def adapt_pass(self):
         """Reference spacing, merge and split (device kernels; the host reads two counts)."""
         p, ka, o, dev = self.particles, self.ka, self.opts, self.device
         self.last_adapt = self.step_count
+        self._stale = True
         n = p.n
         nb = self.nb
         # fresh lists at the current positions (an open pass may have compacted the arrays)
@@ -591,21 +628,22 @@ class Solver:
     def _checkpoint(self):
         """Copy the step state on the device (cheap next to a chunk of steps), for _rollback."""
         p = self.particles
-        names = [(p, n) for n in p.state_fields] + [(self, "s_prev"), (self, "clock"), (self, "step_dev"),
-                                                   (self, "dt_min"), (self, "fail"), (self, "nsing"), (self, "npen"), (self, "nproj")]
+        names = [(p, n) for n in p.state_fields] + self._carried() + [
+            (self, "clock"), (self, "step_dev"), (self, "dt_min"), (self, "fail"), (self, "nsing"), (self, "npen"),
+            (self, "nproj")]
         if not hasattr(self, "_ckpt") or self._ckpt_cap != p.capacity:
             self._ckpt = [wp.empty_like(getattr(o, n)) for o, n in names]
             self._ckpt_cap = p.capacity
         self._ckpt_names = names
         for i, (o, n) in enumerate(names):
             wp.copy(self._ckpt[i], getattr(o, n))
-        self._ckpt_host = (self.time, self.step_count, self.dt_last, dict(self.stats))
+        self._ckpt_host = (self.time, self.step_count, self.dt_last, dict(self.stats), self._stale)
         self.nb.maxcount.zero_()
 
     def _rollback(self):
         for i, (o, n) in enumerate(self._ckpt_names):
             wp.copy(getattr(o, n), self._ckpt[i])
-        self.time, self.step_count, self.dt_last, stats = self._ckpt_host
+        self.time, self.step_count, self.dt_last, stats, self._stale = self._ckpt_host
         self.stats = dict(stats)
         self.nb.maxcount.zero_()
         self.nfail.zero_()
@@ -664,6 +702,10 @@ class Solver:
         p = self.particles
         d = p.to_numpy()
         d["entropy_prev"] = self.s_prev.numpy()[: p.n].copy()
+        if self.kdk and not self._stale:
+            # the leapfrog's pending rates (its next opening kick), for a bit-for-bit restart
+            d["acc"] = self.acc.numpy()[: p.n].copy()
+            d["dedt"] = self.dedt.numpy()[: p.n].copy()
         return d
 
     def restore(self, data, time, step, dt_last, dt_prev, last_reorder, dt_next):
@@ -687,6 +729,13 @@ class Solver:
             sp = self.s_prev.numpy()
             sp[:n] = data["entropy_prev"]
             self.s_prev.assign(sp)
+        self._stale = True
+        if self.kdk and "acc" in data and "dedt" in data:
+            for name in ("acc", "dedt"):
+                arr = getattr(self, name).numpy()
+                arr[:n] = np.asarray(data[name]).reshape(arr[:n].shape)
+                getattr(self, name).assign(arr)
+            self._stale = False
         c = self.clock.numpy()
         c[T] = time
         c[DT_PREV] = dt_prev
