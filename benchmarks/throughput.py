@@ -1,7 +1,7 @@
 """Throughput: the full MI1 step on large particle sets (meant for CUDA).
 
   python -m benchmarks.throughput [--device cuda] [--dims 2,3] [--sizes 1e5,1e6,4e6] [--precisions float32,float64]
-                                  [--steps 20] [--graph] [--fast-math 0,1] [--integrators rk2,kdk] [--record]
+                                  [--steps 20] [--graph] [--fast-math 0,1] [--integrators rk2,kdk] [--adapt 0,1] [--record]
 
 A periodic box of gas at rest plus a weak random velocity field (every stage does its full work;
 nothing is skipped for a quiet state). For each case: particle-steps per second (one particle
@@ -24,7 +24,7 @@ from warpsph.scene import Scene, SolverOptions
 from warpsph.solver import Solver
 
 
-def box_scene(dim, N, precision, prune=False, fast_math=False, integrator="rk2"):
+def box_scene(dim, N, precision, prune=False, fast_math=False, integrator="rk2", adapt=False):
     n = int(round(N ** (1.0 / dim)))
     dx = 1.0 / n
     axes = [(np.arange(n, dtype=np.float64) + 0.5) * dx for _ in range(dim)]
@@ -34,7 +34,10 @@ def box_scene(dim, N, precision, prune=False, fast_math=False, integrator="rk2")
     x %= 1.0
     M = len(x)
     v = 0.05 * rng.standard_normal((M, dim))
-    opts = SolverOptions(precision=precision, prune=prune, fast_math=fast_math, integrator=integrator)
+    # adapt: the arrays and headroom of an adaptive run (volume adaptivity at the box's spacing: nothing
+    # splits or merges, and the timed steps are the plain steps between adaptivity passes)
+    opts = SolverOptions(precision=precision, prune=prune, fast_math=fast_math, integrator=integrator, adapt=adapt,
+                         adapt_shock=False)
     return Scene(name="box", dim=dim, domain=tuple((0.0, 1.0) for _ in range(dim)), periodic=(True,) * dim,
                  gamma=1.4, t_end=1e9, particles={"x": x, "v": v, "m": np.full(M, dx ** dim), "e": np.full(M, 2.5),
                                                   "rho": np.ones(M)}, options=opts)
@@ -70,8 +73,9 @@ def floor_bytes(s):
     dim = s.dim
     f = 4 if s.opts.precision == "float32" else 8
     K = float(np.mean(s.nb.count.numpy()[: s.particles.n]))
-    row = {"density": (dim + 3) * f, "gradients": (3 * dim + 5) * f + (2 * dim * dim + dim) * f,
-           "forces": (2 * dim + 8) * f + (dim * dim * (dim + 3) + dim) * f}
+    nh = dim * (dim + 1) // 2  # C and the Hessians are stored packed (symmetric)
+    row = {"density": (dim + 3) * f, "gradients": (3 * dim + 5) * f + (dim * dim + nh + dim) * f,
+           "forces": (2 * dim + 8) * f + (dim * dim + nh * (dim + 2) + dim) * f}
     per_eval = sum(row.values()) + 3 * K * 4  # three list traversals
     grid = 6 * 4 + K * 4  # keys, sort, ranges, list writes
     if s.kdk:
@@ -103,8 +107,8 @@ def stage_times(s, reps=3):
     return t
 
 
-def run(dim, N, precision, device, steps, graph, prune=False, fast_math=False, integrator="rk2"):
-    sc = box_scene(dim, N, precision, prune, fast_math, integrator)
+def run(dim, N, precision, device, steps, graph, prune=False, fast_math=False, integrator="rk2", adapt=False):
+    sc = box_scene(dim, N, precision, prune, fast_math, integrator, adapt)
     s = Solver(sc, device=device)
     s.initialise()
     c = s.clock.numpy()
@@ -153,6 +157,7 @@ def main(argv=None):
     ap.add_argument("--prune", default="0", help="0, 1 or 0,1: lists cut to the kernel support after density")
     ap.add_argument("--fast-math", default="0", help="0, 1 or 0,1: approximate float32 math in the pair passes")
     ap.add_argument("--integrators", default="rk2", help="rk2, kdk or rk2,kdk (evaluations per step: 2 or 1)")
+    ap.add_argument("--adapt", default="0", help="0, 1 or 0,1: with an adaptive run's arrays and headroom")
     a = ap.parse_args(argv)
     import warpsph
     warpsph.quiet_warp()
@@ -161,19 +166,20 @@ def main(argv=None):
     print(f"{header(a.device)}; measured copy bandwidth {bw / 1e9:.0f} GB/s")
     lines = [f"### Throughput ({a.device})", "", f"{header(a.device)}; measured device copy bandwidth "
              f"{bw / 1e9:.0f} GB/s", "",
-             "| dim | precision | N | integrator | prune | fast math | mean neighbours | particle-steps/s | step [ms] | graph | "
+             "| dim | precision | N | integrator | adaptive arrays | prune | fast math | mean neighbours | particle-steps/s | step [ms] | graph | "
              "device bytes/particle | floor bytes/particle-step | achieved fraction of floor | "
              "neighbours (sort + lists) / sort alone / density / [prune] / gradients / forces [ms] |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for dim in [int(d) for d in a.dims.split(",")]:
         for prec in a.precisions.split(","):
-            variants = [(int(float(x)), int(q), int(fm), ig) for x in a.sizes.split(",") for q in a.prune.split(",")
-                        for fm in a.fast_math.split(",") for ig in a.integrators.split(",")]
-            for N, pr, fm, ig in variants:
+            variants = [(int(float(x)), int(q), int(fm), ig, int(ad)) for x in a.sizes.split(",")
+                        for q in a.prune.split(",") for fm in a.fast_math.split(",") for ig in a.integrators.split(",")
+                        for ad in a.adapt.split(",")]
+            for N, pr, fm, ig, ad in variants:
                 if fm and prec != "float32":
                     continue
                 try:
-                    r = run(dim, N, prec, a.device, a.steps, a.graph, bool(pr), bool(fm), ig)
+                    r = run(dim, N, prec, a.device, a.steps, a.graph, bool(pr), bool(fm), ig, bool(ad))
                 except Exception as exc:
                     print(f"dim {dim} {prec} N {N}: failed: {type(exc).__name__}: {exc}")
                     continue
@@ -181,10 +187,10 @@ def main(argv=None):
                 floor_t = r["floor_pp"] * r["N"] / bw
                 frac = floor_t / (step_ms / 1e3)
                 st = " / ".join(f"{v * 1e3:.2f}" for v in r["stages"].values())
-                print(f"dim {dim} {prec} N {r['N']} {ig} prune {pr} fast_math {fm}: {r['rate']:.3e} particle-steps/s, {step_ms:.2f} ms/step, "
+                print(f"dim {dim} {prec} N {r['N']} {ig} adapt {ad} prune {pr} fast_math {fm}: {r['rate']:.3e} particle-steps/s, {step_ms:.2f} ms/step, "
                       f"graph {r['graph']}, {r['bytes_pp']:.0f} B/particle, K {r['K']:.1f}, floor fraction "
                       f"{frac:.3f}, stages [ms] {st}")
-                lines.append(f"| {dim} | {prec} | {r['N']} | {ig} | {'yes' if pr else 'no'} | {'yes' if fm else 'no'} | {r['K']:.1f} | {r['rate']:.3e} | {step_ms:.2f} | "
+                lines.append(f"| {dim} | {prec} | {r['N']} | {ig} | {'yes' if ad else 'no'} | {'yes' if pr else 'no'} | {'yes' if fm else 'no'} | {r['K']:.1f} | {r['rate']:.3e} | {step_ms:.2f} | "
                              f"{'yes' if r['graph'] else 'no'} | {r['bytes_pp']:.0f} | {r['floor_pp']:.0f} | "
                              f"{frac:.3f} | {st} |")
     if a.record:

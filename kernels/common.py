@@ -255,3 +255,87 @@ def geometry(dim, dtype):
         return d
 
     return SimpleNamespace(separation=separation)
+
+
+def sym_size(dim):
+    """Entries of a symmetric dim x dim matrix stored packed: the diagonal, then (i, j), i < j."""
+    return dim * (dim + 1) // 2
+
+
+def sym_t(dim, dtype):
+    return wp.types.vector(sym_size(dim), dtype)
+
+
+@functools.lru_cache(maxsize=None)
+def sym_funcs(dim, dtype):
+    """Packed symmetric matrices (Hessians, the MI1 correction matrix): 6 numbers instead of 9 in 3D,
+    3 instead of 4 in 2D. Order: S[k] = M[k, k] for k < dim, then M[i, j] for the pairs i < j in
+    the order (0, 1), (0, 2), (1, 2)."""
+    vec = vec_t(dim, dtype)
+    mat = mat_t(dim, dtype)
+    sym = sym_t(dim, dtype)
+    pairs = [(i, j) for i in range(dim) for j in range(i + 1, dim)]
+    PI = [p[0] for p in pairs] + [0]
+    PJ = [p[1] for p in pairs] + [0]
+    npair = len(pairs)
+
+    @wp.func
+    def pack(M: mat):
+        """The symmetric part of M, packed."""
+        S = sym()
+        for k in range(wp.static(dim)):
+            S[k] = M[k, k]
+        for q in range(wp.static(npair)):
+            S[dim + q] = dtype(0.5) * (M[wp.static(PI[q]), wp.static(PJ[q])] + M[wp.static(PJ[q]), wp.static(PI[q])])
+        return S
+
+    @wp.func
+    def unpack(S: sym):
+        M = mat()
+        for k in range(wp.static(dim)):
+            M[k, k] = S[k]
+        for q in range(wp.static(npair)):
+            M[wp.static(PI[q]), wp.static(PJ[q])] = S[dim + q]
+            M[wp.static(PJ[q]), wp.static(PI[q])] = S[dim + q]
+        return M
+
+    @wp.func
+    def monomials(d: vec):
+        """q(d) with dot(S, q(d)) = d^T M d: d_k^2, then 2 d_i d_j."""
+        q = sym()
+        for k in range(wp.static(dim)):
+            q[k] = d[k] * d[k]
+        for p in range(wp.static(npair)):
+            q[dim + p] = dtype(2.0) * d[wp.static(PI[p])] * d[wp.static(PJ[p])]
+        return q
+
+    @wp.func
+    def mul(S: sym, d: vec):
+        """M d for the packed symmetric M."""
+        r = vec()
+        for k in range(wp.static(dim)):
+            r[k] = S[k] * d[k]
+        for q in range(wp.static(npair)):
+            i = wp.static(PI[q])
+            j = wp.static(PJ[q])
+            r[i] = r[i] + S[dim + q] * d[j]
+            r[j] = r[j] + S[dim + q] * d[i]
+        return r
+
+    return SimpleNamespace(pack=pack, unpack=unpack, monomials=monomials, mul=mul, sym=sym)
+
+
+def unpack_sym_numpy(S, dim):
+    """Host-side unpacking of packed symmetric matrices (..., sym_size(dim)) -> (..., dim, dim)."""
+    import numpy as np
+    S = np.asarray(S)
+    M = np.zeros(S.shape[:-1] + (dim, dim), dtype=S.dtype)
+    for k in range(dim):
+        M[..., k, k] = S[..., k]
+    q = dim
+    for i in range(dim):
+        for j in range(i + 1, dim):
+            M[..., i, j] = S[..., q]
+            M[..., j, i] = S[..., q]
+            q += 1
+    return M

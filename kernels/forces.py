@@ -25,7 +25,7 @@ from types import SimpleNamespace
 
 import warp as wp
 
-from .common import SUPPORT, geometry, mat_t, module_name, sph_kernel, vec_t
+from .common import SUPPORT, geometry, mat_t, module_name, sph_kernel, sym_funcs, vec_t
 
 
 @functools.lru_cache(maxsize=None)
@@ -34,6 +34,8 @@ def force_kernels(dim, dtype, kernel, order, fast_math=False):
     sep = geometry(dim, dtype).separation
     vec = vec_t(dim, dtype)
     mat = mat_t(dim, dtype)
+    SY = sym_funcs(dim, dtype)
+    sym = SY.sym
     mod = module_name(f"warpsph_forces_{dim}d_{dtype.__name__}_{kernel}_o{order}", fast_math)
 
     @wp.func
@@ -72,14 +74,15 @@ def force_kernels(dim, dtype, kernel, order, fast_math=False):
         return damp_close(slope_ratio_phi(quad(ga, dx), quad(gb, dx)), r2, ha, hb, eta_crit, eta_fold)
 
     @wp.func
-    def jump_v(a: int, b: int, vab: vec, ga: mat, gb: mat, ddv: wp.array2d(dtype=mat), dx: vec, phi: dtype):
+    def jump_v(a: int, b: int, vab: vec, ga: mat, gb: mat, ddv: wp.array2d(dtype=sym), dx: vec, phi: dtype):
         """v_a^rec - v_b^rec at the pair midpoint (linear, plus quadratic terms for order 2)."""
         half = dtype(0.5) * dx
         vh = vab - phi * ((ga + gb) * half)
         if wp.static(order > 1):
             corr = vec()
+            qh = SY.monomials(half)
             for i in range(wp.static(dim)):
-                corr[i] = quad(ddv[a, i] - ddv[b, i], half)
+                corr[i] = wp.dot(ddv[a, i] - ddv[b, i], qh)
             vh = vh + (dtype(0.5) * phi) * corr
         return vh
 
@@ -90,13 +93,13 @@ def force_kernels(dim, dtype, kernel, order, fast_math=False):
         return damp_close(slope_ratio_phi(wp.dot(gea, dx), wp.dot(geb, dx)), r2, ha, hb, eta_crit, eta_fold)
 
     @wp.func
-    def jump_e(a: int, b: int, eab: dtype, gea: vec, geb: vec, dde: wp.array(dtype=mat), dx: vec, phi: dtype):
+    def jump_e(a: int, b: int, eab: dtype, gea: vec, geb: vec, dde: wp.array(dtype=sym), dx: vec, phi: dtype):
         """e_a^rec - e_b^rec at the midpoint, kept between 0 and the raw jump e_ab: the conductivity it
         drives can smooth less than the raw difference would, but never against the gradient."""
         half = dtype(0.5) * dx
         eh = eab - phi * wp.dot(gea + geb, half)
         if wp.static(order > 1):
-            eh = eh + dtype(0.5) * phi * quad(dde[a] - dde[b], half)
+            eh = eh + dtype(0.5) * phi * wp.dot(dde[a] - dde[b], SY.monomials(half))
         if eab >= dtype(0.0):
             eh = wp.clamp(eh, dtype(0.0), eab)
         else:
@@ -106,8 +109,8 @@ def force_kernels(dim, dtype, kernel, order, fast_math=False):
     @wp.kernel(module=mod)
     def probe(pa: wp.array(dtype=wp.int32), pb: wp.array(dtype=wp.int32), x: wp.array(dtype=vec),
               v: wp.array(dtype=vec), e: wp.array(dtype=dtype), h: wp.array(dtype=dtype),
-              dv: wp.array(dtype=mat), de: wp.array(dtype=vec), ddv: wp.array2d(dtype=mat),
-              dde: wp.array(dtype=mat), period: vec, eta_crit: dtype, eta_fold: dtype, phi_force: dtype,
+              dv: wp.array(dtype=mat), de: wp.array(dtype=vec), ddv: wp.array2d(dtype=sym),
+              dde: wp.array(dtype=sym), period: vec, eta_crit: dtype, eta_fold: dtype, phi_force: dtype,
               phi_out: wp.array(dtype=dtype), vh_out: wp.array(dtype=vec), eh_out: wp.array(dtype=dtype)):
         # test access to the limiter and the midpoint reconstruction on chosen pairs
         k = wp.tid()
@@ -128,8 +131,8 @@ def force_kernels(dim, dtype, kernel, order, fast_math=False):
     def mi1(x: wp.array(dtype=vec), v: wp.array(dtype=vec), e: wp.array(dtype=dtype),
             m: wp.array(dtype=dtype), rho: wp.array(dtype=dtype), h: wp.array(dtype=dtype),
             p: wp.array(dtype=dtype), cs: wp.array(dtype=dtype), alpha: wp.array(dtype=dtype),
-            C: wp.array(dtype=mat), dv: wp.array(dtype=mat), de: wp.array(dtype=vec),
-            ddv: wp.array2d(dtype=mat), dde: wp.array(dtype=mat),
+            C: wp.array(dtype=sym), dv: wp.array(dtype=mat), de: wp.array(dtype=vec),
+            ddv: wp.array2d(dtype=sym), dde: wp.array(dtype=sym),
             nbr: wp.array2d(dtype=wp.int32), count: wp.array(dtype=wp.int32), period: vec,
             beta: dtype, alpha_u: dtype, eps: dtype, eta_crit: dtype, eta_fold: dtype,
             cfl: dtype, want_dt: int, total: int, clock: wp.array(dtype=wp.float64),
@@ -161,7 +164,7 @@ def force_kernels(dim, dtype, kernel, order, fast_math=False):
         ia = dtype(1.0) / ha
         ia2 = ia * ia
         ira2 = dtype(1.0) / (ra * ra)
-        # a's Hessians in registers in 1D/2D; in 3D (27 values) they are read in the loop, which
+        # a's Hessians in registers in 1D/2D; in 3D (18 values) they are read in the loop, which
         # measured faster (register pressure)
         Ha0 = ddv[a, 0]
         Ha1 = Ha0
@@ -184,8 +187,8 @@ def force_kernels(dim, dtype, kernel, order, fast_math=False):
             ib = dtype(1.0) / hb
             wa = K.Wi(r, ia)
             wb = K.Wi(r, ib)
-            Ga = -(Ca * dx) * wa
-            Gb = -(C[b] * dx) * wb
+            Ga = -SY.mul(Ca, dx) * wa
+            Gb = -SY.mul(C[b], dx) * wb
             vab = va - v[b]
             vdx = wp.dot(vab, dx)
             rb = rho[b]
@@ -205,21 +208,22 @@ def force_kernels(dim, dtype, kernel, order, fast_math=False):
                     fd = wp.exp(-z * z)
                 phi = slope_ratio_phi(quad(ga, dx), quad(gb, dx)) * fd
                 half = dtype(0.5) * dx
+                qh = SY.monomials(half)  # d^T H d = dot(packed H, q(d)); unused (and dropped) below order 2
                 vh = vab - phi * ((ga + gb) * half)
                 if wp.static(order > 1):
                     corr = vec()
                     if wp.static(dim < 3):
-                        corr[0] = quad(Ha0 - ddv[b, 0], half)
+                        corr[0] = wp.dot(Ha0 - ddv[b, 0], qh)
                         if wp.static(dim == 2):
-                            corr[1] = quad(Ha1 - ddv[b, 1], half)
+                            corr[1] = wp.dot(Ha1 - ddv[b, 1], qh)
                     else:
                         for i in range(3):
-                            corr[i] = quad(ddv[a, i] - ddv[b, i], half)
+                            corr[i] = wp.dot(ddv[a, i] - ddv[b, i], qh)
                     vh = vh + (dtype(0.5) * phi) * corr
                 phie = slope_ratio_phi(wp.dot(gea, dx), wp.dot(geb, dx)) * fd
                 eh2 = eh - phie * wp.dot(gea + geb, half)
                 if wp.static(order > 1):
-                    eh2 = eh2 + dtype(0.5) * phie * quad(Hea - dde[b], half)
+                    eh2 = eh2 + dtype(0.5) * phie * wp.dot(Hea - dde[b], qh)
                 if eh >= dtype(0.0):
                     eh = wp.clamp(eh2, dtype(0.0), eh)
                 else:

@@ -23,7 +23,7 @@ from types import SimpleNamespace
 
 import warp as wp
 
-from .common import SUPPORT, geometry, mat_t, module_name, sph_kernel, vec_t
+from .common import SUPPORT, geometry, mat_t, module_name, sph_kernel, sym_funcs, sym_size, vec_t
 from .integrate import DT_SWITCH
 
 SINGULAR_DET = 1.0e-6  # det(tau) / (tr(tau)/d)^d below this counts as near-singular
@@ -35,7 +35,10 @@ def gradient_kernels(dim, dtype, kernel, order=2, fast_math=False):
     sep = geometry(dim, dtype).separation
     vec = vec_t(dim, dtype)
     mat = mat_t(dim, dtype)
-    NP = dim + dim * (dim + 1) // 2      # unknowns of the quadratic fit: gradient + Hessian
+    SY = sym_funcs(dim, dtype)
+    sym = SY.sym
+    NH = sym_size(dim)
+    NP = dim + NH      # unknowns of the quadratic fit: gradient + Hessian
     NF = dim + 1                           # fitted fields: v components and e
     matP = wp.types.matrix((NP, NP), dtype)
     NT = NP * (NP + 1) // 2                # the normal matrix is symmetric: its lower triangle, packed
@@ -101,13 +104,10 @@ def gradient_kernels(dim, dtype, kernel, order=2, fast_math=False):
 
     @wp.func
     def hessian_of(c: vecP, inv_h2: dtype):
-        H = mat()
-        for i in range(wp.static(dim)):
-            H[i, i] = c[dim + i] * inv_h2
-        for q in range(wp.static(len(pairs))):
-            v = c[2 * dim + q] * inv_h2
-            H[wp.static(PI[q]), wp.static(PJ[q])] = v
-            H[wp.static(PJ[q]), wp.static(PI[q])] = v
+        """The fitted Hessian, packed (common.sym_funcs order: the basis lists d_k^2 / 2, then d_i d_j)."""
+        H = sym()
+        for q in range(wp.static(NH)):
+            H[q] = c[dim + q] * inv_h2
         return H
 
     @wp.func
@@ -147,9 +147,9 @@ def gradient_kernels(dim, dtype, kernel, order=2, fast_math=False):
               m: wp.array(dtype=dtype), rho: wp.array(dtype=dtype), h: wp.array(dtype=dtype),
               nbr: wp.array2d(dtype=wp.int32), count: wp.array(dtype=wp.int32), period: vec,
               gamma: dtype,
-              C: wp.array(dtype=mat), dv: wp.array(dtype=mat), de: wp.array(dtype=vec),
+              C: wp.array(dtype=sym), dv: wp.array(dtype=mat), de: wp.array(dtype=vec),
               div_v: wp.array(dtype=dtype), p: wp.array(dtype=dtype), cs: wp.array(dtype=dtype),
-              ddv: wp.array2d(dtype=mat), dde: wp.array(dtype=mat), nsing: wp.array(dtype=wp.int32),
+              ddv: wp.array2d(dtype=sym), dde: wp.array(dtype=sym), nsing: wp.array(dtype=wp.int32),
               # entropy-based dissipation switch (Rosswog 2020a), applied once per step
               do_switch: int, clock: wp.array(dtype=wp.float64), s_prev: wp.array(dtype=dtype),
               alpha: wp.array(dtype=dtype), alpha_min: dtype, alpha_max: dtype, l0: dtype, l1: dtype,
@@ -197,10 +197,10 @@ def gradient_kernels(dim, dtype, kernel, order=2, fast_math=False):
             else:
                 wp.atomic_add(nsing, 1, 1)
                 for i in range(wp.static(dim)):
-                    ddv[a, i] = mat()
-                dde[a] = mat()
+                    ddv[a, i] = sym()
+                dde[a] = sym()
         Ca = safe_inverse(tau, nsing)
-        C[a] = Ca
+        C[a] = SY.pack(Ca)  # tau is symmetric, so is C: kept packed for the force pass
         g = Mv * Ca
         dv[a] = g
         de[a] = me * Ca

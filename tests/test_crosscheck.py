@@ -41,7 +41,7 @@ def test_passes_match_reference(dim, n, kernel, order):
     assert np.allclose(nd * (h / sc.options.eta) ** dim, 1.0, atol=1e-9)
     C, dv, de = gradients(kernel, dim, x, v, e, m, P["rho"], h, per)
     N = len(m)
-    assert np.allclose(s.C.numpy()[:N], C, rtol=1e-9, atol=1e-9 * np.abs(C).max())
+    assert np.allclose(s.derivatives_numpy()["C"][:N], C, rtol=1e-9, atol=1e-9 * np.abs(C).max())
     assert np.allclose(s.dv.numpy()[:N], dv, rtol=1e-9, atol=1e-9 * np.abs(dv).max())
     assert np.allclose(s.de.numpy()[:N], de, rtol=1e-9, atol=1e-9 * np.abs(de).max())
     assert np.allclose(P["div_v"], np.trace(dv, axis1=1, axis2=2), rtol=1e-9, atol=1e-9)
@@ -50,8 +50,8 @@ def test_passes_match_reference(dim, n, kernel, order):
     ddv = dde = np.zeros((N, dim, dim, dim)), np.zeros((N, dim, dim))
     if order > 1:
         ddv, dde = hessians(kernel, dim, x, m, P["rho"], h, v, e, per)
-        assert np.allclose(s.ddv.numpy()[:N], ddv, rtol=1e-8, atol=1e-8 * np.abs(ddv).max())
-        assert np.allclose(s.dde.numpy()[:N], dde, rtol=1e-8, atol=1e-8 * np.abs(dde).max())
+        assert np.allclose(s.derivatives_numpy()["ddv"][:N], ddv, rtol=1e-8, atol=1e-8 * np.abs(ddv).max())
+        assert np.allclose(s.derivatives_numpy()["dde"][:N], dde, rtol=1e-8, atol=1e-8 * np.abs(dde).max())
     else:
         ddv, dde = ddv[0], dde
     acc, dedt = forces(kernel, dim, x, v, e, m, P["rho"], h, P["p"], P["cs"], P["alpha"], C, dv, de,

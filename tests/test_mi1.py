@@ -39,7 +39,7 @@ def test_transposed_gradient_would_be_caught():
     A, b, g = _linear(2)
     s, x, dx = solver_with_fields(2, 24, lambda x: x @ A.T + b, lambda x: 3.0 + x @ g, jitter=0.3, seed=2)
     N = s.particles.n
-    C = s.C.numpy()[:N]
+    C = s.derivatives_numpy()["C"][:N]
     dv = s.dv.numpy()[:N]
     tau = np.linalg.inv(C)
     bracket = dv @ tau  # the raw sum, A tau
@@ -66,8 +66,8 @@ def test_second_derivatives_of_quadratic_fields(name, jitter):
     X = s.particles.to_numpy(("x",))["x"]
     sel = interior(X, 0.25)
     N = len(X)
-    ddv = s.ddv.numpy()[:N][sel]
-    dde = s.dde.numpy()[:N][sel]
+    ddv = s.derivatives_numpy()["ddv"][:N][sel]
+    dde = s.derivatives_numpy()["dde"][:N][sel]
     assert np.max(np.abs(ddv - Hv[None])) < 1e-10
     assert np.max(np.abs(dde - He[None])) < 1e-10
     if jitter == 0.0:
@@ -88,7 +88,7 @@ def test_second_derivatives_converge_on_jittered_lattice():
         s, x, dx = solver_with_fields(2, n, vf, ef, jitter=0.25, seed=7)
         X = s.particles.to_numpy(("x",))["x"]
         sel = interior(X, 0.3)
-        H = s.ddv.numpy()[: len(X)][sel]
+        H = s.derivatives_numpy()["ddv"][: len(X)][sel]
         xx, yy = X[sel, 0], X[sel, 1]
         ex0 = np.stack([np.stack([6 * xx, 2 * yy], -1), np.stack([2 * yy, 2 * xx], -1)], -2)
         ex1 = np.zeros_like(ex0)

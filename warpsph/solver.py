@@ -19,7 +19,7 @@ import numpy as np
 import warp as wp
 
 from warpsph.errors import SimulationFailure, WarpsphError
-from warpsph.kernels.common import SUPPORT, mat_t, vec_t
+from warpsph.kernels.common import SUPPORT, mat_t, sym_t, unpack_sym_numpy, vec_t
 from warpsph.kernels.density import density_kernels
 from warpsph.kernels.forces import force_kernels
 from warpsph.kernels.gradients import gradient_kernels
@@ -33,6 +33,8 @@ from warpsph.particles import TAG_DRIVEN, Particles
 
 FAIL_TEXT = {FAIL_RHO: "non-positive density", FAIL_E: "non-positive internal energy (pressure)",
              FAIL_NAN: "NaN or infinite value", FAIL_DT: "time step below the floor"}
+GROW = 1.1  # particle arrays are sized (and regrown) to this factor over the live count
+LIST_FIT = 1.25  # neighbour lists hold this factor over the largest count seen (overflow: rollback, regrow)
 MAX_CHUNK = 1024  # steps between host round trips, at most (the cap doubles from 8 while chunks are fast)
 
 
@@ -60,7 +62,9 @@ class Solver:
         P = scene.particles
         n = len(np.asarray(P["m"]))
         # the count is fixed unless particles flow in and out (then the arrays grow when needed)
-        cap = int(n * (1.3 if (scene.open is not None or opts.adapt) else 1.02)) + 32
+        # headroom for particles created by splits and inflow; more is added when needed (GROW), so
+        # the headroom is kept small: device memory per particle includes it (issue 7: <= 1 kB in 3D)
+        cap = int(n * (GROW if (scene.open is not None or opts.adapt) else 1.02)) + 32
         fields = {k: P[k] for k in ("x", "v", "m", "e", "id", "tag", "alpha", "ds", "wn", "wd", "vol") if k in P}
         fields["x"] = np.asarray(P["x"], dtype=np.float64).reshape(n, dim)
         fields["v"] = np.asarray(P["v"], dtype=np.float64).reshape(n, dim)
@@ -181,12 +185,13 @@ class Solver:
     # ------------------------------------------------------------------ set-up
     def _alloc_work(self, cap):
         dev, d, dt = self.device, self.dim, self.dtype
-        self.C = wp.zeros(cap, dtype=self.mat, device=dev)
+        sym = sym_t(d, dt)  # symmetric matrices are kept packed (kernels/common.py sym_funcs)
+        self.C = wp.zeros(cap, dtype=sym, device=dev)
         self.dv = wp.zeros(cap, dtype=self.mat, device=dev)
         self.de = wp.zeros(cap, dtype=self.vec, device=dev)
         order2 = self.opts.reconstruction > 1
-        self.ddv = wp.zeros((cap, d) if order2 else (1, d), dtype=self.mat, device=dev)
-        self.dde = wp.zeros(cap if order2 else 1, dtype=self.mat, device=dev)
+        self.ddv = wp.zeros((cap, d) if order2 else (1, d), dtype=sym, device=dev)
+        self.dde = wp.zeros(cap if order2 else 1, dtype=sym, device=dev)
         self.acc = wp.zeros(cap, dtype=self.vec, device=dev)
         self.dedt = wp.zeros(cap, dtype=dt, device=dev)
         kdk = self.opts.integrator == "kdk"
@@ -280,12 +285,12 @@ class Solver:
         p.set_numpy(p.n, e=e)
 
     def _fit_lists(self):
-        """Size the neighbour lists to 1.5x the largest count seen; a chunk that overflows them is
+        """Size the neighbour lists to LIST_FIT x the largest count seen; a chunk that overflows them is
         rolled back and redone with larger lists (see advance_to)."""
         if self.opts.kmax:
             return
         _, mc = self.nb.check()
-        fit = int(mc * 1.5) + 8
+        fit = int(mc * LIST_FIT) + 8
         if fit < self.nb.kmax:
             self.nb.ensure(self.particles.capacity, kmax=fit)
             self.nb.update(self.particles.x, self.particles.h, self.particles.n)
@@ -505,7 +510,7 @@ class Solver:
         per = len(inl.template)
         new = layers * per
         if p.n + new > p.capacity:
-            self._grow(int((p.n + new) * 1.25) + 64)
+            self._grow(int((p.n + new) * GROW) + 64)
         vol = inl.spacing ** self.dim
         wp.launch(ko.emit, dim=new,
                   inputs=[p.n, per, self.dtype(tail - inl.spacing), self.dtype(inl.spacing), self._template,
@@ -533,7 +538,7 @@ class Solver:
         new["id"] = self.next_id + np.arange(k, dtype=np.int64)
         self.next_id += k
         if p.n + k > p.capacity:
-            self._grow(int((p.n + k) * 1.25) + 64)
+            self._grow(int((p.n + k) * GROW) + 64)
         p.append_numpy(**new)
         self.stats["refills"] += 1
 
@@ -613,7 +618,7 @@ class Solver:
             if ns:
                 new = ns * (ka.nd - 1)
                 if n + new > p.capacity:
-                    self._grow(int((n + new) * 1.25) + 64)
+                    self._grow(int((n + new) * GROW) + 64)
                 wp.launch(ka.split_apply, dim=n,
                           inputs=[flag, scan, n, wp.int64(self.next_id), self.dtype(o.eta), self.period, self.lo, self.s_prev, p.x, p.v,
                                   p.m, p.rho, p.h, p.e, p.p, p.cs, p.div_v, p.shock, p.ds, p.alpha, p.tag, p.id],
@@ -752,6 +757,19 @@ class Solver:
         c = self.clock.numpy()
         return {"time": float(c[T]), "step": self.step_count, "dt": self.dt_last, "dt_prev": float(c[DT_PREV]),
                 "last_reorder": self.last_reorder, "dt_next": float(self.dt_min.numpy()[0])}
+
+    def derivatives_numpy(self):
+        """MI1 correction matrices and the fitted Hessians of v and e as full matrices (host copies):
+        C (N, d, d), ddv (N, d, d, d), dde (N, d, d); ddv/dde are zero without the quadratic fit."""
+        n, d = self.particles.n, self.dim
+        out = {"C": unpack_sym_numpy(self.C.numpy()[:n], d)}
+        if self.opts.reconstruction > 1:
+            out["ddv"] = unpack_sym_numpy(self.ddv.numpy()[:n], d)
+            out["dde"] = unpack_sym_numpy(self.dde.numpy()[:n], d)
+        else:
+            out["ddv"] = np.zeros((n, d, d, d))
+            out["dde"] = np.zeros((n, d, d))
+        return out
 
     def totals(self):
         """Mass, momentum and total energy of the fluid particles (float64 sums on the host)."""
