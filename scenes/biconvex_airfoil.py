@@ -7,13 +7,17 @@ beyond them freeze and keep feeding the fluid a free-stream neighbourhood until 
 attached leading-edge shocks and the expansion fans over the arcs are described by shock-expansion
 theory (warpsph.exact.biconvex_cp). With `adapt`, the resolution is ds_min = dx / 2 within
 `body_distance` of the airfoil and at shocks, growing by c_r per neighbour ring to dx elsewhere.
-`measure(data, ...)` gives the surface Cp against the theory.
+`measure(data, ...)` gives the surface Cp against the theory. The ghosts lie in layers parallel to
+the surface (`ghost_layout = "fitted"`, spacing dx / ghost_refine); `"lattice"` cuts them from a
+lattice instead, whose partial rows along the nearly flat crest put a wiggle of about 15 % of the
+largest |Cp| into the surface pressure (benchmarks/RESULTS.md).
 """
 import math
 
 import numpy as np
 
-from warpsph.bodies import Walls, biconvex, fluid_fields, ghost_depth, ghost_fields, join_particles, lattice
+from warpsph.bodies import (Walls, biconvex, fitted_ghosts, fluid_fields, ghost_depth, ghost_fields, join_particles,
+                            lattice)
 from warpsph.boundaries import Inlet, OpenBoundaries, open_lengths
 from warpsph.errors import WarpsphError
 from warpsph.exact.shocks import biconvex_cp
@@ -21,7 +25,8 @@ from warpsph.scene import Scene, SolverOptions
 
 
 def scene(mach=2.0, thickness=0.1, alpha=0.0, gamma=1.4, dx=0.02, t_end=2.0, half_height=1.0, adapt=False,
-          body_distance=0.1, ghost_refine=2, output_dt=0.0, kernel="cubic", eta=0.0, precision="float64"):
+          body_distance=0.1, ghost_refine=2, ghost_layout="fitted", output_dt=0.0, kernel="cubic", eta=0.0,
+          precision="float64"):
     mach, thickness, alpha, gamma, dx = float(mach), float(thickness), float(alpha), float(gamma), float(dx)
     if not mach > 1.3:
         raise WarpsphError(f"biconvex_airfoil: mach = {mach} must exceed 1.3 (attached leading-edge shocks)")
@@ -29,6 +34,8 @@ def scene(mach=2.0, thickness=0.1, alpha=0.0, gamma=1.4, dx=0.02, t_end=2.0, hal
         raise WarpsphError(f"biconvex_airfoil: thickness = {thickness} must lie in (0, 0.2]")
     if not 0 < dx <= 0.05:
         raise WarpsphError(f"biconvex_airfoil: dx = {dx} must lie in (0, 0.05]")
+    if ghost_layout not in ("fitted", "lattice"):
+        raise WarpsphError(f"biconvex_airfoil: ghost_layout = {ghost_layout!r} must be 'fitted' or 'lattice'")
     # ghosts counted by volume in the number density: Cp 13.3 % -> 10.2 % (mean) uniform at dx = 0.02, but
     # the adaptive run (fluid refined to the ghost spacing at the wall) then failed at t = 0.11
     # (benchmarks/RESULTS.md), so only for uniform runs
@@ -50,9 +57,13 @@ def scene(mach=2.0, thickness=0.1, alpha=0.0, gamma=1.4, dx=0.02, t_end=2.0, hal
     fluid, _, _, _ = walls.split(pts, dx, depth)
     F = pts[fluid]
     dg = dx / int(ghost_refine)
-    gpts = lattice((-0.1, -0.2), (1.1, 0.2), dg)
-    _, ghost, gd, gn = walls.split(gpts, dg, depth)
-    G, gd, gn = gpts[ghost], gd[ghost], gn[ghost]
+    if ghost_layout == "fitted":
+        # layers parallel to the surface (warpsph.bodies.fitted_ghosts): no lattice staircase along the arcs
+        G, gd, gn = fitted_ghosts(walls, dg, depth)
+    else:
+        gpts = lattice((-0.1, -0.2), (1.1, 0.2), dg)
+        _, ghost, gd, gn = walls.split(gpts, dg, depth)
+        G, gd, gn = gpts[ghost], gd[ghost], gn[ghost]
     tag = np.where(F[:, 0] < x_in, 4, 0).astype(np.int32)
     tag[(tag == 0) & (np.abs(F[:, 1]) > H)] = 3
     gh = ghost_fields(G, gd, gn, dg, 2, rho0, e0, eta, fluid_spacing=dx)

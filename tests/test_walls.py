@@ -280,3 +280,41 @@ def test_refined_ghost_lattice_does_not_shrink_the_first_layer_h(gvol):
         assert ratio > 0.9, ratio
     else:
         assert ratio < 0.8, ratio
+
+
+@pytest.mark.parametrize("shape", ["biconvex", "circle"])
+def test_fitted_ghost_layers_follow_the_surface(shape):
+    """Ghost layers parallel to the surface: inside the body, at depths (k + 1/2) spacing, spaced one
+    spacing apart (no pair closer than 3/4), and as many as the band's area holds."""
+    from warpsph.bodies import fitted_ghosts, ghost_depth
+    body = biconvex(1.0, 0.1, 0.0, (0.0, 0.0), n=800) if shape == "biconvex" else circle((0.3, -0.2), 0.15, n=512)
+    w = Walls([body], 2)
+    h = 0.005
+    depth = ghost_depth(0.01, 1.2)
+    G, d, n = fitted_ghosts(w, h, depth)
+    assert np.all(body.contains(G)) and np.all(d < 0)
+    assert np.all(-d < depth + h)
+    # spacing: nearest neighbours one spacing apart, none closer than 3/4
+    dd = np.sqrt(((G[:, None, :] - G[None, :, :]) ** 2).sum(-1))
+    np.fill_diagonal(dd, np.inf)
+    nn = dd.min(axis=1)
+    assert nn.min() >= 0.74 * h
+    assert abs(np.median(nn) / h - 1) < 0.01
+    # away from sharp edges each point sits on a layer: depth / h - 1/2 is an integer
+    k = -d / h - 0.5
+    mid = np.abs(G[:, 0] - (0.5 if shape == "biconvex" else 0.3)) < 0.1
+    assert np.max(np.abs(k[mid] - np.round(k[mid]))) < 0.02
+    # count: the band of the layers' depth, one point per h^2 (within 5 %; a thin body's middle is full)
+    layers = int(np.ceil(depth / h))
+    probe = np.stack(np.meshgrid(np.arange(-0.1, 1.1, h / 4), np.arange(-0.4, 0.3, h / 4)), -1).reshape(-1, 2)
+    pd, _ = w.query(probe)
+    area = np.sum((pd < 0) & (pd > -layers * h)) * (h / 4) ** 2
+    assert abs(len(G) * h * h / area - 1) < 0.05, (len(G) * h * h, area)
+
+
+def test_fitted_ghosts_refuse_concave_bodies():
+    from warpsph.bodies import fitted_ghosts
+    from warpsph.errors import WarpsphError
+    ell = Polygon([(0, 0), (1, 0), (1, 1), (0.5, 1), (0.5, 0.5), (0, 0.5)], name="ell")
+    with pytest.raises(WarpsphError, match="'ell' has reflex vertices"):
+        fitted_ghosts(Walls([ell], 2), 0.01, 0.03)

@@ -8,7 +8,9 @@ must not overlap one another.
 with the same Warp function the solver uses on the device, and splits a lattice into fluid
 particles (outside every body) and ghost particles (inside, within a layer `depth` of the surface).
 Fluid and ghosts taken from one lattice fill space uniformly whatever the wall's angle, so the
-summation density next to a wall is as good as in the bulk.
+summation density next to a wall is as good as in the bulk. For curved 2D walls `fitted_ghosts`
+lays the ghosts in layers parallel to the surface instead (a lattice cut by a curved wall leaves
+partial rows whose ends disturb the wall pressure where the wall runs nearly along the rows).
 """
 import math
 
@@ -237,6 +239,132 @@ class Walls:
         fluid = d >= 0.0
         ghost = (d < 0.0) & (d > -depth)
         return fluid, ghost, d, n
+
+
+def fitted_ghosts(walls, spacing, depth):
+    """Ghost points in layers that follow the surfaces of 2D polygon bodies: layer k lies at depth
+    (k + 1/2) spacing below the surface, its points spaced `spacing` along it by arc length. A
+    lattice cut by a curved wall leaves a staircase of partial rows whose ends shift the ghosts'
+    volume sum along the wall (on the biconvex airfoil a surface-pressure wiggle of about 15 % of
+    the largest |Cp| where the crest is nearly parallel to the rows); these layers have the same
+    structure everywhere along the wall. Points nearer another part of the surface than their own
+    (inside sharp edges, where the layers of the two sides meet) are dropped, each layer is cut
+    there and its pieces are spaced evenly; points of the two sides closer than 3/4 spacing (near
+    the bisector of an edge, or across the middle of a thin body) are merged into one.
+    Bodies with reflex vertices (concave from the fluid side) would leave gaps between the layers
+    of their two edges and are refused. Returns (points, signed distance, outward normal)."""
+    if walls.dim != 2:
+        raise WarpsphError("fitted ghost layers are built for 2D polygon bodies only; use the lattice ghosts")
+    h = float(spacing)
+    layers = int(math.ceil(depth / h))
+    out = []
+    for body in walls.bodies:
+        if not isinstance(body, Polygon):
+            raise WarpsphError(f"fitted ghost layers need polygon bodies; {body.name!r} is not one")
+        V = body.vertices
+        E = np.roll(V, -1, axis=0) - V
+        L = np.linalg.norm(E, axis=1)
+        Ep = np.roll(E, 1, axis=0)  # the edge arriving at each vertex
+        cross = Ep[:, 0] * E[:, 1] - Ep[:, 1] * E[:, 0]
+        if np.any(cross < -1e-9 * L * np.roll(L, 1)):
+            raise WarpsphError(f"body {body.name!r} has reflex vertices: fitted ghost layers need a convex polygon")
+        nrm = np.column_stack([E[:, 1], -E[:, 0]]) / L[:, None]  # outward normal of a counter-clockwise polygon
+        # fine samples of the boundary (a quarter of the finest layer spacing), with their edge normals
+        fine = max(h / 8.0, 1e-3 * float(L.sum()) / len(L))
+        pts, nr = [], []
+        for a, e, l, n in zip(V, E, L, nrm):
+            m = max(1, int(math.ceil(l / fine)))
+            t = (np.arange(m) + 0.5) / m
+            pts.append(a + t[:, None] * e)
+            nr.append(np.broadcast_to(n, (m, 2)))
+        B, N = np.vstack(pts), np.vstack(nr)
+        for k in range(layers):
+            s = (k + 0.5) * h
+            Q = B - s * N
+            d, _ = walls.query(Q)
+            keep = np.abs(d + s) < 0.05 * h  # the own surface is the nearest (to within the sampling near vertices)
+            # contiguous runs of kept samples around the closed boundary
+            idx = np.nonzero(keep)[0]
+            if len(idx) == 0:
+                continue
+            if keep.all():
+                runs = [np.arange(len(B))]
+                closed = True
+            else:
+                start = np.nonzero(keep & ~np.roll(keep, 1))[0]
+                runs = []
+                for i0 in start:
+                    j = i0
+                    run = []
+                    while keep[j % len(B)] and len(run) < len(B):
+                        run.append(j % len(B))
+                        j += 1
+                    runs.append(np.array(run))
+                closed = False
+            pieces = []
+            for run in runs:
+                P = Q[run]
+                if closed:
+                    P = np.vstack([P, P[:1]])
+                seg = np.linalg.norm(np.diff(P, axis=0), axis=1)
+                arc = np.concatenate([[0.0], np.cumsum(seg)])
+                total = arc[-1]
+                npts = int(round(total / h))
+                if npts < 1:
+                    continue
+                at = (np.arange(npts) + 0.5) * total / npts
+                pieces.append(np.column_stack([np.interp(at, arc, P[:, 0]), np.interp(at, arc, P[:, 1])]))
+            out.extend(pieces)
+    G = _merge_close(np.vstack(out) if out else np.zeros((0, 2)), 0.75 * h)
+    d, n = walls.query(G)
+    return G, d, n
+
+
+def _merge_close(P, r):
+    """Replace each pair of points closer than r by their midpoint (where the layers of a body's
+    two sides meet near its middle): cells of side r, a point checked against the points of its own
+    and the four forward neighbour cells (at most a few per cell at this spacing)."""
+    for _ in range(4):  # a merged point may still sit close to a third one: repeat a few times
+        if len(P) < 2:
+            return P
+        c = np.floor(P / r).astype(np.int64)
+        c -= c.min(axis=0)
+        ny = int(c[:, 1].max()) + 3
+        key = (c[:, 0] + 1) * ny + c[:, 1] + 1
+        o = np.argsort(key, kind="stable")
+        P, key = P[o], key[o]
+        ii, jj = [], []
+        for off in (0, ny - 1, ny, ny + 1, 1):
+            first = np.searchsorted(key, key + off, side="left")
+            for slot in range(4):
+                j = first + slot + (1 if off == 0 else 0)
+                ok = (j < len(P))
+                jc = np.minimum(j, len(P) - 1)
+                ok &= key[jc] == key + off
+                if off == 0:
+                    ok &= jc > np.arange(len(P))
+                ok &= np.linalg.norm(P[jc] - P, axis=1) < r
+                ii.append(np.nonzero(ok)[0])
+                jj.append(jc[ok])
+        i, j = np.concatenate(ii), np.concatenate(jj)
+        if len(i) == 0:
+            return P
+        # each point in at most one merge this round
+        used = np.zeros(len(P), dtype=bool)
+        order = np.argsort(np.linalg.norm(P[i] - P[j], axis=1))
+        i, j = i[order], j[order]
+        first_i = np.unique(i, return_index=True)[1]
+        keep_pair = np.zeros(len(i), dtype=bool)
+        keep_pair[first_i] = True
+        i, j = i[keep_pair], j[keep_pair]
+        first_j = np.unique(j, return_index=True)[1]
+        i, j = i[first_j], j[first_j]
+        ok = ~np.isin(i, j)
+        i, j = i[ok], j[ok]
+        used[i] = used[j] = True
+        mid = 0.5 * (P[i] + P[j])
+        P = np.vstack([P[~used], mid])
+    return P
 
 
 def ghost_depth(spacing, eta, margin=1.3):
