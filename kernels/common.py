@@ -257,6 +257,11 @@ def geometry(dim, dtype):
     return SimpleNamespace(separation=separation)
 
 
+def sym_pairs(dim):
+    """The off-diagonal entries (i, j), i < j, of a packed symmetric matrix, in storage order."""
+    return [(i, j) for i in range(dim) for j in range(i + 1, dim)]
+
+
 def sym_size(dim):
     """Entries of a symmetric dim x dim matrix stored packed: the diagonal, then (i, j), i < j."""
     return dim * (dim + 1) // 2
@@ -274,7 +279,7 @@ def sym_funcs(dim, dtype):
     vec = vec_t(dim, dtype)
     mat = mat_t(dim, dtype)
     sym = sym_t(dim, dtype)
-    pairs = [(i, j) for i in range(dim) for j in range(i + 1, dim)]
+    pairs = sym_pairs(dim)
     PI = [p[0] for p in pairs] + [0]
     PJ = [p[1] for p in pairs] + [0]
     npair = len(pairs)
@@ -332,10 +337,7 @@ def unpack_sym_numpy(S, dim):
     M = np.zeros(S.shape[:-1] + (dim, dim), dtype=S.dtype)
     for k in range(dim):
         M[..., k, k] = S[..., k]
-    q = dim
-    for i in range(dim):
-        for j in range(i + 1, dim):
-            M[..., i, j] = S[..., q]
-            M[..., j, i] = S[..., q]
-            q += 1
+    for q, (i, j) in enumerate(sym_pairs(dim)):
+        M[..., i, j] = S[..., dim + q]
+        M[..., j, i] = S[..., dim + q]
     return M

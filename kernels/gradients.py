@@ -23,7 +23,7 @@ from types import SimpleNamespace
 
 import warp as wp
 
-from .common import SUPPORT, geometry, mat_t, module_name, sph_kernel, sym_funcs, sym_size, vec_t
+from .common import SUPPORT, geometry, mat_t, module_name, sph_kernel, sym_funcs, sym_pairs, sym_size, vec_t
 from .integrate import DT_SWITCH
 
 SINGULAR_DET = 1.0e-6  # det(tau) / (tr(tau)/d)^d below this counts as near-singular
@@ -48,7 +48,7 @@ def gradient_kernels(dim, dtype, kernel, order=2, fast_math=False):
     matPF = wp.types.matrix((NP, NF), dtype)
     vecP = wp.types.vector(NP, dtype)
     chol_eps = 1.0e-10 if dtype == wp.float64 else 1.0e-5
-    pairs = [(i, j) for i in range(dim) for j in range(i + 1, dim)]
+    pairs = sym_pairs(dim)  # the fit's cross terms in the packed Hessian's order (hessian_of)
     PI = [p[0] for p in pairs] + [0]
     PJ = [p[1] for p in pairs] + [0]
     mod = module_name(f"warpsph_gradients_{dim}d_{dtype.__name__}_{kernel}_o{order}", fast_math)

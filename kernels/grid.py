@@ -214,7 +214,7 @@ def grid_kernels(dim, dtype):
         n2 = wp.min(3, d[2])
         cnt = int(0)
         # written out, not through stencil_cell/scan_cell: the helper-function form measured slower
-        # on an H100 (3D list build 15.7 -> 18.1 ms at 4M particles)
+        # on an H100 (3D list build 15.9 -> 18.0 ms at 4M particles, alternating runs)
         for o2 in range(n2):
             c2 = o2
             if d[2] >= 3:

@@ -74,6 +74,24 @@ def integrate_kernels(dim, dtype):
             x[i] = wrap(x[i] + dt * v[i], lo, period)
         return t != 0
 
+    @wp.func
+    def euler_ve(i: int, dt: dtype, total: int, dual: dtype, acc: wp.array(dtype=vec), dedt: wp.array(dtype=dtype),
+                 v: wp.array(dtype=vec), e: wp.array(dtype=dtype)):
+        """One forward-Euler step of v and e in place (rk2's first stage, the leapfrog's prediction)."""
+        vi = v[i]
+        ai = acc[i]
+        vn = vi + dt * ai
+        if total != 0:
+            kn = dtype(0.5) * wp.dot(vn, vn)
+            et = e[i] + dtype(0.5) * wp.dot(vi, vi) + dt * dedt[i] - kn
+            if et < dual * kn:
+                # dual energy: thermal << kinetic, integrate e itself (de/dt = dE/dt - v . a)
+                et = e[i] + dt * (dedt[i] - wp.dot(vi, ai))
+            e[i] = et
+        else:
+            e[i] = e[i] + dt * dedt[i]
+        v[i] = vn
+
     @wp.kernel(module=mod)
     def save(x: wp.array(dtype=vec), v: wp.array(dtype=vec), e: wp.array(dtype=dtype), total: int,
              x0: wp.array(dtype=vec), v0: wp.array(dtype=vec), e0: wp.array(dtype=dtype)):
@@ -102,19 +120,7 @@ def integrate_kernels(dim, dtype):
         if shield > dtype(0.0):
             vt = shielded(vt, dt, shield, wn, wd, m, rho, i)
         x[i] = wrap(x[i] + dt * vt, lo, period)
-        vi = v[i]
-        ai = acc[i]
-        vn = vi + dt * ai
-        if total != 0:
-            kn = dtype(0.5) * wp.dot(vn, vn)
-            et = e[i] + dtype(0.5) * wp.dot(vi, vi) + dt * dedt[i] - kn
-            if et < dual * kn:
-                # dual energy: thermal << kinetic, integrate e itself (de/dt = dE/dt - v . a)
-                et = e[i] + dt * (dedt[i] - wp.dot(vi, ai))
-            e[i] = et
-        else:
-            e[i] = e[i] + dt * dedt[i]
-        v[i] = vn
+        euler_ve(i, dt, total, dual, acc, dedt, v, e)
 
     @wp.kernel(module=mod)
     def stage2(clock: wp.array(dtype=wp.float64), lo: vec, period: vec,
@@ -186,24 +192,15 @@ def integrate_kernels(dim, dtype):
         if shield > dtype(0.0):
             vt = shielded(vt, dt, shield, wn, wd, m, rho, i)
         x[i] = wrap(x[i] + dt * vt, lo, period)
-        vp = vhalf + hdt * ai
         if total != 0:
-            Eh = e[i] + dtype(0.5) * wp.dot(vi, vi) + hdt * dedt[i]
-            kp = dtype(0.5) * wp.dot(vp, vp)
-            ep = Eh + hdt * dedt[i] - kp
+            eh[i] = e[i] + dtype(0.5) * wp.dot(vi, vi) + hdt * dedt[i]
             # the internal energy's own half step, for the dual-energy rule of the closing kick
-            ei = e[i] + hdt * (dedt[i] - wp.dot(vi, ai))
-            if ep < dual * kp:
-                ep = e[i] + dt * (dedt[i] - wp.dot(vi, ai))
-            eh[i] = Eh
-            eh_int[i] = ei
+            eh_int[i] = e[i] + hdt * (dedt[i] - wp.dot(vi, ai))
         else:
-            ehalf = e[i] + hdt * dedt[i]
-            eh[i] = ehalf
-            ep = ehalf + hdt * dedt[i]
+            eh[i] = e[i] + hdt * dedt[i]
         vh[i] = vhalf
-        v[i] = vp
-        e[i] = ep
+        # the state predicted to the step's end (v + dt a, E + dt dE/dt) for the one evaluation
+        euler_ve(i, dt, total, dual, acc, dedt, v, e)
 
     @wp.kernel(module=mod)
     def kdk_kick(clock: wp.array(dtype=wp.float64), tag: wp.array(dtype=wp.int32), acc: wp.array(dtype=vec),

@@ -284,23 +284,17 @@ def fitted_ghosts(walls, spacing, depth):
             d, _ = walls.query(Q)
             keep = np.abs(d + s) < 0.05 * h  # the own surface is the nearest (to within the sampling near vertices)
             # contiguous runs of kept samples around the closed boundary
-            idx = np.nonzero(keep)[0]
-            if len(idx) == 0:
+            if not keep.any():
                 continue
-            if keep.all():
+            closed = bool(keep.all())
+            if closed:
                 runs = [np.arange(len(B))]
-                closed = True
             else:
-                start = np.nonzero(keep & ~np.roll(keep, 1))[0]
-                runs = []
-                for i0 in start:
-                    j = i0
-                    run = []
-                    while keep[j % len(B)] and len(run) < len(B):
-                        run.append(j % len(B))
-                        j += 1
-                    runs.append(np.array(run))
-                closed = False
+                # the cyclic order from a dropped sample on, so that no run wraps around the end
+                order = np.roll(np.arange(len(B)), -int(np.argmin(keep)))
+                ko = keep[order]
+                label = np.cumsum(ko & ~np.concatenate([[False], ko[:-1]]))
+                runs = [order[ko & (label == r)] for r in range(1, int(label.max()) + 1)]
             pieces = []
             for run in runs:
                 P = Q[run]

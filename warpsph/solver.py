@@ -59,6 +59,7 @@ class Solver:
             opts.validate()
         self.device = resolve_device(device)
         self.dim = dim = scene.dim
+        self.kdk = opts.integrator == "kdk"
         P = scene.particles
         n = len(np.asarray(P["m"]))
         # the count is fixed unless particles flow in and out (then the arrays grow when needed)
@@ -180,7 +181,6 @@ class Solver:
         self._chunk_cap = 8
         self._initialised = False
         self._total = 1 if opts.energy == "total" else 0
-        self.kdk = opts.integrator == "kdk"
 
     # ------------------------------------------------------------------ set-up
     def _alloc_work(self, cap):
@@ -194,7 +194,7 @@ class Solver:
         self.dde = wp.zeros(cap if order2 else 1, dtype=sym, device=dev)
         self.acc = wp.zeros(cap, dtype=self.vec, device=dev)
         self.dedt = wp.zeros(cap, dtype=dt, device=dev)
-        kdk = self.opts.integrator == "kdk"
+        kdk = self.kdk
         # rk2: x0, v0, e0 hold u^n; kdk: v0, e0 and e1 hold the half-step v, E and e (no x0)
         self.x0 = wp.zeros(1 if kdk else cap, dtype=self.vec, device=dev)
         self.v0 = wp.zeros(cap, dtype=self.vec, device=dev)
