@@ -56,13 +56,14 @@ def main(argv=None):
             plot.setdefault(f"Toro {test}", []).append((r["wall"], e["rho"]))
             _print(rows[-1])
     sedov_rows = []
-    for n in ((50,) if a.quick else (50, 100)):
+    # the disc layout (scene default in 2D): n per unit length, 1945 and 9852 particles
+    for n in ((50,) if a.quick else (50, 113)):
         r = run_case("sedov.py", {"n": n, "dim": 2}, a.device, a.precision, options=opts)
         b = blast_metrics(r["scene"], r["data"], r["t"], 1.0 / n)
         R = sedov(2, r["scene"].gamma).shock_radius(r["t"])
         sedov_rows.append((n, r, b, R))
         plot.setdefault("Sedov 2D", []).append((r["wall"], b["rho_L1"]))
-        print(f"Sedov 2D n={n}^2 N={r['N']} steps={r['steps']} wall={r['wall']:.1f}s peak rho {b['peak_rho']:.3f} "
+        print(f"Sedov 2D disc n={n} N={r['N']} steps={r['steps']} wall={r['wall']:.1f}s peak rho {b['peak_rho']:.3f} "
               f"at r={b['r_peak']:.4f} (exact shock radius {R:.4f}, {100 * (b['r_peak'] / R - 1):+.2f} %) "
               f"L1(rho) {b['rho_L1']:.3e} energy change {abs(r['e1'] - r['e0']) / r['e0']:.1e}")
     os.makedirs(OUT, exist_ok=True)
@@ -91,10 +92,10 @@ def _table(rows, sedov_rows, rates, a):
         out.append(f"| {name} | {res} | {r['N']} | {r['steps']} | {r['wall']:.2f} | {e['rho']:.3e} | {e['u']:.3e} | "
                    f"{e['p']:.3e} |" + ("" if r["completed"] else " FAILED"))
     out += ["", "Sod L1(rho) reduction per doubling of nx: " + ", ".join(f"{q:.2f}" for q in rates), "",
-            "| Sedov 2D (gamma 5/3, t 0.1) | N | steps | wall [s] | binned peak rho (bin = dx) | r of peak | "
+            "| Sedov 2D (gamma 5/3, t 0.1, disc layout) | N | steps | wall [s] | binned peak rho (bin = dx) | r of peak | "
             "exact shock radius | error | L1 rho |", "|---|---|---|---|---|---|---|---|---|"]
     for n, r, b, R in sedov_rows:
-        out.append(f"| {n}^2 | {r['N']} | {r['steps']} | {r['wall']:.1f} | {b['peak_rho']:.3f} | {b['r_peak']:.4f} | "
+        out.append(f"| n = {n} | {r['N']} | {r['steps']} | {r['wall']:.1f} | {b['peak_rho']:.3f} | {b['r_peak']:.4f} | "
                    f"{R:.4f} | {100 * (b['r_peak'] / R - 1):+.2f} % | {b['rho_L1']:.3e} |")
     return "\n".join(out)
 

@@ -1,6 +1,7 @@
 """Sedov 2D: what sets the radially binned peak density (issue: at least 3.0 at ~1e4 particles).
 
-  python -m benchmarks.sedov_study [--device cuda] [--n 100] [--variants JSON] [--section NAME] [--record]
+  python -m benchmarks.sedov_study [--device cuda] [--n 113] [--layout disc|box] [--variants JSON] [--section NAME]
+                                   [--record]
 
 Runs the Sedov scene (gamma 5/3, t 0.1, pressure ratio 1e6) with one option changed at a time
 (kernel, eta, dissipation parameters, time step, energy deposit), then the default at 2n. For each:
@@ -27,7 +28,8 @@ VARIANTS = [{}, {"kernel": "wendland2"}, {"kernel": "wendland4"}, {"eta": 1.1}, 
 def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--device", default="cuda")
-    ap.add_argument("--n", type=int, default=100)
+    ap.add_argument("--n", type=int, default=113, help="particles per unit length (113: 9852 in the disc)")
+    ap.add_argument("--layout", default="disc", choices=("disc", "box"))
     ap.add_argument("--record", action="store_true")
     ap.add_argument("--variants", default=None, metavar="JSON",
                     help='a JSON list of option changes instead of the built-in list, e.g. \'[{}, {"integrator": "kdk"}]\'')
@@ -35,19 +37,21 @@ def main(argv=None):
     a = ap.parse_args(argv)
     import warpsph
     warpsph.quiet_warp()
-    lines = [f"### Sedov 2D study ({a.device.split(':')[0]}, float64, n = {a.n} per side unless stated)", "",
+    lines = [f"### Sedov 2D study ({a.device.split(':')[0]}, float64, layout {a.layout}, n = {a.n} per unit length unless "
+             "stated)", "",
              header(a.device), "",
-             "| change | completed | steps | wall [s] | peak rho (bin dx) | peak rho (bin dx/2) | r peak / R | "
-             "sector peaks | max particle rho | L1 rho |", "|---|---|---|---|---|---|---|---|---|---|"]
+             "| change | N | completed | steps | wall [s] | peak rho (bin dx) | peak rho (bin dx/2) | r peak / R | "
+             "sector peaks | max particle rho | L1 rho |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     if a.variants:
         cases = [(dict(v), a.n) for v in json.loads(a.variants)]
     else:
         cases = [(v, a.n) for v in VARIANTS] + [({}, 2 * a.n)]
     for spec, n in cases:
         cfg = dict(spec)
-        params = {"n": n, "dim": 2}
+        params = {"n": n, "dim": 2, "layout": a.layout}
         params.update(cfg.pop("params", {}))
         r = run_case("sedov.py", params, a.device, None, options=cfg)
+        n = int(params["n"])  # bins follow the run's own spacing
         d = r["data"]
         b = blast_metrics(r["scene"], d, r["t"], 1.0 / n)
         b2 = blast_metrics(r["scene"], d, r["t"], 0.5 / n)
@@ -63,7 +67,7 @@ def main(argv=None):
         if n != a.n:
             name += f" (n = {n})"
         t_note = "" if r["completed"] else f" (failed at t = {r['t']:.3f})"
-        row = (f"| {name} | {'yes' if r['completed'] else 'no' + t_note} | {r['steps']} | {r['wall']:.1f} | "
+        row = (f"| {name} | {r['N']} | {'yes' if r['completed'] else 'no' + t_note} | {r['steps']} | {r['wall']:.1f} | "
                f"{b['peak_rho']:.3f} | {b2['peak_rho']:.3f} | {b['r_peak'] / R:.3f} | {min(sec):.2f}-{max(sec):.2f} | "
                f"{d['rho'].max():.2f} | {b['rho_L1']:.3e} |")
         print(row, flush=True)

@@ -9,7 +9,7 @@ run() { warpsph run "$@" --device cpu --quiet; }
 run scenes/shock_tube.py --out out/g_tube && warpsph render out/g_tube --field rho --out $G/shock_tube.png
 run scenes/wall_shock.py -p dim=2 -p nx=80 --out out/g_wall && warpsph render out/g_wall --field p --out $G/wall_shock.png
 run scenes/blast.py -p nx=400 --out out/g_blast && warpsph render out/g_blast --field rho --out $G/blast.png
-run scenes/sedov.py -p n=100 --out out/g_sedov && warpsph render out/g_sedov --field rho --out $G/sedov.png
+run scenes/sedov.py -p n=113 --out out/g_sedov && warpsph render out/g_sedov --field rho --out $G/sedov.png
 run scenes/noh.py -p n=80 --out out/g_noh && warpsph render out/g_noh --field rho --out $G/noh.png
 run scenes/compression_corner.py -p dx=0.02 --out out/g_corner && warpsph render out/g_corner --field p --out $G/compression_corner.png
 run scenes/biconvex_airfoil.py -p dx=0.02 --t-end 1.6 --out out/g_airfoil && warpsph render out/g_airfoil --field mach --out $G/biconvex_airfoil.png

@@ -2,15 +2,22 @@
 
 The full-resolution comparisons (1e4 particles) are in benchmarks/accuracy.py and stress.py.
 """
-import numpy as np
+import os
 
-from benchmarks.common import blast_metrics, run_case
+import numpy as np
+import pytest
+
+from benchmarks.common import SCENES, blast_metrics, run_case
+from warpsph.errors import WarpsphError
+from warpsph.run import build_scene
+from warpsph.solver import Solver
 from warpsph.exact.noh import noh_shock_radius
 from warpsph.exact.sedov import sedov
 
 
-def test_sedov_small():
-    r = run_case("sedov.py", {"n": 50, "dim": 2, "t_end": 0.05})
+@pytest.mark.parametrize("layout", ["box", "disc"])
+def test_sedov_small(layout):
+    r = run_case("sedov.py", {"n": 50, "dim": 2, "t_end": 0.05, "layout": layout})
     assert r["completed"] and r["min_rho"] > 0 and r["min_p"] > 0
     assert abs(r["e1"] - r["e0"]) < 1e-12 * r["e0"]  # total energy to round-off
     b = blast_metrics(r["scene"], r["data"], r["t"], 0.02)
@@ -33,3 +40,25 @@ def test_noh_small():
     assert d["rho"][post].mean() > 11.0
     # the cold inflow uses the dual-energy rule, so energy is conserved to 1e-8 rather than round-off
     assert abs(r["e1"] - r["e0"]) < 1e-6 * r["e0"]
+
+
+@pytest.mark.parametrize("dim,n", [(2, 60), (3, 24)])
+def test_sedov_disc_layout_is_uniform(dim, n):
+    """The disc/ball layout (shells of equal-volume particles): the masses add up to rho0 times the
+    ball's volume, and the summation density inside is rho0 to within a percent."""
+    sc = build_scene(os.path.join(SCENES, "sedov.py"), {"n": n, "dim": dim, "layout": "disc", "t_end": 0.02})
+    m = np.asarray(sc.particles["m"])
+    ball = np.pi * 0.25 if dim == 2 else np.pi / 6.0
+    assert abs(m.sum() / ball - 1.0) < 1e-12
+    assert not any(sc.periodic)
+    s = Solver(sc, device="cpu")
+    s.initialise()
+    d = s.particles.to_numpy(("x", "rho"))
+    r = np.linalg.norm(d["x"], axis=1)
+    inner = d["rho"][(r < 0.5 - 3.0 / n) & (r > 3.0 / n)]
+    assert np.median(np.abs(inner - 1.0)) < 5e-3 and np.percentile(np.abs(inner - 1.0), 99) < 0.03
+
+
+def test_sedov_disc_refuses_a_disc_the_shock_would_reach():
+    with pytest.raises(WarpsphError, match="shock"):
+        build_scene(os.path.join(SCENES, "sedov.py"), {"n": 60, "dim": 2, "layout": "disc", "t_end": 0.2})
