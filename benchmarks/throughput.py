@@ -1,7 +1,7 @@
 """Throughput: the full MI1 step on large particle sets (meant for CUDA).
 
   python -m benchmarks.throughput [--device cuda] [--dims 2,3] [--sizes 1e5,1e6,4e6] [--precisions float32,float64]
-                                  [--steps 20] [--graph] [--fast-math 0,1] [--integrators rk2,kdk] [--adapt 0,1] [--record]
+                                  [--steps 20] [--graph] [--fast-math 0,1] [--integrators auto,rk2] [--adapt 0,1] [--record]
 
 A periodic box of gas at rest plus a weak random velocity field (every stage does its full work;
 nothing is skipped for a quiet state). For each case: particle-steps per second (one particle
@@ -24,7 +24,7 @@ from warpsph.scene import Scene, SolverOptions
 from warpsph.solver import Solver
 
 
-def box_scene(dim, N, precision, prune=False, fast_math=False, integrator="rk2", adapt=False):
+def box_scene(dim, N, precision, prune=False, fast_math=False, integrator="auto", adapt=False):
     n = int(round(N ** (1.0 / dim)))
     dx = 1.0 / n
     axes = [(np.arange(n, dtype=np.float64) + 0.5) * dx for _ in range(dim)]
@@ -61,9 +61,11 @@ def device_bytes(s):
     seen = set()
     for obj in (s.particles, s, s.nb):
         for v in vars(obj).values():
-            if isinstance(v, wp.array) and id(v) not in seen:
-                seen.add(id(v))
-                total += v.capacity
+            # lists too: the device checkpoint every chunk of a real run starts from (Solver._checkpoint)
+            for arr in (v if isinstance(v, (list, tuple)) else [v]):
+                if isinstance(arr, wp.array) and id(arr) not in seen:
+                    seen.add(id(arr))
+                    total += arr.capacity
     return total
 
 
@@ -107,7 +109,7 @@ def stage_times(s, reps=3):
     return t
 
 
-def run(dim, N, precision, device, steps, graph, prune=False, fast_math=False, integrator="rk2", adapt=False):
+def run(dim, N, precision, device, steps, graph, prune=False, fast_math=False, integrator="auto", adapt=False):
     sc = box_scene(dim, N, precision, prune, fast_math, integrator, adapt)
     s = Solver(sc, device=device)
     s.initialise()
@@ -116,6 +118,7 @@ def run(dim, N, precision, device, steps, graph, prune=False, fast_math=False, i
     s.clock.assign(c)
     for _ in range(3):
         s._step()
+    s._checkpoint()  # what advance_to holds on the device while a chunk runs (counted in the memory)
     wp.synchronize_device(s.device)
     captured = None
     if graph and s.device.is_cuda:
@@ -156,7 +159,9 @@ def main(argv=None):
     ap.add_argument("--record", action="store_true")
     ap.add_argument("--prune", default="0", help="0, 1 or 0,1: lists cut to the kernel support after density")
     ap.add_argument("--fast-math", default="0", help="0, 1 or 0,1: approximate float32 math in the pair passes")
-    ap.add_argument("--integrators", default="rk2", help="rk2, kdk or rk2,kdk (evaluations per step: 2 or 1)")
+    ap.add_argument("--integrators", default="auto",
+                    help="auto (the default: the leapfrog, TVD-RK2 after a failed chunk), kdk, rk2 or a list "
+                         "(evaluations per step: kdk and auto 1, rk2 2)")
     ap.add_argument("--adapt", default="0", help="0, 1 or 0,1: with an adaptive run's arrays and headroom")
     a = ap.parse_args(argv)
     import warpsph

@@ -34,7 +34,7 @@ BAD = [
      "x[0] = 1.0625"),
     (["run", TUBE, "-p", "left=0,0,1"], "left state needs positive density", None),
     (["run", BOX, "--t-end", "-1"], "--t-end must be positive", None),
-    (["run", BOX, "-o", "integrator=euler", "--dry-run"], "integrator='euler' must be 'rk2' or 'kdk'", None),
+    (["run", BOX, "-o", "integrator=euler", "--dry-run"], "integrator='euler' must be 'rk2', 'kdk' or 'auto'", None),
     (["run", BOX, "-o", "cfll=0.2", "--dry-run"], "unknown solver option 'cfll'", None),
 ]
 

@@ -134,3 +134,35 @@ def test_pruned_lists_give_the_same_run():
         runs.append(s.particles.to_numpy(("x", "v", "e", "rho", "h")))
     for k in runs[0]:
         assert np.allclose(runs[0][k], runs[1][k], rtol=1e-12, atol=1e-14), k
+
+
+def test_auto_integrator_redoes_a_failed_chunk_with_rk2():
+    """integrator "auto": a chunk whose health check fails under the leapfrog is rolled back and redone,
+    and the run goes on, with TVD-RK2; nothing is lost and the totals stay conserved to round-off."""
+    sc = build_scene(os.path.join(TEST_SCENES, "box.py"), {"n": 10, "dim": 2, "amplitude": 0.3, "t_end": 4.0})
+    sc.options.update(integrator="auto", fallback_steps=100)
+    s = Solver(sc, device="cpu")
+    s.initialise()
+    t0 = s.totals()
+    sync = s._sync
+    injected = []
+
+    def failing_sync(progress):
+        # the first chunk that ends past step 250 reports a (made-up) non-positive energy
+        if s.kdk and not injected and int(s.step_dev.numpy()[0]) > 250:
+            injected.append(int(s.step_dev.numpy()[0]))
+            s.fail.assign(np.array([1, injected[0], -1, 2], dtype=np.int32))
+        return sync(progress)
+
+    s._sync = failing_sync
+    s.advance_to(sc.t_end)
+    assert injected and s.fallback is not None and not s.kdk
+    # redone from a kept state at least fallback_steps steps before the failure, not from the start
+    assert 100 <= injected[0] - s.fallback[0] <= 300 and s.fallback[0] > 0
+    assert "non-positive internal energy" in s.fallback[2]
+    assert "TVD-RK2" in s.describe()
+    assert s.time == sc.t_end
+    t1 = s.totals()
+    pscale = np.sqrt(t0["mass"] * 2 * t0["energy"])
+    assert np.max(np.abs(t1["momentum"] - t0["momentum"])) < 1e-12 * pscale
+    assert abs(t1["energy"] - t0["energy"]) < 1e-12 * abs(t0["energy"])

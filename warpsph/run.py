@@ -132,6 +132,10 @@ def run_scene(scene, out_dir, device=None, precision=None, restart=None, dry_run
             raise WarpsphError(f"restart file {restart!r} belongs to scene {a.get('scene')!r}, not {scene.name!r}")
         if int(a.get("dim", -1)) != scene.dim:
             raise WarpsphError(f"restart file {restart!r} has dim {a.get('dim')}, the scene has {scene.dim}")
+        if a.get("integrator") == "rk2" and solver.kdk:
+            # an "auto" run that had left the leapfrog goes on with TVD-RK2
+            solver.use_rk2()
+            solver.fallback = (int(a.get("fallback_step", a["step"])), float(a["time"]), "before the restart")
         solver.restore(snap, a["time"], int(a["step"]), float(a["dt"]), float(a["dt_prev"]),
                        int(a["last_reorder"]), float(a["dt_next"]))
         # keep the series: previous snapshots of this run that exist on disk
@@ -161,6 +165,9 @@ def run_scene(scene, out_dir, device=None, precision=None, restart=None, dry_run
         stream.write(f"done: {solver.step_count} steps, {time.time() - t0:.1f} s wall, "
                      f"{len(entries)} snapshots in {out_dir}\n")
     st = solver.stats
+    if solver.fallback is not None:
+        stream.write(f"integrator: the leapfrog failed; TVD-RK2 from step {solver.fallback[0]}, "
+                     f"t = {solver.fallback[1]:.6g} on\n")
     if st.get("penetrations"):
         stream.write(f"warning: {st['penetrations']} particle-evaluations found a fluid particle inside a body "
                      f"(wall projections: {st.get('wall_projections', 0)})\n")

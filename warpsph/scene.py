@@ -34,7 +34,10 @@ class SolverOptions:
     l1: float = math.log(5.0e-2)
     decay: float = 30.0            # alpha decays to alpha_min on decay * h / c
     reconstruction: int = 2        # 0: none, 1: linear, 2: quadratic (MAGMA2)
-    integrator: str = "rk2"        # "rk2" (TVD-RK2, two evaluations a step) or "kdk" (leapfrog, one)
+    integrator: str = "auto"       # "rk2" (TVD-RK2, two evaluations a step), "kdk" (leapfrog, one) or "auto"
+    #                                (the leapfrog; a failure is redone, and the run goes on, with TVD-RK2)
+    fallback_steps: int = 400      # "auto": redo a failure from at least this many steps before it (the states just
+    #                                before a leapfrog failure are spoiled already: 100 was not enough on the airfoil)
     energy: str = "total"          # integrate E = e + v^2/2 ("total", exactly conservative) or e ("internal")
     dual_energy: float = 1.0e-2    # with "total": integrate e where e < dual_energy * v^2/2 (0: never)
     skin: float = 1.15             # neighbour-list radius factor over max(R_a, R_b)
@@ -85,8 +88,8 @@ class SolverOptions:
         for name in ("eta", "cfl", "h_tol", "skin", "beta", "decay"):
             if not getattr(self, name) > 0:
                 raise WarpsphError(f"solver option {name}={getattr(self, name)!r} must be positive")
-        if self.integrator not in ("rk2", "kdk"):
-            raise WarpsphError(f"integrator={self.integrator!r} must be 'rk2' or 'kdk'")
+        if self.integrator not in ("rk2", "kdk", "auto"):
+            raise WarpsphError(f"integrator={self.integrator!r} must be 'rk2', 'kdk' or 'auto'")
         if self.energy not in ("total", "internal"):
             raise WarpsphError(f"energy={self.energy!r} must be 'total' or 'internal'")
         if self.reconstruction not in (0, 1, 2):
@@ -100,6 +103,8 @@ class SolverOptions:
                 raise WarpsphError(f"need 0 < ds_min ({self.ds_min}) <= ds_max ({self.ds_max})")
             if not 0 < self.shock_threshold < 1:
                 raise WarpsphError(f"shock_threshold={self.shock_threshold!r} must lie in (0, 1)")
+        if not (isinstance(self.fallback_steps, int) and self.fallback_steps >= 1):
+            raise WarpsphError(f"fallback_steps={self.fallback_steps!r} must be a positive integer")
         if self.h_iterations < 1:
             raise WarpsphError(f"h_iterations={self.h_iterations!r} must be at least 1")
         if not (0 <= self.alpha_min <= self.alpha_max):

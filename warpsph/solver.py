@@ -59,7 +59,9 @@ class Solver:
             opts.validate()
         self.device = resolve_device(device)
         self.dim = dim = scene.dim
-        self.kdk = opts.integrator == "kdk"
+        self.kdk = opts.integrator in ("kdk", "auto")
+        self.fallback = None  # "auto": (step, time, reason) where the leapfrog failed and TVD-RK2 took over
+        self._safe = []       # "auto": host copies of earlier states to redo a failure from (_safe_point)
         P = scene.particles
         n = len(np.asarray(P["m"]))
         # the count is fixed unless particles flow in and out (then the arrays grow when needed)
@@ -236,13 +238,21 @@ class Solver:
             steps.append(f"| every {o.adapt_every} steps: " + " -> ".join(parts))
         return steps
 
+    def _integrator_text(self):
+        if self.fallback is not None:
+            return f"TVD-RK2 (two evaluations per step), since step {self.fallback[0]} (the leapfrog failed there)"
+        if self.kdk:
+            return "kick-drift-kick leapfrog (one evaluation per step)" + (
+                "; a failed chunk is redone with TVD-RK2" if self.opts.integrator == "auto" else "")
+        return "TVD-RK2 (two evaluations per step)"
+
     def describe(self):
         s = self.scene
         lines = [f"scene      {s.name}", f"dim        {s.dim}", f"particles  {self.particles.n}",
                  f"device     {self.device}", f"precision  {self.opts.precision}",
                  f"kernel     {self.opts.kernel} (eta = {self.opts.eta})",
                  f"gamma      {s.gamma}", f"t_end      {s.t_end}",
-                 f"integrator {'kick-drift-kick leapfrog (one evaluation per step)' if self.kdk else 'TVD-RK2 (two evaluations per step)'}",
+                 f"integrator {self._integrator_text()}",
                  f"outputs    {len(s.output_times())} ({', '.join(f'{t:g}' for t in s.output_times()[:6])}"
                  f"{', ...' if len(s.output_times()) > 6 else ''})",
                  "stages     " + " -> ".join(self.stage_names())]
@@ -458,12 +468,24 @@ class Solver:
                     chunk = max(1, min(chunk, int(self.driven.travel / (self.driven.speed * self.dt_last))))
             else:
                 chunk = 1
+            if self.kdk and self.opts.integrator == "auto":
+                self._safe_point()
             self._checkpoint()
             while True:
                 w0 = _time.perf_counter()
                 for _ in range(chunk):
                     self._step()
-                if self._sync(progress):
+                try:
+                    synced = self._sync(progress)
+                except SimulationFailure as exc:
+                    if not (self.kdk and self.opts.integrator == "auto"):
+                        raise
+                    # the leapfrog's closing kick is not positivity preserving (TVD-RK2 is wherever
+                    # forward Euler is): go back at least opts.fallback_steps steps (the states just
+                    # before the failure are already spoiled) and go on from there with TVD-RK2
+                    self._fall_back(self.step_count, str(exc))
+                    break
+                if synced:
                     # about one host round trip per second of work: longer chunks while they are quick
                     if _time.perf_counter() - w0 < 0.5 and chunk >= self._chunk_cap:
                         self._chunk_cap = min(MAX_CHUNK, 2 * self._chunk_cap)
@@ -476,6 +498,43 @@ class Solver:
                     break
                 # a neighbour list overflowed inside the chunk: lists were grown; redo the chunk
                 self._rollback()
+
+    def use_rk2(self):
+        """Advance with TVD-RK2 from now on (integrator "auto" after a failure; a restart of such a run)."""
+        if not self.kdk:
+            return
+        self.kdk = False
+        cap = self.particles.capacity
+        self.x0 = wp.zeros(cap, dtype=self.vec, device=self.device)
+        self.e1 = wp.zeros(1, dtype=self.dtype, device=self.device)
+        self._ckpt_cap = -1  # the checkpoint no longer carries the leapfrog's rates: size it afresh
+
+    def _safe_point(self):
+        """integrator "auto": keep host copies of two states, taken at chunk starts at least
+        opts.fallback_steps steps apart, so that a failure can be redone from that many or more steps
+        before it."""
+        if self._safe and self.step_count - self._safe[-1]["step"] < self.opts.fallback_steps:
+            return
+        snap = {"data": self.state_numpy(), "clock": self.clock_state(), "stats": dict(self.stats),
+                "last_adapt": getattr(self, "last_adapt", 0), "step": self.step_count}
+        self._safe = (self._safe + [snap])[-2:]
+
+    def _fall_back(self, fail_step, reason):
+        """integrator "auto": leave the leapfrog for TVD-RK2, from the newest safe point at least
+        opts.fallback_steps before the failed step (or the oldest one kept)."""
+        self._rollback()
+        old = [sp for sp in self._safe if fail_step - sp["step"] >= self.opts.fallback_steps]
+        sp = old[-1] if old else self._safe[0]
+        self.use_rk2()
+        c = sp["clock"]
+        self.restore(sp["data"], c["time"], c["step"], c["dt"], c["dt_prev"], c["last_reorder"], c["dt_next"])
+        self.stats = dict(sp["stats"])
+        if self.adapt:
+            self.last_adapt = sp["last_adapt"]
+        self._safe = []
+        self.fallback = (self.step_count, self.time, reason)
+        print(f"warpsph: the leapfrog failed at step {fail_step} ({reason.split(';')[0].split(': ', 1)[-1]}); "
+              f"redoing from step {self.step_count}, t = {self.time:.6g}, with TVD-RK2", file=sys.stderr, flush=True)
 
     def _grow(self, capacity):
         """Larger particle arrays (inflow): fields, neighbour lists and work arrays."""
@@ -689,6 +748,8 @@ class Solver:
         step, idx, reason = int(fail[1]), int(fail[2]), int(fail[3])
         p = self.particles
         msg = [f"simulation failed at step {step}, t = {self.time:.6g}: {FAIL_TEXT.get(reason, 'unknown')}"]
+        if self.fallback is not None:
+            msg.append(f"TVD-RK2 had taken over from the leapfrog at step {self.fallback[0]}, t = {self.fallback[1]:.6g}")
         if reason == FAIL_DT:
             msg.append(f"time step fell below dt_floor = {self.opts.dt_floor:g}")
         if idx >= 0:
