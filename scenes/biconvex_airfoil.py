@@ -8,7 +8,8 @@ attached leading-edge shocks and the expansion fans over the arcs are described 
 theory (warpsph.exact.biconvex_cp). With `adapt`, the resolution is ds_min = dx / 2 within
 `body_distance` of the airfoil and at shocks, growing by c_r per neighbour ring to dx elsewhere.
 `measure(data, ...)` gives the surface Cp against the theory. The ghosts lie in layers parallel to
-the surface (`ghost_layout = "fitted"`, spacing dx / ghost_refine); `"lattice"` cuts them from a
+the surface (`ghost_layout = "fitted"`, spacing ds / ghost_refine, ds the fluid spacing at the wall:
+dx, or dx / 2 with `adapt`); `"lattice"` cuts them from a
 lattice instead, whose partial rows along the nearly flat crest put a wiggle of about 15 % of the
 largest |Cp| into the surface pressure (benchmarks/RESULTS.md).
 """
@@ -36,10 +37,9 @@ def scene(mach=2.0, thickness=0.1, alpha=0.0, gamma=1.4, dx=0.02, t_end=2.0, hal
         raise WarpsphError(f"biconvex_airfoil: dx = {dx} must lie in (0, 0.05]")
     if ghost_layout not in ("fitted", "lattice"):
         raise WarpsphError(f"biconvex_airfoil: ghost_layout = {ghost_layout!r} must be 'fitted' or 'lattice'")
-    # ghosts counted by volume in the number density: Cp 13.3 % -> 10.2 % (mean) uniform at dx = 0.02, but
-    # the adaptive run (fluid refined to the ghost spacing at the wall) then failed at t = 0.11
-    # (benchmarks/RESULTS.md), so only for uniform runs
-    opts = SolverOptions(kernel=kernel, eta=float(eta), precision=precision, ghost_volume_count=not adapt)
+    # ghosts counted by volume in the number density (a ghost layer finer than the fluid's does not shrink
+    # the first fluid layer's h): Cp 13.3 % -> 10.2 % (mean) uniform at dx = 0.02 with the lattice ghosts
+    opts = SolverOptions(kernel=kernel, eta=float(eta), precision=precision, ghost_volume_count=True)
     if adapt:
         opts.update(adapt=True, ds_max=dx, ds_min=0.5 * dx, body_distance=float(body_distance))
     eta = opts.eta
@@ -56,7 +56,10 @@ def scene(mach=2.0, thickness=0.1, alpha=0.0, gamma=1.4, dx=0.02, t_end=2.0, hal
     depth = ghost_depth(dx, eta)
     fluid, _, _, _ = walls.split(pts, dx, depth)
     F = pts[fluid]
-    dg = dx / int(ghost_refine)
+    # ghost_refine is relative to the fluid spacing at the wall: ds_min = dx / 2 with adaptivity. Ghosts at
+    # dx / 2 there (as fine as the wall's fluid, not finer) left the adaptive Cp 20-37 % low behind the
+    # leading edge; at ds_min / 2 the largest error went 26 % -> 14 % (benchmarks/RESULTS.md)
+    dg = (0.5 * dx if adapt else dx) / int(ghost_refine)
     if ghost_layout == "fitted":
         # layers parallel to the surface (warpsph.bodies.fitted_ghosts): no lattice staircase along the arcs
         G, gd, gn = fitted_ghosts(walls, dg, depth)

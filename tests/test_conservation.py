@@ -6,6 +6,7 @@ import pytest
 
 from tests.conftest import TEST_SCENES
 from warpsph.run import build_scene
+from warpsph.errors import SimulationFailure
 from warpsph.solver import Solver
 import os
 
@@ -136,9 +137,9 @@ def test_pruned_lists_give_the_same_run():
         assert np.allclose(runs[0][k], runs[1][k], rtol=1e-12, atol=1e-14), k
 
 
-def test_auto_integrator_redoes_a_failed_chunk_with_rk2():
-    """integrator "auto": a chunk whose health check fails under the leapfrog is rolled back and redone,
-    and the run goes on, with TVD-RK2; nothing is lost and the totals stay conserved to round-off."""
+def _auto_box(fail_when):
+    """A periodic box with integrator "auto" (fallback_steps 100) whose health check is made to fail at the
+    chunk ends where fail_when(solver) says so; returns the solver, the failed steps and the start totals."""
     sc = build_scene(os.path.join(TEST_SCENES, "box.py"), {"n": 10, "dim": 2, "amplitude": 0.3, "t_end": 4.0})
     sc.options.update(integrator="auto", fallback_steps=100)
     s = Solver(sc, device="cpu")
@@ -148,21 +149,46 @@ def test_auto_integrator_redoes_a_failed_chunk_with_rk2():
     injected = []
 
     def failing_sync(progress):
-        # the first chunk that ends past step 250 reports a (made-up) non-positive energy
-        if s.kdk and not injected and int(s.step_dev.numpy()[0]) > 250:
-            injected.append(int(s.step_dev.numpy()[0]))
-            s.fail.assign(np.array([1, injected[0], -1, 2], dtype=np.int32))
+        step = int(s.step_dev.numpy()[0])
+        if fail_when(s, step, injected):
+            injected.append(step)
+            s.fail.assign(np.array([1, step, -1, 2], dtype=np.int32))
         return sync(progress)
 
     s._sync = failing_sync
     s.advance_to(sc.t_end)
-    assert injected and s.fallback is not None and not s.kdk
-    # redone from a kept state at least fallback_steps steps before the failure, not from the start
-    assert 100 <= injected[0] - s.fallback[0] <= 300 and s.fallback[0] > 0
-    assert "non-positive internal energy" in s.fallback[2]
-    assert "TVD-RK2" in s.describe()
-    assert s.time == sc.t_end
+    return sc, s, injected, t0
+
+
+def _conserved(s, t0):
     t1 = s.totals()
     pscale = np.sqrt(t0["mass"] * 2 * t0["energy"])
     assert np.max(np.abs(t1["momentum"] - t0["momentum"])) < 1e-12 * pscale
     assert abs(t1["energy"] - t0["energy"]) < 1e-12 * abs(t0["energy"])
+
+
+def test_auto_integrator_redoes_a_failed_chunk_with_rk2():
+    """integrator "auto": a chunk whose health check fails under the leapfrog is redone, and the run goes
+    on, with TVD-RK2 from a kept state at least fallback_steps / 4 before the failure; nothing is lost
+    and the totals stay conserved to round-off."""
+    # a (made-up) non-positive energy at the first chunk end past step 250
+    sc, s, injected, t0 = _auto_box(lambda s, step, inj: s.kdk and not inj and step > 250)
+    assert len(injected) == 1 and s.fallback is not None and not s.kdk
+    assert 25 <= injected[0] - s.fallback[0] <= 150 and s._redo[0] == 1
+    assert "non-positive internal energy" in s.fallback[2]
+    assert "TVD-RK2" in s.describe()
+    assert s.time == sc.t_end
+    _conserved(s, t0)
+
+
+def test_auto_integrator_goes_further_back_when_the_redo_fails():
+    # the leapfrog fails past step 250; the TVD-RK2 redo fails too at its first chunk end: the second redo
+    # starts at least fallback_steps (100) before the first failure; a third failure is raised
+    first = lambda s, step, inj: (s.kdk and not inj and step > 250) or (not s.kdk and len(inj) == 1)
+    sc, s, injected, t0 = _auto_box(first)
+    assert len(injected) == 2 and s._redo[0] == 2
+    assert injected[0] - s.fallback[0] >= 100
+    assert s.time == sc.t_end
+    _conserved(s, t0)
+    with pytest.raises(SimulationFailure):
+        _auto_box(lambda s, step, inj: (s.kdk and not inj and step > 250) or (not s.kdk and len(inj) in (1, 2)))

@@ -62,6 +62,7 @@ class Solver:
         self.kdk = opts.integrator in ("kdk", "auto")
         self.fallback = None  # "auto": (step, time, reason) where the leapfrog failed and TVD-RK2 took over
         self._safe = []       # "auto": host copies of earlier states to redo a failure from (_safe_point)
+        self._redo = None     # "auto": (level, first failed step, step redone from) after a fall-back
         P = scene.particles
         n = len(np.asarray(P["m"]))
         # the count is fixed unless particles flow in and out (then the arrays grow when needed)
@@ -468,7 +469,7 @@ class Solver:
                     chunk = max(1, min(chunk, int(self.driven.travel / (self.driven.speed * self.dt_last))))
             else:
                 chunk = 1
-            if self.kdk and self.opts.integrator == "auto":
+            if self.opts.integrator == "auto":
                 self._safe_point()
             self._checkpoint()
             while True:
@@ -478,12 +479,12 @@ class Solver:
                 try:
                     synced = self._sync(progress)
                 except SimulationFailure as exc:
-                    if not (self.kdk and self.opts.integrator == "auto"):
-                        raise
                     # the leapfrog's closing kick is not positivity preserving (TVD-RK2 is wherever
-                    # forward Euler is): go back at least opts.fallback_steps steps (the states just
-                    # before the failure are already spoiled) and go on from there with TVD-RK2
-                    self._fall_back(self.step_count, str(exc))
+                    # forward Euler is): redo with TVD-RK2 from a kept state before the failure (the
+                    # states just before it are spoiled already), first fallback_steps / 4 back and, if
+                    # TVD-RK2 fails again, fallback_steps back
+                    if not self._fall_back(self.step_count, str(exc)):
+                        raise
                     break
                 if synced:
                     # about one host round trip per second of work: longer chunks while they are quick
@@ -510,31 +511,53 @@ class Solver:
         self._ckpt_cap = -1  # the checkpoint no longer carries the leapfrog's rates: size it afresh
 
     def _safe_point(self):
-        """integrator "auto": keep host copies of two states, taken at chunk starts at least
-        opts.fallback_steps steps apart, so that a failure can be redone from that many or more steps
-        before it."""
-        if self._safe and self.step_count - self._safe[-1]["step"] < self.opts.fallback_steps:
+        """integrator "auto": keep host copies of the states at chunk starts, at least fallback_steps / 4
+        steps apart, reaching fallback_steps back."""
+        if not self.kdk:
+            # a TVD-RK2 redo well past the failure it redid: the kept states are not needed any more
+            if self._safe and self._redo is not None and self.step_count > self._redo[1] + self.opts.fallback_steps:
+                self._safe = []
+            return
+        gap = max(1, self.opts.fallback_steps // 4)
+        if self._safe and self.step_count - self._safe[-1]["step"] < gap:
             return
         snap = {"data": self.state_numpy(), "clock": self.clock_state(), "stats": dict(self.stats),
                 "last_adapt": getattr(self, "last_adapt", 0), "step": self.step_count}
-        self._safe = (self._safe + [snap])[-2:]
+        self._safe = (self._safe + [snap])[-6:]
 
     def _fall_back(self, fail_step, reason):
-        """integrator "auto": leave the leapfrog for TVD-RK2, from the newest safe point at least
-        opts.fallback_steps before the failed step (or the oldest one kept)."""
+        """integrator "auto": after a failed chunk, go on with TVD-RK2 from a kept state. The first
+        failure (of the leapfrog) goes back to the newest state at least fallback_steps / 4 before it;
+        a failure of that redo before it has passed the first failure by as much, to the newest state
+        at least fallback_steps before the first failure. Returns False where there is nothing left to
+        try (the caller raises the failure)."""
+        if self.opts.integrator != "auto" or not self._safe:
+            return False
+        if self.kdk:
+            level, first = 1, fail_step
+            back = max(1, self.opts.fallback_steps // 4)
+        elif self._redo is not None and self._redo[0] == 1 and fail_step <= self._redo[1] + self.opts.fallback_steps:
+            level, first = 2, self._redo[1]
+            back = self.opts.fallback_steps
+        else:
+            return False
         self._rollback()
-        old = [sp for sp in self._safe if fail_step - sp["step"] >= self.opts.fallback_steps]
+        old = [sp for sp in self._safe if first - sp["step"] >= back]
         sp = old[-1] if old else self._safe[0]
+        if level == 2 and sp["step"] >= self._redo[2]:
+            return False  # no state older than the one the first redo started from
         self.use_rk2()
         c = sp["clock"]
         self.restore(sp["data"], c["time"], c["step"], c["dt"], c["dt_prev"], c["last_reorder"], c["dt_next"])
         self.stats = dict(sp["stats"])
         if self.adapt:
             self.last_adapt = sp["last_adapt"]
-        self._safe = []
+        self._redo = (level, first, sp["step"])
         self.fallback = (self.step_count, self.time, reason)
-        print(f"warpsph: the leapfrog failed at step {fail_step} ({reason.split(';')[0].split(': ', 1)[-1]}); "
+        what = "the leapfrog" if level == 1 else "the TVD-RK2 redo"
+        print(f"warpsph: {what} failed at step {fail_step} ({reason.split(';')[0].split(': ', 1)[-1]}); "
               f"redoing from step {self.step_count}, t = {self.time:.6g}, with TVD-RK2", file=sys.stderr, flush=True)
+        return True
 
     def _grow(self, capacity):
         """Larger particle arrays (inflow): fields, neighbour lists and work arrays."""
