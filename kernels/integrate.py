@@ -1,9 +1,10 @@
 """Time integrators (stage updates), time step bookkeeping and health checks.
 
-TVD Runge-Kutta 2 (Shu & Osher), two evaluations per step (integrator "rk2", the default):
+TVD Runge-Kutta 2 (Shu & Osher), two evaluations per step (integrator "rk2"):
   u*      = u^n + dt f(u^n)
   u^{n+1} = (u^n + u* + dt f(u*)) / 2
-Kick-drift-kick leapfrog, one evaluation per step (integrator "kdk"); the rates of the step's end
+Kick-drift-kick leapfrog, one evaluation per step (integrator "kdk", and "auto", the default, which
+redoes a failure with TVD-RK2 from an earlier state: Solver._fall_back); the rates of the step's end
 are kept for the next step's opening kick, and the velocity-dependent terms (dissipation, the energy
 equation) are evaluated with the state predicted to the end of the step:
   v_h = v^n + dt/2 a^n,  E_h = E^n + dt/2 dE^n,  x^{n+1} = x^n + dt v_h

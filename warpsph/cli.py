@@ -13,7 +13,7 @@ def _parser():
                    help="scene parameter (number, comma list of numbers, true/false or string); repeatable")
     r.add_argument("-o", "--option", action="append", default=[], metavar="NAME=VALUE",
                    help="solver option over the scene's choice (warpsph.scene.SolverOptions), e.g. "
-                        "integrator=kdk or fast_math=true; repeatable")
+                        "integrator=rk2 or fast_math=true; repeatable")
     r.add_argument("--device", default=None, help="cpu, cuda or cuda:N (default: cuda if available)")
     r.add_argument("--out", default=None, help="output directory (default: out/<scene name>)")
     r.add_argument("--t-end", type=float, default=None, help="override the scene's end time")
