@@ -90,3 +90,20 @@ def test_double_mach_volume_adaptivity_merges_shocked_gas():
     merged = np.min(np.abs(d["m"][:, None] - lattice_m[None, :]), axis=1) > 1e-12
     assert (near & merged).sum() >= 4
     assert d["x"][wall_zone, 1].min() > 0.1 * dx
+
+
+def test_biconvex_airfoil_ghosts_are_half_the_wall_fluid_spacing():
+    """The ghost layers are ghost_refine times finer than the fluid at the wall: dx / 2 uniform, and
+    ds_min / 2 = dx / 4 with adaptivity (at dx / 2 the adaptive Cp ran 20-37 % low behind the leading
+    edge, benchmarks/RESULTS.md)."""
+    dx = 0.04
+    for adapt, want in ((False, dx / 2), (True, dx / 4)):
+        sc = build_scene(os.path.join(SCENES, "biconvex_airfoil.py"), {"dx": dx, "adapt": adapt})
+        tag = np.asarray(sc.particles["tag"])
+        g = np.asarray(sc.particles["x"])[tag == 1]
+        # spacing between neighbouring ghosts: nearest-neighbour distance, brute force
+        d2 = np.sum((g[:, None, :] - g[None, :, :]) ** 2, axis=-1)
+        np.fill_diagonal(d2, np.inf)
+        nn = np.sqrt(d2.min(axis=1))
+        assert abs(np.median(nn) / want - 1.0) < 0.15, (adapt, np.median(nn), want)
+        assert sc.options.ghost_volume_count
