@@ -197,18 +197,21 @@ class Solver:
         self.dde = wp.zeros(cap if order2 else 1, dtype=sym, device=dev)
         self.acc = wp.zeros(cap, dtype=self.vec, device=dev)
         self.dedt = wp.zeros(cap, dtype=dt, device=dev)
-        kdk = self.kdk
-        # rk2: x0, v0, e0 hold u^n; kdk: v0, e0 and e1 hold the half-step v, E and e (no x0)
-        self.x0 = wp.zeros(1 if kdk else cap, dtype=self.vec, device=dev)
         self.v0 = wp.zeros(cap, dtype=self.vec, device=dev)
         self.e0 = wp.zeros(cap, dtype=dt, device=dev)
-        self.e1 = wp.zeros(cap if kdk else 1, dtype=dt, device=dev)
+        self._alloc_stage_copies(cap)
         self.vshift = wp.zeros(cap if (self.opts.adapt and self.opts.shift) else 1, dtype=self.vec, device=dev)
         self._stale = True  # kdk: acc/dedt do not hold the rates of the current state
         self.numden = wp.zeros(cap, dtype=dt, device=dev)
         self.hlim = wp.zeros(cap, dtype=dt, device=dev)
         self.conv = wp.zeros(cap, dtype=wp.int32, device=dev)
         self.s_prev = wp.zeros(cap, dtype=dt, device=dev)
+
+    def _alloc_stage_copies(self, cap):
+        """The integrator's own copies. rk2: x0, v0, e0 hold u^n; kdk: v0, e0 and e1 hold the
+        half-step v, E and e (no x0)."""
+        self.x0 = wp.zeros(1 if self.kdk else cap, dtype=self.vec, device=self.device)
+        self.e1 = wp.zeros(cap if self.kdk else 1, dtype=self.dtype, device=self.device)
 
     def stage_names(self):
         ev = ["neighbours", "density"] + (["driven boundary"] if self.driven is not None else []) + \
@@ -505,9 +508,7 @@ class Solver:
         if not self.kdk:
             return
         self.kdk = False
-        cap = self.particles.capacity
-        self.x0 = wp.zeros(cap, dtype=self.vec, device=self.device)
-        self.e1 = wp.zeros(1, dtype=self.dtype, device=self.device)
+        self._alloc_stage_copies(self.v0.shape[0])  # the size of the other work arrays
         self._ckpt_cap = -1  # the checkpoint no longer carries the leapfrog's rates: size it afresh
 
     def _safe_point(self):
