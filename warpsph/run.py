@@ -136,8 +136,7 @@ def run_scene(scene, out_dir, device=None, precision=None, restart=None, dry_run
             # an "auto" run that had left the leapfrog goes on with TVD-RK2
             solver.use_rk2()
             solver.fallback = (int(a.get("fallback_step", a["step"])), float(a["time"]), "before the restart")
-        solver.restore(snap, a["time"], int(a["step"]), float(a["dt"]), float(a["dt_prev"]),
-                       int(a["last_reorder"]), float(a["dt_next"]))
+        solver.restore(snap, a)
         # keep the series: previous snapshots of this run that exist on disk
         base = os.path.basename(restart)
         try:

@@ -548,8 +548,7 @@ class Solver:
         if level == 2 and sp["step"] >= self._redo[2]:
             return False  # no state older than the one the first redo started from
         self.use_rk2()
-        c = sp["clock"]
-        self.restore(sp["data"], c["time"], c["step"], c["dt"], c["dt_prev"], c["last_reorder"], c["dt_next"])
+        self.restore(sp["data"], sp["clock"])
         self.stats = dict(sp["stats"])
         if self.adapt:
             self.last_adapt = sp["last_adapt"]
@@ -798,10 +797,13 @@ class Solver:
             d["dedt"] = self.dedt.numpy()[: p.n].copy()
         return d
 
-    def restore(self, data, time, step, dt_last, dt_prev, last_reorder, dt_next):
-        """Restore a state written by warpsph.io (restart). Nothing is re-evaluated: the snapshot holds
-        every quantity the next step reads (h, rho, alpha, the switch memory, the pending dt), so a
-        restarted run continues bit for bit."""
+    def restore(self, data, clock):
+        """Restore a state written by warpsph.io (restart) or kept by _safe_point; `clock` has the keys
+        of clock_state (a snapshot's attributes do). Nothing is re-evaluated: the snapshot holds every
+        quantity the next step reads (h, rho, alpha, the switch memory, the pending dt), so a restarted
+        run continues bit for bit."""
+        time, step, dt_last = float(clock["time"]), int(clock["step"]), float(clock["dt"])
+        dt_prev, last_reorder, dt_next = float(clock["dt_prev"]), int(clock["last_reorder"]), float(clock["dt_next"])
         p = self.particles
         n = len(data["m"])
         if n > p.capacity:
@@ -831,8 +833,7 @@ class Solver:
         c[DT_PREV] = dt_prev
         self.clock.assign(c)
         self.step_dev.assign(np.array([step], dtype=np.int64))
-        self.time, self.step_count, self.dt_last, self.last_reorder = float(time), int(step), float(dt_last), \
-            int(last_reorder)
+        self.time, self.step_count, self.dt_last, self.last_reorder = time, step, dt_last, last_reorder
         self.dt_min.assign(np.array([dt_next]))
         self.nb.update(p.x, p.h, p.n)
         self._check_lists()
