@@ -1,6 +1,6 @@
 """Adaptive resolution benchmark: Sod (1D) with shock-based adaptivity against uniform runs.
 
-  python -m benchmarks.adaptivity [--device cpu|cuda] [--nx 200] [--record]
+  python -m benchmarks.adaptivity [--device cpu|cuda] [--nx 200] [--dim 1] [--record]
 
 Uniform runs at ds_max = 1/nx and at ds_min = 1/(2 nx) (equal-mass lattices, the shock_tube
 scene), and the adaptive run started from the ds_max lattice with ds_min = ds_max / 2. Volume
@@ -8,7 +8,11 @@ based adaptivity drives every particle towards V_ref = ds^d, so the low-density 
 the left spacing in 1D) is split down to ds_max as well: the adaptive run ends with more
 particles on the right than either equal-mass uniform run. The `volume` runs start every particle
 on one lattice (masses rho dx), the start volume-based adaptivity keeps. Particle counts are of
-fluid particles in [0, 1] at t_end.
+fluid particles in [0, 1] at t_end. With --dim 2 the tube is `layers` (8) left spacings wide and periodic
+across, only the `volume` start is run (one lattice, masses rho dx^2; nx = 100 by default), and the
+default 2D split threshold (2.93 V_ref) leaves the rarefaction (V grows 2.35x) unsplit. L1 rho is the
+particle mean of |rho - exact| over [0.1, 0.9]; `vol L1` weights each particle by its volume m / rho,
+the fair norm between runs whose particles have different sizes.
 """
 import argparse
 import sys
@@ -21,43 +25,57 @@ from benchmarks.common import RESULTS, header, replace_section, run_case, tube_e
 def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--device", default="cpu")
-    ap.add_argument("--nx", type=int, default=200)
+    ap.add_argument("--nx", type=int, default=0)
+    ap.add_argument("--dim", type=int, default=1, choices=(1, 2))
     ap.add_argument("--record", action="store_true")
     a = ap.parse_args(argv)
     import warpsph
     warpsph.quiet_warp()
-    nx = a.nx
+    nx = a.nx or (200 if a.dim == 1 else 100)
+    base = {"dim": a.dim} if a.dim == 1 else {"dim": a.dim, "layers": 8}
     rows = []
     cases = []
-    for masses in ("equal", "volume"):
-        cases += [(f"{masses} masses, uniform ds_max (nx={nx})", {"nx": nx, "masses": masses}, None),
-                  (f"{masses} masses, uniform ds_min (nx={2 * nx})", {"nx": 2 * nx, "masses": masses}, None),
-                  (f"{masses} masses, adaptive ds_min = ds_max/2", {"nx": nx, "masses": masses}, {"adapt": True}),
-                  (f"{masses} masses, adaptive + shifting", {"nx": nx, "masses": masses},
-                   {"adapt": True, "shift": True}),
+    for masses in (("equal", "volume") if a.dim == 1 else ("volume",)):
+        P = dict(base, nx=nx, masses=masses)
+        P2 = dict(P, nx=2 * nx, layers=16) if a.dim > 1 else dict(P, nx=2 * nx)
+        cases += [(f"{masses} masses, uniform ds_max (nx={nx})", P, None),
+                  (f"{masses} masses, uniform ds_min (nx={2 * nx})", P2, None),
+                  (f"{masses} masses, adaptive ds_min = ds_max/2", P, {"adapt": True}),
+                  (f"{masses} masses, adaptive + shifting", P, {"adapt": True, "shift": True}),
                   # ablations: where the error comes from
-                  (f"{masses} masses, volume adaptivity only (no shock refinement)", {"nx": nx, "masses": masses},
+                  (f"{masses} masses, volume adaptivity only (no shock refinement)", P,
                    {"adapt": True, "adapt_shock": False}),
-                  (f"{masses} masses, adaptive, splits only", {"nx": nx, "masses": masses},
-                   {"adapt": True, "adapt_merge": False})]
-    lines = [f"### Adaptivity: Sod 1D ({a.device}, float64)", "", header(a.device), "",
-             "| run | fluid N in [0,1] | steps | wall [s] | splits | merges | L1 rho | L1 u | L1 p |",
-             "|---|---|---|---|---|---|---|---|---|"]
+                  (f"{masses} masses, adaptive, splits only", P, {"adapt": True, "adapt_merge": False})]
+    lines = [f"### Adaptivity: Sod {a.dim}D ({a.device}, float64)", "", header(a.device), "",
+             "| run | fluid N in [0,1] | steps | wall [s] | splits | merges | L1 rho | vol L1 rho | L1 u | L1 p |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for name, params, opts in cases:
         r = run_case("shock_tube.py", params, a.device, "float64", options=opts)
         d = r["data"]
         f = (d["tag"] == 0) & (d["x"][:, 0] >= 0) & (d["x"][:, 0] <= 1)
         err = tube_errors(r["scene"], d, r["t"]) if r["completed"] else {"rho": np.nan, "u": np.nan, "p": np.nan}
+        vol = volume_l1(r["scene"], d, r["t"]) if r["completed"] else np.nan
         st = r["solver"].stats
         row = (f"| {name} | {int(f.sum())} | {r['steps']} | {r['wall']:.1f} | {st.get('splits', 0)} | "
-               f"{st.get('merges', 0)} | {err['rho']:.3e} | {err['u']:.3e} | {err['p']:.3e} |"
+               f"{st.get('merges', 0)} | {err['rho']:.3e} | {vol:.3e} | {err['u']:.3e} | {err['p']:.3e} |"
                + ("" if r["completed"] else " FAILED"))
         print(row, flush=True)
         lines.append(row)
         rows.append(row)
     if a.record:
-        replace_section(RESULTS, f"adaptivity:{a.device.split(':')[0]}", "\n".join(lines))
+        key = f"adaptivity:{a.device.split(':')[0]}" + ("" if a.dim == 1 else f":{a.dim}d")
+        replace_section(RESULTS, key, "\n".join(lines))
     return 0
+
+
+def volume_l1(sc, d, t):
+    """|rho - exact| over [0.1, 0.9] weighted by particle volume m / rho (a quadrature of the L1 integral
+    that does not count refined regions more)."""
+    x = d["x"][:, 0]
+    sel = (x > 0.1) & (x < 0.9) & (d["tag"] == 0)
+    ex = sc.exact(d["x"][sel], t)
+    w = d["m"][sel] / d["rho"][sel]
+    return float(np.sum(w * np.abs(d["rho"][sel] - ex["rho"])) / np.sum(w))
 
 
 if __name__ == "__main__":

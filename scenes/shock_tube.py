@@ -14,6 +14,9 @@ it emit an acoustic pulse at t = 0 that rides on the rarefaction head. A width o
 spacings (a quarter of the right spacing for Sod) removes most of it (L1(rho) at nx = 400:
 7.7e-3 sharp, 3.3e-3 smoothed). The initial internal energy is set from the intended pressure and
 the summation density, so the smoothed jump carries no pressure blip.
+
+`masses = "volume"` instead puts both states on the left state's lattice (in 2D/3D `layers` rows across
+on both sides) with masses rho(x) dx^d: the start that volume-based adaptivity keeps.
 """
 import math
 
@@ -150,11 +153,11 @@ def scene(left=(1.0, 0.0, 1.0), right=(0.125, 0.0, 0.1), x0=0.5, gamma=1.4, nx=4
     if masses not in ("equal", "volume"):
         raise WarpsphError(f"masses must be 'equal' or 'volume', got {masses!r}")
     if masses == "volume":
-        # one lattice of spacing 1/nx on both sides, masses rho(x) dx (1D only): the start that
-        # volume-based adaptivity keeps (every particle near V_ref)
-        if dim != 1:
-            raise WarpsphError("masses = 'volume' is available in 1D only")
+        # one lattice of spacing 1/nx on both sides (in 2D/3D `layers` rows across on both), masses
+        # rho(x) dx^d: the start that volume-based adaptivity keeps (every particle near V_ref)
         sxR = sL
+        if dim > 1:
+            nyR, syR = layers, sL
         hR = eta * sL
         extR_fluid = reach + 4.0 * hR
         bufR = 5.0 * hR
@@ -190,7 +193,7 @@ def scene(left=(1.0, 0.0, 1.0), right=(0.125, 0.0, 0.1), x0=0.5, gamma=1.4, nx=4
     v = np.zeros((len(x), dim))
     v[:, 0] = u
     e = p / ((gamma - 1.0) * rho)
-    mass = np.full(len(x), m) if masses == "equal" else rho * sL
+    mass = np.full(len(x), m) if masses == "equal" else rho * sL ** dim
     pad = 2.0 * max(sL, sxR)
     domain = [(float(x[:, 0].min() - pad), float(x[:, 0].max() + pad))]
     periodic = [False]

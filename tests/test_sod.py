@@ -94,3 +94,29 @@ def _errors_with_precision(precision, nx=200):
     ex = sc.exact(x[sel], sc.t_end)
     return ({"rho": np.mean(np.abs(d["rho"][sel] - ex["rho"])), "u": np.mean(np.abs(d["v"][sel, 0] - ex["u"])),
              "p": np.mean(np.abs(d["p"][sel] - ex["p"]))}, s, d)
+
+
+@pytest.mark.parametrize("dim", [1, 2])
+def test_volume_masses_sit_on_one_lattice(dim):
+    """masses = 'volume': both states on the left state's lattice (1/nx, `layers` rows across in 2D),
+    each particle's mass rho(x) dx^d, so the masses add up to the tube's integral of rho and the
+    summation density away from the jump is each state's density."""
+    nx, layers = 50, 8
+    sc = build_scene(TUBE, {"nx": nx, "dim": dim, "layers": layers, "masses": "volume"})
+    P = sc.particles
+    x, m = np.asarray(P["x"]), np.asarray(P["m"])
+    dx = 1.0 / nx
+    for k in range(dim):
+        u = np.unique(np.round(x[:, k] / dx - 0.5, 6))
+        assert np.allclose(u, np.round(u)), k  # every coordinate on the cell centres of one lattice
+    if dim == 2:
+        assert np.allclose(np.unique(x[:, 1]), (np.arange(layers) + 0.5) * dx)
+    assert np.allclose(m, np.asarray(P["rho"]) * dx ** dim, rtol=1e-12)
+    s = Solver(sc, device="cpu")
+    s.initialise()
+    d = s.particles.to_numpy()
+    xs = d["x"][:, 0]
+    f = d["tag"] == 0
+    for lo, hi, want in ((0.1, 0.3, 1.0), (0.7, 0.9, 0.125)):
+        sel = f & (xs > lo) & (xs < hi)
+        assert np.allclose(d["rho"][sel], want, rtol=5e-3), (lo, d["rho"][sel].min(), d["rho"][sel].max())
