@@ -107,3 +107,37 @@ def test_biconvex_airfoil_ghosts_are_half_the_wall_fluid_spacing():
         nn = np.sqrt(d2.min(axis=1))
         assert abs(np.median(nn) / want - 1.0) < 0.15, (adapt, np.median(nn), want)
         assert sc.options.ghost_volume_count
+
+
+def test_inlet_scene_repeats_bit_for_bit():
+    """Two runs of a scene with an inlet and an outlet give identical particles. Compaction used to
+    leave the slots past the live particles uninitialised, and inlet particles emitted into them
+    read that leftover memory (their entropy record and wall distance), so repeated runs differed."""
+    runs = []
+    for _ in range(2):
+        sc = build_scene(os.path.join(SCENES, "biconvex_airfoil.py"), {"dx": 0.04, "t_end": 0.3})
+        s = Solver(sc, device="cpu")
+        s.advance_to(sc.t_end)
+        d = s.particles.to_numpy()
+        o = np.argsort(d["id"])
+        runs.append({k: d[k][o] for k in ("x", "v", "e", "m", "id")})
+        assert s.stats["inflow"] > 0 and s.stats["outflow"] > 0
+    for k in runs[0]:
+        assert np.array_equal(runs[0][k], runs[1][k]), k
+
+
+def test_permute_zeroes_the_slots_past_the_live_particles():
+    from warpsph.particles import Particles
+    import warp as wp
+    n = 50
+    P = {"x": np.random.default_rng(1).uniform(size=(n, 2)), "v": np.ones((n, 2)), "m": np.ones(n),
+         "rho": np.ones(n), "h": np.full(n, 0.1), "e": np.ones(n), "tag": np.zeros(n, dtype=np.int32)}
+    p = Particles.from_numpy(2, device="cpu", capacity=80, walls=True, **P)
+    for name in p.state_fields:
+        getattr(p, name).fill_(7)  # stand-in for leftover memory
+    p.n = 30
+    p.permute(wp.array(np.arange(30, dtype=np.int32)[::-1].copy(), device="cpu"))
+    for name in p.state_fields:
+        a = getattr(p, name).numpy()
+        assert np.all(a[30:] == 0), name
+        assert np.all(a[:30] == 7), name

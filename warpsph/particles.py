@@ -152,11 +152,13 @@ class Particles:
 
     def permute(self, idx, extra=()):
         """Reorder the live particles: new[s] = old[idx[s]] for every state field (and `extra`
-        objects' listed arrays, given as (object, attribute-name) pairs)."""
+        objects' listed arrays, given as (object, attribute-name) pairs). The slots past the live
+        ones are zeroed: particles created there later (inlet, splits) then never read leftover
+        memory, whose contents differ from run to run."""
         targets = [(self, name) for name in self.state_fields] + list(extra)
         for obj, name in targets:
             src = getattr(obj, name)
-            dst = wp.empty_like(src)
+            dst = wp.zeros_like(src)
             wp.launch(permute_kernel(src.dtype), dim=self.n, inputs=[src, idx, dst], device=self.device)
             setattr(obj, name, dst)
 
