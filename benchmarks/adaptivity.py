@@ -53,11 +53,11 @@ def main(argv=None):
         r = run_case("shock_tube.py", params, a.device, "float64", options=opts)
         d = r["data"]
         f = (d["tag"] == 0) & (d["x"][:, 0] >= 0) & (d["x"][:, 0] <= 1)
-        err = tube_errors(r["scene"], d, r["t"]) if r["completed"] else {"rho": np.nan, "u": np.nan, "p": np.nan}
-        vol = volume_l1(r["scene"], d, r["t"]) if r["completed"] else np.nan
+        err = (tube_errors(r["scene"], d, r["t"]) if r["completed"]
+               else {"rho": np.nan, "u": np.nan, "p": np.nan, "rho_vol": np.nan})
         st = r["solver"].stats
         row = (f"| {name} | {int(f.sum())} | {r['steps']} | {r['wall']:.1f} | {st.get('splits', 0)} | "
-               f"{st.get('merges', 0)} | {err['rho']:.3e} | {vol:.3e} | {err['u']:.3e} | {err['p']:.3e} |"
+               f"{st.get('merges', 0)} | {err['rho']:.3e} | {err['rho_vol']:.3e} | {err['u']:.3e} | {err['p']:.3e} |"
                + ("" if r["completed"] else " FAILED"))
         print(row, flush=True)
         lines.append(row)
@@ -66,16 +66,6 @@ def main(argv=None):
         key = f"adaptivity:{a.device.split(':')[0]}" + ("" if a.dim == 1 else f":{a.dim}d")
         replace_section(RESULTS, key, "\n".join(lines))
     return 0
-
-
-def volume_l1(sc, d, t):
-    """|rho - exact| over [0.1, 0.9] weighted by particle volume m / rho (a quadrature of the L1 integral
-    that does not count refined regions more)."""
-    x = d["x"][:, 0]
-    sel = (x > 0.1) & (x < 0.9) & (d["tag"] == 0)
-    ex = sc.exact(d["x"][sel], t)
-    w = d["m"][sel] / d["rho"][sel]
-    return float(np.sum(w * np.abs(d["rho"][sel] - ex["rho"])) / np.sum(w))
 
 
 if __name__ == "__main__":

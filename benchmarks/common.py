@@ -26,12 +26,18 @@ def card(device):
 
 
 def tube_errors(sc, d, t):
+    """L1 errors over the fluid in [0.1, 0.9]: particle means of |rho|, |u|, |p| - exact, and `rho_vol`, |rho -
+    exact| weighted by particle volume m / rho (the L1 integral's quadrature, which does not count refined
+    regions more: the fair norm between runs whose particles have different sizes)."""
     x = d["x"][:, 0]
     sel = (x > 0.1) & (x < 0.9) & (d["tag"] == 0)
     ex = sc.exact(x[sel], t)
-    return {"rho": float(np.mean(np.abs(d["rho"][sel] - ex["rho"]))),
+    drho = np.abs(d["rho"][sel] - ex["rho"])
+    w = d["m"][sel] / d["rho"][sel]
+    return {"rho": float(np.mean(drho)),
             "u": float(np.mean(np.abs(d["v"][sel, 0] - ex["u"]))),
-            "p": float(np.mean(np.abs(d["p"][sel] - ex["p"])))}
+            "p": float(np.mean(np.abs(d["p"][sel] - ex["p"]))),
+            "rho_vol": float(np.sum(w * drho) / np.sum(w))}
 
 
 def radial_profile(r, q, dr, rmax):
