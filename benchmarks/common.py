@@ -29,14 +29,15 @@ def tube_errors(sc, d, t):
     """L1 errors over the fluid in [0.1, 0.9]: particle means of |rho|, |u|, |p| - exact, and `rho_vol`, |rho -
     exact| weighted by particle volume m / rho (the L1 integral's quadrature, which does not count refined
     regions more: the fair norm between runs whose particles have different sizes)."""
-    x = d["x"][:, 0]
+    x = np.asarray(d["x"][:, 0], dtype=np.float64)  # float32 runs: the exact solution at float64 positions
     sel = (x > 0.1) & (x < 0.9) & (d["tag"] == 0)
     ex = sc.exact(x[sel], t)
-    drho = np.abs(d["rho"][sel] - ex["rho"])
-    w = d["m"][sel] / d["rho"][sel]
+    rho = np.asarray(d["rho"][sel], dtype=np.float64)
+    drho = np.abs(rho - ex["rho"])
+    w = np.asarray(d["m"][sel], dtype=np.float64) / rho
     return {"rho": float(np.mean(drho)),
-            "u": float(np.mean(np.abs(d["v"][sel, 0] - ex["u"]))),
-            "p": float(np.mean(np.abs(d["p"][sel] - ex["p"]))),
+            "u": float(np.mean(np.abs(np.asarray(d["v"][sel, 0], dtype=np.float64) - ex["u"]))),
+            "p": float(np.mean(np.abs(np.asarray(d["p"][sel], dtype=np.float64) - ex["p"]))),
             "rho_vol": float(np.sum(w * drho) / np.sum(w))}
 
 

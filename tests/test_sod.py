@@ -4,6 +4,7 @@ import os
 import numpy as np
 import pytest
 
+from benchmarks.common import tube_errors
 from tests.conftest import SCENES
 from warpsph.run import build_scene
 from warpsph.solver import Solver
@@ -11,18 +12,14 @@ from warpsph.solver import Solver
 TUBE = os.path.join(SCENES, "shock_tube.py")
 
 
-def sod_errors(options=None, **params):
+def sod_errors(options=None, precision=None, **params):
+    """Run the shock tube to its end; L1 errors over [0.1, 0.9] (benchmarks.common.tube_errors)."""
     sc = build_scene(TUBE, params)
     sc.options.update(**(options or {}))
-    s = Solver(sc, device="cpu")
+    s = Solver(sc, device="cpu", precision=precision)
     s.advance_to(sc.t_end)
     d = s.particles.to_numpy()
-    x = d["x"][:, 0]
-    sel = (x > 0.1) & (x < 0.9) & (d["tag"] == 0)
-    ex = sc.exact(x[sel], sc.t_end)
-    err = {"rho": np.mean(np.abs(d["rho"][sel] - ex["rho"])), "u": np.mean(np.abs(d["v"][sel, 0] - ex["u"])),
-           "p": np.mean(np.abs(d["p"][sel] - ex["p"]))}
-    return err, s, d
+    return tube_errors(sc, d, sc.t_end), s, d
 
 
 def test_sod_1d_beats_bounds():
@@ -78,22 +75,10 @@ def test_moving_states_behave_as_infinite_tube():
 
 
 def test_sod_float32_matches_float64():
-    e32, _, _ = _errors_with_precision("float32")
-    e64, _, _ = _errors_with_precision("float64")
-    for k in e32:
+    e32, _, _ = sod_errors(precision="float32", nx=200)
+    e64, _, _ = sod_errors(precision="float64", nx=200)
+    for k in ("rho", "u", "p"):
         assert abs(e32[k] - e64[k]) < 0.02 * e64[k], (k, e32[k], e64[k])
-
-
-def _errors_with_precision(precision, nx=200):
-    sc = build_scene(TUBE, {"nx": nx})
-    s = Solver(sc, device="cpu", precision=precision)
-    s.advance_to(sc.t_end)
-    d = s.particles.to_numpy()
-    x = d["x"][:, 0].astype(np.float64)
-    sel = (x > 0.1) & (x < 0.9) & (d["tag"] == 0)
-    ex = sc.exact(x[sel], sc.t_end)
-    return ({"rho": np.mean(np.abs(d["rho"][sel] - ex["rho"])), "u": np.mean(np.abs(d["v"][sel, 0] - ex["u"])),
-             "p": np.mean(np.abs(d["p"][sel] - ex["p"]))}, s, d)
 
 
 @pytest.mark.parametrize("dim", [1, 2])
