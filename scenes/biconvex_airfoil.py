@@ -5,11 +5,11 @@ Chord 1 with the leading edge at the origin, thickness ratio `thickness`, angle 
 through a supersonic inlet at x = -0.5; outlets at x = 2 and y = +-`half_height` (the particles
 beyond them freeze and keep feeding the fluid a free-stream neighbourhood until removed). The
 attached leading-edge shocks and the expansion fans over the arcs are described by shock-expansion
-theory (warpsph.exact.biconvex_cp). With `adapt`, the resolution is ds_min = dx / 2 within
+theory (warpsph.exact.biconvex_cp). With `adapt`, the resolution is ds_min = dx / refine within
 `body_distance` of the airfoil and at shocks, growing by c_r per neighbour ring to dx elsewhere.
-`measure(data, ...)` gives the surface Cp against the theory. The ghosts lie in layers parallel to
+`refine` (2 by default) is ds_max / ds_min. `measure(data, ...)` gives the surface Cp against the theory. The ghosts lie in layers parallel to
 the surface (`ghost_layout = "fitted"`, spacing ds / ghost_refine, ds the fluid spacing at the wall:
-dx, or dx / 2 with `adapt`); `"lattice"` cuts them from a
+dx, or dx / refine with `adapt`); `"lattice"` cuts them from a
 lattice instead, whose partial rows along the nearly flat crest put a wiggle of about 15 % of the
 largest |Cp| into the surface pressure (benchmarks/RESULTS.md).
 """
@@ -27,7 +27,7 @@ from warpsph.scene import Scene, SolverOptions
 
 def scene(mach=2.0, thickness=0.1, alpha=0.0, gamma=1.4, dx=0.02, t_end=2.0, half_height=1.0, adapt=False,
           body_distance=0.1, ghost_refine=2, ghost_layout="fitted", output_dt=0.0, kernel="cubic", eta=0.0,
-          precision="float64"):
+          precision="float64", refine=2.0):
     mach, thickness, alpha, gamma, dx = float(mach), float(thickness), float(alpha), float(gamma), float(dx)
     if not mach > 1.3:
         raise WarpsphError(f"biconvex_airfoil: mach = {mach} must exceed 1.3 (attached leading-edge shocks)")
@@ -35,13 +35,16 @@ def scene(mach=2.0, thickness=0.1, alpha=0.0, gamma=1.4, dx=0.02, t_end=2.0, hal
         raise WarpsphError(f"biconvex_airfoil: thickness = {thickness} must lie in (0, 0.2]")
     if not 0 < dx <= 0.05:
         raise WarpsphError(f"biconvex_airfoil: dx = {dx} must lie in (0, 0.05]")
+    refine = float(refine)
+    if not 1.0 < refine <= 4.0:
+        raise WarpsphError(f"biconvex_airfoil: refine = {refine} (ds_max / ds_min) must lie in (1, 4]")
     if ghost_layout not in ("fitted", "lattice"):
         raise WarpsphError(f"biconvex_airfoil: ghost_layout = {ghost_layout!r} must be 'fitted' or 'lattice'")
     # ghosts counted by volume in the number density (a ghost layer finer than the fluid's does not shrink
     # the first fluid layer's h): Cp 13.3 % -> 10.2 % (mean) uniform at dx = 0.02 with the lattice ghosts
     opts = SolverOptions(kernel=kernel, eta=float(eta), precision=precision, ghost_volume_count=True)
     if adapt:
-        opts.update(adapt=True, ds_max=dx, ds_min=0.5 * dx, body_distance=float(body_distance))
+        opts.update(adapt=True, ds_max=dx, ds_min=dx / refine, body_distance=float(body_distance))
     eta = opts.eta
     rho0, p0 = 1.0, 1.0 / gamma
     e0 = p0 / ((gamma - 1.0) * rho0)
@@ -50,16 +53,20 @@ def scene(mach=2.0, thickness=0.1, alpha=0.0, gamma=1.4, dx=0.02, t_end=2.0, hal
     walls = Walls([body], 2)
     x_in, x_out, H = -0.5, 2.0, float(half_height)
     _, travel, buffer, remove_after = open_lengths(dx, eta, opts.skin)
-    Y = H + remove_after + travel
-    ny = int(round(2 * Y / dx))
+    # an even number of rows, centred on the chord line: the free stream's rows straddle the leading edge
+    # symmetrically at every dx. Rows cut from [-Y, Y] with round(2 Y / dx) put y = 0 anywhere between two
+    # rows, and the surface Cp then depended on where: at dx = 0.016 (rows at -0.85 dx and +0.15 dx of the
+    # leading edge) the lower surface's first bins were 22 % low and the upper surface 7 % high all along.
+    ny = 2 * int(math.ceil((H + remove_after + travel) / dx))
+    Y = 0.5 * ny * dx
     pts = lattice((x_in - buffer, -Y), (x_out, -Y + ny * dx), dx)
     depth = ghost_depth(dx, eta)
     fluid, _, _, _ = walls.split(pts, dx, depth)
     F = pts[fluid]
-    # ghost_refine is relative to the fluid spacing at the wall: ds_min = dx / 2 with adaptivity. Ghosts at
+    # ghost_refine is relative to the fluid spacing at the wall: ds_min = dx / refine with adaptivity. Ghosts at
     # dx / 2 there (as fine as the wall's fluid, not finer) left the adaptive Cp 20-37 % low behind the
     # leading edge; at ds_min / 2 the largest error went 26 % -> 14 % (benchmarks/RESULTS.md)
-    dg = (0.5 * dx if adapt else dx) / int(ghost_refine)
+    dg = (dx / refine if adapt else dx) / int(ghost_refine)
     if ghost_layout == "fitted":
         # layers parallel to the surface (warpsph.bodies.fitted_ghosts): no lattice staircase along the arcs
         G, gd, gn = fitted_ghosts(walls, dg, depth)

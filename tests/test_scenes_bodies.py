@@ -109,6 +109,28 @@ def test_biconvex_airfoil_ghosts_are_half_the_wall_fluid_spacing():
         assert sc.options.ghost_volume_count
 
 
+def test_biconvex_airfoil_particles_mirror_about_the_chord_line():
+    """At zero incidence the start is symmetric about y = 0 at every dx: fluid, ghosts and the inlet's
+    rows. With rows cut from [-Y, Y] by round(2 Y / dx) the chord line fell anywhere between two rows
+    (dx = 0.016: 0.15 of a spacing above one), and the surface Cp of the symmetric airfoil differed
+    between its two sides by up to 22 % of the largest |Cp| (benchmarks/RESULTS.md)."""
+    for dx in (0.016, 0.025, 0.03):
+        sc = build_scene(os.path.join(SCENES, "biconvex_airfoil.py"), {"dx": dx})
+        x = np.asarray(sc.particles["x"])
+        tag = np.asarray(sc.particles["tag"])
+        near = (x[:, 0] > -0.3) & (x[:, 0] < 1.3) & (np.abs(x[:, 1]) < 0.4)  # brute force kept small
+        for t in np.unique(tag[near]):
+            p = x[near & (tag == t)]
+            q = p * np.array([1.0, -1.0])
+            # every particle's mirror image is a particle of the same kind (brute force, in chunks)
+            gap = np.concatenate([np.sqrt(np.sum((p[i:i + 400, None, :] - q[None, :, :]) ** 2, axis=-1)).min(axis=1)
+                                  for i in range(0, len(p), 400)])
+            assert gap.max() < 1e-9 * dx, (dx, t, gap.max())
+        ys = np.sort(np.asarray(sc.open.inlet.template)[:, 1])
+        assert np.allclose(ys, -ys[::-1], atol=1e-12) and len(ys) % 2 == 0, dx
+        assert abs(ys[len(ys) // 2] - 0.5 * dx) < 1e-12  # the chord line midway between two rows
+
+
 def test_inlet_scene_repeats_bit_for_bit():
     """Two runs of a scene with an inlet and an outlet give identical particles. Compaction used to
     leave the slots past the live particles uninitialised, and inlet particles emitted into them
