@@ -31,15 +31,21 @@ SPLIT_FACTOR = 8.0 / 5.0
 MERGE_FACTOR = 2.0 / 3.0
 
 
-def split_factor(dim, requested=0.0):
+def merge_factor(requested=0.0):
+    """V / V_ref below which a particle merges: 2/3 (Sun et al. 2021) unless `requested` > 0."""
+    return float(requested) if requested > 0 else MERGE_FACTOR
+
+
+def split_factor(dim, requested=0.0, merge=0.0):
     """V / V_ref above which a particle splits. The paper's 8/5 leaves daughters of a particle just
     over it at 8/5 / 2^d V_ref: 0.4 in 2D, 0.2 in 3D, below the merge threshold 2/3, so along a graded
     band particles split and merge again pass after pass. By default the threshold is raised to
     1.1 * 2^d * 2/3 where that is larger (2.93 in 2D, 5.87 in 3D; 1D keeps 8/5), so daughters are never
-    born mergeable. `requested` > 0 sets it (8/5 gives the paper's rule)."""
+    born mergeable. `requested` > 0 sets it (8/5 gives the paper's rule); `merge` is the merge threshold
+    (0: 2/3)."""
     if requested > 0:
         return float(requested)
-    return max(SPLIT_FACTOR, 1.1 * 2 ** dim * MERGE_FACTOR)
+    return max(SPLIT_FACTOR, 1.1 * 2 ** dim * merge_factor(merge))
 
 
 @functools.lru_cache(maxsize=None)
@@ -54,7 +60,6 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
     nd_minus_1 = nd - 1  # hoisted: in-kernel literal arithmetic is float32
     inv_nd = 1.0 / nd
     inv_dim = 1.0 / dim
-    merge_v = MERGE_FACTOR
     mod = module_name(f"warpsph_adapt_{dim}d_{dtype.__name__}_{kernel}")
 
     @wp.kernel(module=mod)
@@ -146,10 +151,10 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
     def merge_partner(x: wp.array(dtype=vec), tag: wp.array(dtype=wp.int32), m: wp.array(dtype=dtype),
                       rho: wp.array(dtype=dtype), ds: wp.array(dtype=dtype), nbr: wp.array2d(dtype=wp.int32),
                       count: wp.array(dtype=wp.int32), period: vec, walls: int, wd: wp.array(dtype=dtype),
-                      wn: wp.array(dtype=vec), partner: wp.array(dtype=wp.int32)):
+                      wn: wp.array(dtype=vec), merge_v: dtype, partner: wp.array(dtype=wp.int32)):
         a = wp.tid()
         partner[a] = -1
-        if tag[a] != 0 or vol_ratio(m[a], rho[a], ds[a]) >= dtype(merge_v):
+        if tag[a] != 0 or vol_ratio(m[a], rho[a], ds[a]) >= merge_v:
             return
         best = dtype(FAR)
         pb = int(-1)
@@ -165,7 +170,7 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
         # the nearest fluid neighbour must qualify too: a pair with a third particle between them
         # would put the merged particle on top of it
         if pb >= 0:
-            if vol_ratio(m[pb], rho[pb], ds[pb]) >= dtype(merge_v):
+            if vol_ratio(m[pb], rho[pb], ds[pb]) >= merge_v:
                 pb = -1
         # next to a wall the merged particle must stay clear of it (the same test from both sides)
         if pb >= 0 and walls != 0:

@@ -216,3 +216,29 @@ def test_daughters_are_not_born_mergeable(dim):
     s.initialise()
     s.adapt_pass()
     assert s.stats["merges"] == 0 and s.stats["splits"] == N
+
+
+def test_merge_factor_sets_the_merge_threshold():
+    """A lattice at V / V_ref = 0.6 merges under the default 2/3 and not with merge_factor = 0.5;
+    a split threshold under twice the merge threshold (a merged pair would split again) is refused."""
+    from warpsph.errors import WarpsphError
+    n, dim = 12, 2
+    dx = 1.0 / n
+    axes = [(np.arange(n) + 0.5) * dx] * dim
+    x = np.column_stack([a.ravel() for a in np.meshgrid(*axes, indexing="ij")])
+    N = len(x)
+    P = {"x": x, "v": np.zeros((N, dim)), "m": np.full(N, dx ** dim), "rho": np.ones(N), "e": np.full(N, 2.5)}
+    ds = dx / np.sqrt(0.6)
+    merges = {}
+    for mf in (0.0, 0.5):
+        sc = Scene(name="box", dim=dim, particles=P, domain=((0.0, 1.0),) * dim, periodic=(True,) * dim, t_end=1.0,
+                   options=SolverOptions(adapt=True, adapt_shock=False, ds_max=ds, ds_min=ds, merge_factor=mf))
+        s = Solver(sc, device="cpu")
+        s.initialise()
+        s.adapt_pass()
+        merges[mf] = s.stats["merges"]
+    assert merges[0.0] > N // 4 and merges[0.5] == 0, merges
+    with pytest.raises(WarpsphError, match="split_factor=1.2"):
+        SolverOptions(adapt=True, merge_factor=0.7, split_factor=1.2).validate()
+    with pytest.raises(WarpsphError, match="merge_factor=1.5"):
+        SolverOptions(adapt=True, merge_factor=1.5).validate()

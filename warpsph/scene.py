@@ -57,6 +57,7 @@ class SolverOptions:
     adapt_split: bool = True
     adapt_merge: bool = True
     split_factor: float = 0.0      # split above this V / V_ref (0: max(8/5, 1.1 * 2^d * 2/3), see kernels/adapt.py)
+    merge_factor: float = 0.0      # merge below this V / V_ref (0: 2/3, Sun et al. 2021)
     split_crowd: float = 0.75      # no split while a neighbour is closer than this many cell sides (0: off)
     adapt_every: int = 5           # steps between adaptivity passes
     shift: bool = False            # shock-limited particle shifting (paper eq. 4-6), needs adapt
@@ -101,6 +102,11 @@ class SolverOptions:
                 raise WarpsphError(f"adapt_every={self.adapt_every!r} must be at least 1")
             if self.ds_min < 0 or self.ds_max < 0 or (self.ds_min and self.ds_max and self.ds_min > self.ds_max):
                 raise WarpsphError(f"need 0 < ds_min ({self.ds_min}) <= ds_max ({self.ds_max})")
+            if not (self.merge_factor == 0 or 0 < self.merge_factor < 1):
+                raise WarpsphError(f"merge_factor={self.merge_factor!r} must lie in (0, 1) (0: the default 2/3)")
+            if self.split_factor and self.split_factor < 2 * (self.merge_factor or 2.0 / 3.0):
+                raise WarpsphError(f"split_factor={self.split_factor!r} must be at least twice merge_factor "
+                                   f"({self.merge_factor or 2.0 / 3.0:g}): a merged pair would split again")
             if not 0 < self.shock_threshold < 1:
                 raise WarpsphError(f"shock_threshold={self.shock_threshold!r} must lie in (0, 1)")
         if not (isinstance(self.fallback_steps, int) and self.fallback_steps >= 1):

@@ -23,7 +23,7 @@ from warpsph.kernels.common import SUPPORT, mat_t, sym_t, unpack_sym_numpy, vec_
 from warpsph.kernels.density import density_kernels
 from warpsph.kernels.forces import force_kernels
 from warpsph.kernels.gradients import gradient_kernels
-from warpsph.kernels.adapt import adapt_kernels, split_factor
+from warpsph.kernels.adapt import adapt_kernels, merge_factor, split_factor
 from warpsph.kernels.open import open_kernels
 from warpsph.kernels.walls import FAR, wall_kernels
 from warpsph.kernels.integrate import (DT, DT_FLOOR, DT_MAX, DT_PREV, FAIL_DT, FAIL_E, FAIL_NAN, FAIL_RHO, T,
@@ -679,7 +679,8 @@ class Solver:
             partner = wp.empty(n, dtype=wp.int32, device=dev)
             keep = wp.empty(n, dtype=wp.int32, device=dev)
             wp.launch(ka.merge_partner, dim=n, inputs=[p.x, p.tag, p.m, p.rho, p.ds, nb.nbr, nb.count, self.period,
-                                                       1 if p.walls else 0, p.wd, p.wn, partner], device=dev)
+                                                       1 if p.walls else 0, p.wd, p.wn,
+                                                       self.dtype(merge_factor(o.merge_factor)), partner], device=dev)
             wp.launch(ka.merge_apply, dim=n, inputs=[partner, self.period, self.lo, self.s_prev, p.x, p.v, p.m,
                                                      p.rho, p.h, p.e, p.alpha, p.id, keep], device=dev)
             kept = self._compact(keep)
@@ -693,8 +694,8 @@ class Solver:
             self._ncrowd.zero_()
             wp.launch(ka.split_flags, dim=n, inputs=[p.tag, p.m, p.rho, p.ds, 1 if p.walls else 0, p.wd, p.x, p.h,
                                                      self.dtype(o.eta), self.dtype(o.split_crowd),
-                                                     self.dtype(split_factor(self.dim, o.split_factor)), nb.nbr, nb.count,
-                                                     self.period, flag, self._ncrowd],
+                                                     self.dtype(split_factor(self.dim, o.split_factor, o.merge_factor)),
+                                                     nb.nbr, nb.count, self.period, flag, self._ncrowd],
                       device=dev)
             scan, ns = self._flag_scan(flag)
             if ns:
