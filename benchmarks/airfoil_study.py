@@ -58,6 +58,8 @@ def run(a):
         if adapt:
             params.update(refine=refine, body_distance=dist)
         sc = build_scene(os.path.join(SCENES, "biconvex_airfoil.py"), params)
+        if adapt and a.option:
+            sc.options.update(**dict(kv.split("=", 1) for kv in a.option))
         s = Solver(sc, device=a.device, precision="float64")
         s.initialise()
         n_samples = int(round(a.window / a.every)) + 1
@@ -80,7 +82,7 @@ def run(a):
             ok, msg = False, str(exc)
         wp.synchronize_device(s.device)
         wall = time.perf_counter() - t0
-        out = {"case": text, "adapt": int(adapt), "dx": dx, "refine": refine, "distance": dist, "completed": int(ok),
+        out = {"case": text, "options": " ".join(a.option) if adapt else "", "adapt": int(adapt), "dx": dx, "refine": refine, "distance": dist, "completed": int(ok),
                "message": msg[:300], "wall": wall, "steps": int(s.step_count), "N": int(s.particles.n), "t": s.time,
                "times": times[:len(ups)], "upper": np.array(ups), "lower": np.array(los),
                "snap_mean": np.array(means), "snap_max": np.array(maxes), "fluid": np.array(counts),
@@ -122,6 +124,8 @@ def report(a):
                else f"uniform dx = {r['dx']:g}")
         if r["adapt"] and r["distance"] != 0.1:
             lab += f", body distance {r['distance']:g}"
+        if r.get("options"):
+            lab += f", {r['options']}"
         if not r["completed"] or len(r["snap_mean"]) == 0:
             lines.append(f"| {lab} | | {r['steps']} | {r['wall']:.1f} | {len(r['snap_mean'])} | "
                          f"FAILED at t = {r['t']:.3f}: {r['message'][:100]} | | | |")
@@ -129,7 +133,8 @@ def report(a):
         am, ax = averaged_errors(r)
         sm, sx = r["snap_mean"], r["snap_max"]
         nf = float(np.mean(r["fluid"]))
-        pts.append((r["adapt"], r["refine"] if r["distance"] == 0.1 else -1.0, nf, am, ax, lab))
+        pts.append((r["adapt"], r["refine"] if r["distance"] == 0.1 and not r.get("options") else -1.0, nf, am, ax,
+                    lab))
         lines.append(f"| {lab} | {nf:.0f} | {r['steps']} | {r['wall']:.1f} | {len(sm)} | {100 * am:.2f} % | "
                      f"{100 * ax:.2f} % | {100 * sm.mean():.2f} +- {100 * sm.std():.2f} % | "
                      f"{100 * sx.mean():.2f} +- {100 * sx.std():.2f} % |")
@@ -175,6 +180,8 @@ def main(argv=None):
     r.add_argument("--window", type=float, default=0.5)
     r.add_argument("--every", type=float, default=0.05)
     r.add_argument("--out", required=True)
+    r.add_argument("-o", "--option", action="append", default=[],
+                   help="solver option name=value for the adaptive cases (e.g. merge_factor=0.5)")
     p = sub.add_parser("report")
     p.add_argument("dir")
     p.add_argument("--record", action="store_true")
