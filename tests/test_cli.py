@@ -90,6 +90,18 @@ def test_solver_options_from_the_command_line(tmp_path):
     assert "acc" in a and "dedt" in a  # the leapfrog's pending rates, for a restart
 
 
+def test_boolean_solver_options_from_text():
+    """SolverOptions.update given text for a switch reads true/false (bool('false') would be True) and
+    refuses anything else, naming the option."""
+    from warpsph.errors import WarpsphError
+    from warpsph.scene import SolverOptions
+    o = SolverOptions()
+    o.update(adapt_shock="false", shift="On")
+    assert o.adapt_shock is False and o.shift is True
+    with pytest.raises(WarpsphError, match="adapt_merge='maybe'"):
+        o.update(adapt_merge="maybe")
+
+
 def test_params_record_resolved_values():
     from warpsph.run import build_scene
     sc = build_scene(TUBE, {"nx": 50})

@@ -73,7 +73,15 @@ class SolverOptions:
         for k, v in kw.items():
             if k not in names:
                 raise WarpsphError(f"unknown solver option {k!r}; options are {sorted(names)}")
-            setattr(self, k, type(getattr(self, k))(v) if not isinstance(getattr(self, k), bool) else bool(v))
+            if isinstance(getattr(self, k), bool):
+                if isinstance(v, str):  # bool("false") is True: spell it out or refuse
+                    low = v.strip().lower()
+                    if low not in ("true", "false", "1", "0", "yes", "no", "on", "off"):
+                        raise WarpsphError(f"solver option {k}={v!r} must be true or false")
+                    v = low in ("true", "1", "yes", "on")
+                setattr(self, k, bool(v))
+            else:
+                setattr(self, k, type(getattr(self, k))(v))
         self.validate()
         return self
 
