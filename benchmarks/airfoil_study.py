@@ -58,7 +58,7 @@ def run(a):
         if adapt:
             params.update(refine=refine, body_distance=dist)
         sc = build_scene(os.path.join(SCENES, "biconvex_airfoil.py"), params)
-        if adapt and a.option:
+        if a.option:
             sc.options.update(**{k: parse_value(v) for k, v in (kv.split("=", 1) for kv in a.option)})
         s = Solver(sc, device=a.device, precision="float64")
         s.initialise()
@@ -82,7 +82,7 @@ def run(a):
             ok, msg = False, str(exc)
         wp.synchronize_device(s.device)
         wall = time.perf_counter() - t0
-        out = {"case": text, "options": " ".join(a.option) if adapt else "", "adapt": int(adapt), "dx": dx, "refine": refine, "distance": dist, "completed": int(ok),
+        out = {"case": text, "options": " ".join(a.option), "adapt": int(adapt), "dx": dx, "refine": refine, "distance": dist, "completed": int(ok),
                "message": msg[:300], "wall": wall, "steps": int(s.step_count), "N": int(s.particles.n), "t": s.time,
                "times": times[:len(ups)], "upper": np.array(ups), "lower": np.array(los),
                "snap_mean": np.array(means), "snap_max": np.array(maxes), "fluid": np.array(counts),
@@ -133,8 +133,8 @@ def report(a):
         am, ax = averaged_errors(r)
         sm, sx = r["snap_mean"], r["snap_max"]
         nf = float(np.mean(r["fluid"]))
-        pts.append((r["adapt"], r["refine"] if r["distance"] == 0.1 and not r.get("options") else -1.0, nf, am, ax,
-                    lab))
+        series = r["refine"] if r["adapt"] else 2.0
+        pts.append((r["adapt"], series if r["distance"] == 0.1 and not r.get("options") else -1.0, nf, am, ax, lab))
         lines.append(f"| {lab} | {nf:.0f} | {r['steps']} | {r['wall']:.1f} | {len(sm)} | {100 * am:.2f} % | "
                      f"{100 * ax:.2f} % | {100 * sm.mean():.2f} +- {100 * sm.std():.2f} % | "
                      f"{100 * sx.mean():.2f} +- {100 * sx.std():.2f} % |")
@@ -149,7 +149,7 @@ def report(a):
     if plt is not None and pts:
         fig, axs = plt.subplots(1, 2, figsize=(9, 3.8))
         for (adapt, refine), mk in (((0, 2.0), "o-"), ((1, 2.0), "s-"), ((1, 4.0), "^-")):
-            sel = sorted([p for p in pts if p[0] == adapt and (not adapt or p[1] == refine)], key=lambda p: p[2])
+            sel = sorted([p for p in pts if p[0] == adapt and p[1] == refine], key=lambda p: p[2])
             if not sel:
                 continue
             lab = "uniform" if not adapt else f"adaptive, ds_min = dx/{refine:g}"
@@ -181,7 +181,7 @@ def main(argv=None):
     r.add_argument("--every", type=float, default=0.05)
     r.add_argument("--out", required=True)
     r.add_argument("-o", "--option", action="append", default=[],
-                   help="solver option name=value for the adaptive cases (e.g. merge_factor=0.5)")
+                   help="solver option name=value for every case (e.g. merge_factor=0.5)")
     p = sub.add_parser("report")
     p.add_argument("dir")
     p.add_argument("--record", action="store_true")
