@@ -110,7 +110,7 @@ def report(a):
         if name.endswith(".npz"):
             z = dict(np.load(os.path.join(a.dir, name), allow_pickle=False))
             rows.append({k: (v.item() if np.ndim(v) == 0 else v) for k, v in z.items()})
-    rows.sort(key=lambda r: (r["adapt"], r["refine"], r["distance"], -r["dx"]))
+    rows.sort(key=lambda r: (bool(r.get("options")), r["adapt"], r["refine"], r["distance"], r.get("options", ""), -r["dx"]))
     dev = "cuda" if "cuda" in head else "cpu"
     lines = [f"### Biconvex airfoil: Cp error against particle count, time-averaged ({dev}, float64)", "", head, "",
              "Surface Cp over x/c in [0.1, 0.9] (16 bins per surface) against shock-expansion theory, as a fraction "
@@ -133,8 +133,12 @@ def report(a):
         am, ax = averaged_errors(r)
         sm, sx = r["snap_mean"], r["snap_max"]
         nf = float(np.mean(r["fluid"]))
-        series = r["refine"] if r["adapt"] else 2.0
-        pts.append((r["adapt"], series if r["distance"] == 0.1 and not r.get("options") else -1.0, nf, am, ax, lab))
+        series = ("adaptive" if r["adapt"] else "uniform") + (f", ds_min = dx/{r['refine']:g}" if r["adapt"] else "")
+        if r["adapt"] and r["distance"] != 0.1:
+            series += f", body distance {r['distance']:g}"
+        if r.get("options"):
+            series += f", {r['options']}"
+        pts.append((series, nf, am, ax))
         lines.append(f"| {lab} | {nf:.0f} | {r['steps']} | {r['wall']:.1f} | {len(sm)} | {100 * am:.2f} % | "
                      f"{100 * ax:.2f} % | {100 * sm.mean():.2f} +- {100 * sm.std():.2f} % | "
                      f"{100 * sx.mean():.2f} +- {100 * sx.std():.2f} % |")
@@ -148,14 +152,13 @@ def report(a):
         plt = None
     if plt is not None and pts:
         fig, axs = plt.subplots(1, 2, figsize=(9, 3.8))
-        for (adapt, refine), mk in (((0, 2.0), "o-"), ((1, 2.0), "s-"), ((1, 4.0), "^-")):
-            sel = sorted([p for p in pts if p[0] == adapt and p[1] == refine], key=lambda p: p[2])
-            if not sel:
-                continue
-            lab = "uniform" if not adapt else f"adaptive, ds_min = dx/{refine:g}"
-            for k, name in ((3, "mean"), (4, "max")):
-                axs[k - 3].plot([p[2] for p in sel], [100 * p[k] for p in sel], mk, label=lab)
-                axs[k - 3].set_title(f"{name} Cp error of the time average")
+        names = sorted({p[0] for p in pts}, key=lambda n: (n != "uniform", "," in n[len("adaptive, ds_min = dx/2"):], n))
+        for i, name in enumerate(names):
+            sel = sorted([p for p in pts if p[0] == name], key=lambda p: p[1])
+            style = ("o-" if name == "uniform" else "s-") if i < 3 else "^--"
+            for k, title in ((2, "mean"), (3, "max")):
+                axs[k - 2].plot([p[1] for p in sel], [100 * p[k] for p in sel], style, label=name, ms=5)
+                axs[k - 2].set_title(f"{title} Cp error of the time average")
         for ax in axs:
             ax.set_xscale("log")
             ax.set_xlabel("fluid particles")
