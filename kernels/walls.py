@@ -250,4 +250,30 @@ def wall_kernels(dim, dtype, kernel):
             x[a] = xa + (target - r[0]) * nv
             wp.atomic_add(nproj, 0, 1)
 
-    return SimpleNamespace(classify=classify, update=update, query=query, project=project)
+    @wp.kernel(module=mod)
+    def sides(tag: wp.array(dtype=wp.int32), wd: wp.array(dtype=dtype), wn: wp.array(dtype=vec),
+              cut: dtype, nbr: wp.array2d(dtype=wp.int32), count: wp.array(dtype=wp.int32)):
+        """Fluid next to a wall and ghosts stop seeing each other where their wall normals differ by
+        more than acos(cut): the ghosts of the far side of a thin edge (the airfoil is thinner than a
+        kernel support over its first tenth of chord). There the fluid of one side saw the other
+        side's ghosts, whose velocities are mirrored about the other face, and took them for an
+        expansion. Fluid pairs are kept, so the fluid's own sums stay symmetric and conservative."""
+        a = wp.tid()
+        ta = tag[a]
+        if not (ta == 1 or (ta == 0 and wd[a] < dtype(HALF_FAR))):
+            return
+        na = wn[a]
+        j = int(0)
+        for k in range(count[a]):
+            b = nbr[k, a]
+            tb = tag[b]
+            drop = int(0)
+            if (ta == 0 and tb == 1) or (ta == 1 and tb == 0 and wd[b] < dtype(HALF_FAR)):
+                if wp.dot(na, wn[b]) < cut:
+                    drop = 1
+            if drop == 0:
+                nbr[j, a] = b
+                j += 1
+        count[a] = j
+
+    return SimpleNamespace(classify=classify, update=update, query=query, project=project, sides=sides)

@@ -318,3 +318,33 @@ def test_fitted_ghosts_refuse_concave_bodies():
     ell = Polygon([(0, 0), (1, 0), (1, 1), (0.5, 1), (0.5, 0.5), (0, 0.5)], name="ell")
     with pytest.raises(WarpsphError, match="'ell' has reflex vertices"):
         fitted_ghosts(Walls([ell], 2), 0.01, 0.03)
+
+
+def test_wall_sides_hide_the_far_face_ghosts():
+    """wall_sides: next to a thin edge (the airfoil's leading edge) fluid stops seeing the ghosts of the
+    other face (normals more than 120 degrees apart) and those ghosts stop averaging it; fluid pairs are
+    unchanged. Without the option such pairs exist, so the check can fail."""
+    def lists(on):
+        sc = build_scene(os.path.join(SCENES, "biconvex_airfoil.py"), {"dx": 0.03})
+        sc.options.update(wall_sides=on)
+        s = Solver(sc, device="cpu")
+        s.initialise()
+        s._evaluate(want_dt=False, switch=False)  # second evaluation: the fluid's wall normals are set
+        n = s.particles.n
+        tag, wd, wn = s.particles.tag.numpy()[:n], s.particles.wd.numpy()[:n], s.particles.wn.numpy()[:n]
+        nbr, cnt = s.nb.nbr.numpy(), s.nb.count.numpy()[:n]
+        pairs = {(a, b) for a in range(n) for b in nbr[:cnt[a], a]}
+        return s, tag, wd, wn, pairs
+    for on in (False, True):
+        s, tag, wd, wn, pairs = lists(on)
+        near = (tag == 0) & (wd < 1e29)
+        far_face = [(a, b) for a, b in pairs
+                    if ((near[a] and tag[b] == 1) or (tag[a] == 1 and near[b])) and wn[a] @ wn[b] < -0.5]
+        fluid = {(a, b) for a, b in pairs if tag[a] == 0 and tag[b] == 0}
+        if not on:
+            assert len(far_face) > 10, len(far_face)
+            fluid_off = fluid
+            assert "wall sides" not in s.stage_names()
+        else:
+            assert far_face == [] and fluid == fluid_off
+            assert "wall sides" in s.stage_names()

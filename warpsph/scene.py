@@ -45,6 +45,7 @@ class SolverOptions:
     reorder_every: int = 10        # steps between reordering particle data by cell
     prune: bool = False            # after the density pass, cut the lists to the kernel support
     ghost_volume_count: bool = False  # ghosts count in the number density by their volume (kernels/density.py)
+    wall_sides: bool = False       # walls: fluid and ghosts whose wall normals differ by > 120 deg do not interact
     shield: float = 0.25           # walls: closest approach to a wall, in local spacings (0: no shield)
     # adaptive resolution (off unless adapt = True); what is off is not launched
     adapt: bool = False

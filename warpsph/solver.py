@@ -214,7 +214,8 @@ class Solver:
         self.e1 = wp.zeros(cap if self.kdk else 1, dtype=self.dtype, device=self.device)
 
     def stage_names(self):
-        ev = ["neighbours", "density"] + (["driven boundary"] if self.driven is not None else []) + \
+        ev = ["neighbours"] + (["wall sides"] if self.walls is not None and self.opts.wall_sides else []) + \
+            ["density"] + (["driven boundary"] if self.driven is not None else []) + \
             (["walls (ghosts, wall distance)"] if self.walls is not None else []) + \
             (["prune lists"] if self.opts.prune else []) + \
             ["gradients+hessian" if self.opts.reconstruction > 1 else "gradients", "forces"]
@@ -360,6 +361,9 @@ class Solver:
         p = self.particles
         if rebuild:
             self.nb.update(p.x, p.h, p.n)
+            if self.walls is not None and self.opts.wall_sides:
+                wp.launch(self.kw.sides, dim=p.n, inputs=[p.tag, p.wd, p.wn, self.dtype(-0.5), self.nb.nbr,
+                                                          self.nb.count], device=self.device)
         self._density()
         if self.driven is not None:
             self.driven.state(self)
