@@ -151,11 +151,11 @@ def report(a):
     except ImportError:
         plt = None
     if plt is not None and pts:
-        fig, axs = plt.subplots(1, 2, figsize=(9, 3.8))
-        names = sorted({p[0] for p in pts}, key=lambda n: (n != "uniform", "," in n[len("adaptive, ds_min = dx/2"):], n))
-        for i, name in enumerate(names):
+        fig, axs = plt.subplots(1, 2, figsize=(9, 5.2))
+        names = sorted({p[0] for p in pts}, key=lambda n: (n != "uniform", n != "adaptive, ds_min = dx/2", n))
+        for name in names:
             sel = sorted([p for p in pts if p[0] == name], key=lambda p: p[1])
-            style = ("o-" if name == "uniform" else "s-") if i < 3 else "^--"
+            style = {"uniform": "o-", "adaptive, ds_min = dx/2": "s-"}.get(name, "^--")
             for k, title in ((2, "mean"), (3, "max")):
                 axs[k - 2].plot([p[1] for p in sel], [100 * p[k] for p in sel], style, label=name, ms=5)
                 axs[k - 2].set_title(f"{title} Cp error of the time average")
@@ -163,8 +163,9 @@ def report(a):
             ax.set_xscale("log")
             ax.set_xlabel("fluid particles")
             ax.set_ylabel("% of max |Cp|")
-            ax.legend(fontsize=7)
-        fig.tight_layout()
+        handles, labels = axs[0].get_legend_handles_labels()
+        fig.legend(handles, labels, loc="lower center", ncol=2, fontsize=7)
+        fig.tight_layout(rect=(0, 0.22, 1, 1))
         fig.savefig(png, dpi=110)
         plt.close(fig)
         lines += ["", f"![airfoil Cp error against N]({os.path.basename(png)})"]
