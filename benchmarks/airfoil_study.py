@@ -120,12 +120,13 @@ def report(a):
              "|---|---|---|---|---|---|---|---|---|"]
     pts = []
     for r in rows:
-        lab = (f"adaptive dx = {r['dx']:g}, ds_min = dx / {r['refine']:g}" if r["adapt"]
-               else f"uniform dx = {r['dx']:g}")
+        # the plotted series: the variant without its dx; the table's label adds the dx
+        series = f"adaptive, ds_min = dx/{r['refine']:g}" if r["adapt"] else "uniform"
         if r["adapt"] and r["distance"] != 0.1:
-            lab += f", body distance {r['distance']:g}"
+            series += f", body distance {r['distance']:g}"
         if r.get("options"):
-            lab += f", {r['options']}"
+            series += f", {r['options']}"
+        lab = f"{series}, dx = {r['dx']:g}"
         if not r["completed"] or len(r["snap_mean"]) == 0:
             lines.append(f"| {lab} | | {r['steps']} | {r['wall']:.1f} | {len(r['snap_mean'])} | "
                          f"FAILED at t = {r['t']:.3f}: {r['message'][:100]} | | | |")
@@ -133,11 +134,6 @@ def report(a):
         am, ax = averaged_errors(r)
         sm, sx = r["snap_mean"], r["snap_max"]
         nf = float(np.mean(r["fluid"]))
-        series = ("adaptive" if r["adapt"] else "uniform") + (f", ds_min = dx/{r['refine']:g}" if r["adapt"] else "")
-        if r["adapt"] and r["distance"] != 0.1:
-            series += f", body distance {r['distance']:g}"
-        if r.get("options"):
-            series += f", {r['options']}"
         pts.append((series, nf, am, ax))
         lines.append(f"| {lab} | {nf:.0f} | {r['steps']} | {r['wall']:.1f} | {len(sm)} | {100 * am:.2f} % | "
                      f"{100 * ax:.2f} % | {100 * sm.mean():.2f} +- {100 * sm.std():.2f} % | "

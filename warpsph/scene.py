@@ -5,6 +5,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from warpsph.errors import WarpsphError
+from warpsph.kernels.adapt import merge_factor
 from warpsph.kernels.common import KERNEL_NAMES
 
 # eta that keeps the summation-density bias on lattices below 0.5 % in 1D-3D (tests/test_density.py)
@@ -75,11 +76,12 @@ class SolverOptions:
             if k not in names:
                 raise WarpsphError(f"unknown solver option {k!r}; options are {sorted(names)}")
             if isinstance(getattr(self, k), bool):
-                if isinstance(v, str):  # bool("false") is True: spell it out or refuse
-                    low = v.strip().lower()
-                    if low not in ("true", "false", "1", "0", "yes", "no", "on", "off"):
+                if isinstance(v, str):  # bool("false") is True: read the text as -p/-o values are read
+                    from warpsph.run import parse_value
+                    w = parse_value(v)
+                    if not (isinstance(w, bool) or w in (0, 1)):
                         raise WarpsphError(f"solver option {k}={v!r} must be true or false")
-                    v = low in ("true", "1", "yes", "on")
+                    v = w
                 setattr(self, k, bool(v))
             else:
                 setattr(self, k, type(getattr(self, k))(v))
@@ -113,9 +115,10 @@ class SolverOptions:
                 raise WarpsphError(f"need 0 < ds_min ({self.ds_min}) <= ds_max ({self.ds_max})")
             if not (self.merge_factor == 0 or 0 < self.merge_factor < 1):
                 raise WarpsphError(f"merge_factor={self.merge_factor!r} must lie in (0, 1) (0: the default 2/3)")
-            if self.split_factor and self.split_factor < 2 * (self.merge_factor or 2.0 / 3.0):
+            mf = merge_factor(self.merge_factor)
+            if self.split_factor and self.split_factor < 2 * mf:
                 raise WarpsphError(f"split_factor={self.split_factor!r} must be at least twice merge_factor "
-                                   f"({self.merge_factor or 2.0 / 3.0:g}): a merged pair would split again")
+                                   f"({mf:g}): a merged pair would split again")
             if not 0 < self.shock_threshold < 1:
                 raise WarpsphError(f"shock_threshold={self.shock_threshold!r} must lie in (0, 1)")
         if not (isinstance(self.fallback_steps, int) and self.fallback_steps >= 1):
