@@ -241,6 +241,49 @@ class Walls:
         return fluid, ghost, d, n
 
 
+def _edge_samples(starts, E, L, nrm, h):
+    """Fine samples of a chain of edges (starts, edge vectors E, lengths L, normals nrm) about h / 8 apart,
+    each with its edge's normal."""
+    fine = max(h / 8.0, 1e-3 * float(L.sum()) / len(L))
+    pts, nr = [], []
+    for a, e, l, n in zip(starts, E, L, nrm):
+        m = max(1, int(math.ceil(l / fine)))
+        t = (np.arange(m) + 0.5) / m
+        pts.append(a + t[:, None] * e)
+        nr.append(np.broadcast_to(n, (m, 2)))
+    return np.vstack(pts), np.vstack(nr)
+
+
+def _respaced_runs(Q, M, keep, closed, h):
+    """The contiguous runs of kept samples Q (with normals M; cyclic when closed), each respaced to points h
+    apart by arc length. Returns a list of (points, unit normals)."""
+    if not keep.any():
+        return []
+    if closed and keep.all():
+        runs = [np.arange(len(Q))]
+    else:
+        order = np.arange(len(Q))
+        if closed:  # the cyclic order from a dropped sample on, so that no run wraps around the end
+            order = np.roll(order, -int(np.argmin(keep)))
+        ko = keep[order]
+        label = np.cumsum(ko & ~np.concatenate([[False], ko[:-1]]))
+        runs = [order[ko & (label == r)] for r in range(1, int(label.max()) + 1)]
+    pieces = []
+    for run in runs:
+        R, N = Q[run], M[run]
+        if closed and len(run) == len(Q):
+            R, N = np.vstack([R, R[:1]]), np.vstack([N, N[:1]])
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(R, axis=0), axis=1))])
+        npts = int(round(arc[-1] / h))
+        if npts < 1:
+            continue
+        at = (np.arange(npts) + 0.5) * arc[-1] / npts
+        G = np.column_stack([np.interp(at, arc, R[:, 0]), np.interp(at, arc, R[:, 1])])
+        nn = np.column_stack([np.interp(at, arc, N[:, 0]), np.interp(at, arc, N[:, 1])])
+        pieces.append((G, nn / np.linalg.norm(nn, axis=1)[:, None]))
+    return pieces
+
+
 def fitted_ghosts(walls, spacing, depth):
     """Ghost points in layers that follow the surfaces of 2D polygon bodies: layer k lies at depth
     (k + 1/2) spacing below the surface, its points spaced `spacing` along it by arc length. A
@@ -269,49 +312,88 @@ def fitted_ghosts(walls, spacing, depth):
         if np.any(cross < -1e-9 * L * np.roll(L, 1)):
             raise WarpsphError(f"body {body.name!r} has reflex vertices: fitted ghost layers need a convex polygon")
         nrm = np.column_stack([E[:, 1], -E[:, 0]]) / L[:, None]  # outward normal of a counter-clockwise polygon
-        # fine samples of the boundary (a quarter of the finest layer spacing), with their edge normals
-        fine = max(h / 8.0, 1e-3 * float(L.sum()) / len(L))
-        pts, nr = [], []
-        for a, e, l, n in zip(V, E, L, nrm):
-            m = max(1, int(math.ceil(l / fine)))
-            t = (np.arange(m) + 0.5) / m
-            pts.append(a + t[:, None] * e)
-            nr.append(np.broadcast_to(n, (m, 2)))
-        B, N = np.vstack(pts), np.vstack(nr)
+        # fine samples of the boundary (an eighth of the layer spacing), with their edge normals
+        B, N = _edge_samples(V, E, L, nrm, h)
         for k in range(layers):
             s = (k + 0.5) * h
             Q = B - s * N
             d, _ = walls.query(Q)
             keep = np.abs(d + s) < 0.05 * h  # the own surface is the nearest (to within the sampling near vertices)
-            # contiguous runs of kept samples around the closed boundary
-            if not keep.any():
-                continue
-            closed = bool(keep.all())
-            if closed:
-                runs = [np.arange(len(B))]
-            else:
-                # the cyclic order from a dropped sample on, so that no run wraps around the end
-                order = np.roll(np.arange(len(B)), -int(np.argmin(keep)))
-                ko = keep[order]
-                label = np.cumsum(ko & ~np.concatenate([[False], ko[:-1]]))
-                runs = [order[ko & (label == r)] for r in range(1, int(label.max()) + 1)]
-            pieces = []
-            for run in runs:
-                P = Q[run]
-                if closed:
-                    P = np.vstack([P, P[:1]])
-                seg = np.linalg.norm(np.diff(P, axis=0), axis=1)
-                arc = np.concatenate([[0.0], np.cumsum(seg)])
-                total = arc[-1]
-                npts = int(round(total / h))
-                if npts < 1:
-                    continue
-                at = (np.arange(npts) + 0.5) * total / npts
-                pieces.append(np.column_stack([np.interp(at, arc, P[:, 0]), np.interp(at, arc, P[:, 1])]))
-            out.extend(pieces)
+            out.extend(G for G, _ in _respaced_runs(Q, N, keep, True, h))
     G = _merge_close(np.vstack(out) if out else np.zeros((0, 2)), 0.75 * h)
     d, n = walls.query(G)
     return G, d, n
+
+
+def _polyline_distance(Q, P):
+    """Unsigned distance from points Q (n, 2) to the open polyline through P (m, 2), in chunks."""
+    A, B = P[:-1], P[1:]
+    D = B - A
+    L2 = np.maximum(np.einsum("ij,ij->i", D, D), 1e-300)
+    out = np.empty(len(Q))
+    step = max(1, 2_000_000 // max(1, len(A)))
+    for i in range(0, len(Q), step):
+        q = Q[i:i + step, None, :]
+        t = np.clip(np.einsum("nmj,mj->nm", q - A[None], D) / L2[None], 0.0, 1.0)
+        c = A[None] + t[..., None] * D[None]
+        out[i:i + step] = np.sqrt(np.min(np.einsum("nmj,nmj->nm", q - c, q - c), axis=1))
+    return out
+
+
+def polygon_faces(body, sharp_deg=90.0):
+    """The faces of a polygon: runs of edges between its sharp vertices (where the outward normal turns
+    by more than sharp_deg), each as (vertices of the open polyline, edge normals). A polygon without a
+    sharp vertex is one closed face (its first vertex repeated at the end)."""
+    V = body.vertices
+    E = np.roll(V, -1, axis=0) - V
+    L = np.linalg.norm(E, axis=1)
+    nrm = np.column_stack([E[:, 1], -E[:, 0]]) / L[:, None]
+    turn = np.einsum("ij,ij->i", np.roll(nrm, 1, axis=0), nrm)  # at vertex i, between edges i-1 and i
+    sharp = np.nonzero(turn < math.cos(math.radians(sharp_deg)))[0]
+    if len(sharp) == 0:
+        return [(np.vstack([V, V[:1]]), nrm)]
+    faces = []
+    for a, b in zip(sharp, np.roll(sharp, -1)):
+        idx = np.arange(a, b if b > a else b + len(V)) % len(V)  # edges a .. b-1 (cyclic)
+        faces.append((np.vstack([V[idx], V[(idx[-1] + 1) % len(V)][None]]), nrm[idx]))
+    return faces
+
+
+def sided_ghosts(walls, spacing, depth, sharp_deg=90.0):
+    """Ghost layers of their own for each face of 2D polygon bodies (faces meet at vertices sharper than
+    sharp_deg: the airfoil's leading and trailing edges). Layer k of a face lies (k + 1/2) spacing
+    below it, spaced `spacing` along it, and keeps going where the body is thinner than the layers are
+    deep: through the body and out past the other face, into the fluid there. Each ghost carries its
+    own face's normal, and with the solver options wall_sides, sides_fluid and sides_cos = 0 only the
+    fluid on that face's side sees it (the fluid beyond the thin body is hidden from that side
+    instead), so each side of a thin edge sees a full kernel of its own mirrored state. Points nearer
+    another part of their own face than their sample (inside a face's own curvature) are dropped.
+    Returns (points, signed distance to the bodies (positive past a thin body's other face), the outward
+    normal of their own face). The solver reads a ghost's negative depth as "outside the bodies"."""
+    if walls.dim != 2:
+        raise WarpsphError("sided ghost layers are built for 2D polygon bodies only")
+    h = float(spacing)
+    layers = int(math.ceil(depth / h))
+    Gs, Ns = [], []
+    for body in walls.bodies:
+        if not isinstance(body, Polygon):
+            raise WarpsphError(f"sided ghost layers need polygon bodies; {body.name!r} is not one")
+        for P, nrm in polygon_faces(body, sharp_deg):
+            closed = bool(np.allclose(P[0], P[-1]))
+            E = np.diff(P, axis=0)
+            B, N = _edge_samples(P[:-1], E, np.linalg.norm(E, axis=1), nrm, h)
+            for k in range(layers):
+                s = (k + 0.5) * h
+                Q = B - s * N
+                keep = np.abs(_polyline_distance(Q, P) - s) < 0.05 * h
+                for G, nn in _respaced_runs(Q, N, keep, closed, h):
+                    Gs.append(G)
+                    Ns.append(nn)
+    if not Gs:
+        return np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2))
+    G = np.vstack(Gs)
+    d, _ = walls.query(G)  # the signed distance to the bodies: positive for the points past a thin body
+    return G, d, np.vstack(Ns)
 
 
 def _merge_close(P, r):

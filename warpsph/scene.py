@@ -46,7 +46,10 @@ class SolverOptions:
     reorder_every: int = 10        # steps between reordering particle data by cell
     prune: bool = False            # after the density pass, cut the lists to the kernel support
     ghost_volume_count: bool = False  # ghosts count in the number density by their volume (kernels/density.py)
-    wall_sides: bool = False       # walls: fluid and ghosts whose wall normals differ by > 120 deg do not interact
+    wall_sides: bool = False       # walls: fluid and ghosts whose wall normals differ by > acos(sides_cos) do not interact
+    sides_cos: float = -0.5        # wall_sides: the cosine of that angle (-0.5: 120 degrees)
+    sides_fluid: bool = False      # wall_sides, 2D: fluid pairs that far apart whose segment crosses a wall edge too
+    #                                (for ghost layers of each face that run through a thin body: bodies.sided_ghosts)
     shield: float = 0.25           # walls: closest approach to a wall, in local spacings (0: no shield)
     # adaptive resolution (off unless adapt = True); what is off is not launched
     adapt: bool = False
@@ -95,6 +98,8 @@ class SolverOptions:
             self.eta = DEFAULT_ETA[self.kernel]
         if self.precision not in ("float32", "float64"):
             raise WarpsphError(f"precision={self.precision!r}: use float32 or float64")
+        if not -1.0 <= self.sides_cos < 1.0:
+            raise WarpsphError(f"solver option sides_cos={self.sides_cos!r} must lie in [-1, 1)")
         if not self.shield >= 0:
             raise WarpsphError(f"solver option shield={self.shield!r} must be >= 0")
         for name in ("eta", "cfl", "h_tol", "skin", "beta", "decay"):

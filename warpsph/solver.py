@@ -270,6 +270,12 @@ class Solver:
             self.nb.update(p.x, p.h, p.n)
             while self._check_lists():  # never work on truncated lists
                 pass
+            if self.walls is not None and self.opts.wall_sides:
+                # the side filter needs the fluid's wall distances and normals (kept up by the wall update
+                # from the first evaluation on)
+                if _outer == 0:
+                    self._init_wall_normals()
+                self._sides()
             self.nfail.zero_()
             self._density()
             if int(self.nfail.numpy()[0]) == 0:
@@ -361,9 +367,7 @@ class Solver:
         p = self.particles
         if rebuild:
             self.nb.update(p.x, p.h, p.n)
-            if self.walls is not None and self.opts.wall_sides:
-                wp.launch(self.kw.sides, dim=p.n, inputs=[p.tag, p.wd, p.wn, self.dtype(-0.5), self.nb.nbr,
-                                                          self.nb.count], device=self.device)
+            self._sides()
         self._density()
         if self.driven is not None:
             self.driven.state(self)
@@ -382,6 +386,31 @@ class Solver:
         wp.launch(self.kw.project, dim=p.n, inputs=[p.tag, p.wd, p.m, p.rho, p.h, seg, nseg, mesh,
                                                     self.dtype(0.5 * self.opts.shield), self.clock, p.x, self.nproj],
                   device=self.device)
+
+    def _init_wall_normals(self):
+        """The fluid's nearest wall distance and normal, for fluid within the wall query's range."""
+        from warpsph.kernels.walls import FAR, QUERY_RANGE
+        p = self.particles
+        x, tag, h = p.x.numpy()[: p.n], p.tag.numpy()[: p.n], p.h.numpy()[: p.n]
+        wd, wn = p.wd.numpy()[: p.n].copy(), p.wn.numpy()[: p.n].copy()
+        d, nrm = self.walls.query(x, device=self.device)
+        fluid = tag == 0
+        near = fluid & (d < QUERY_RANGE * h)
+        wd[fluid] = FAR
+        wd[near], wn[near] = d[near], nrm[near]
+        p.set_numpy(p.n, wd=wd, wn=wn)
+
+    def _sides(self):
+        """wall_sides: drop the pairs across a thin body's faces from the fresh lists (kernels/walls.py)."""
+        if self.walls is None or not self.opts.wall_sides:
+            return
+        p, o = self.particles, self.opts
+        seg, nseg, mesh, _ = self._wall_geo
+        wp.launch(self.kw.sides_prepare, dim=p.n, inputs=[p.x, p.tag, p.h, self.nb.nbr, self.nb.count, seg, nseg,
+                                                          mesh, p.wn, p.wd], device=self.device)
+        wp.launch(self.kw.sides, dim=p.n,
+                  inputs=[p.tag, p.wd, p.wn, self.dtype(o.sides_cos), p.x, self.period, seg, nseg,
+                          int(o.sides_fluid), self.nb.nbr, self.nb.count], device=self.device)
 
     def _walls(self):
         p, o = self.particles, self.opts
