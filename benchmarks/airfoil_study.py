@@ -9,7 +9,9 @@ curves, and reports the errors of the average beside the per-snapshot mean and s
   python -m benchmarks.airfoil_study report DIR [--record]
 
 A case is `u<dx>` (uniform) or `a<dx>` (adaptive, ds_min = dx / 2), optionally `a<dx>r<refine>` (ds_min = dx /
-refine) and `...d<distance>` (the refined band's depth around the airfoil, 0.1 by default). `run` writes DIR/<case>.npz and DIR/header.txt (no matplotlib needed); `report` prints the table,
+refine) and `...d<distance>` (the refined band's depth around the airfoil, 0.1 by default); `-p name=value` sets a scene
+parameter and `-o name=value` a solver option for every case (a case's file is named by the case alone, so each
+variant needs a --out of its own). `run` writes DIR/<case>.npz and DIR/header.txt (no matplotlib needed); `report` prints the table,
 draws error against particle count, and with --record puts both into benchmarks/RESULTS.md.
 """
 import argparse
@@ -57,6 +59,11 @@ def run(a):
         params = {"dx": dx, "t_end": a.t_end, "adapt": adapt}
         if adapt:
             params.update(refine=refine, body_distance=dist)
+        for kv in a.param:
+            k, v = kv.split("=", 1)
+            if k in params:
+                raise SystemExit(f"airfoil_study: -p {kv}: {k} is set by the case")
+            params[k] = parse_value(v)
         sc = build_scene(os.path.join(SCENES, "biconvex_airfoil.py"), params)
         if a.option:
             sc.options.update(**{k: parse_value(v) for k, v in (kv.split("=", 1) for kv in a.option)})
@@ -82,7 +89,7 @@ def run(a):
             ok, msg = False, str(exc)
         wp.synchronize_device(s.device)
         wall = time.perf_counter() - t0
-        out = {"case": text, "options": " ".join(a.option), "adapt": int(adapt), "dx": dx, "refine": refine, "distance": dist, "completed": int(ok),
+        out = {"case": text, "options": " ".join(a.param + a.option), "adapt": int(adapt), "dx": dx, "refine": refine, "distance": dist, "completed": int(ok),
                "message": msg[:300], "wall": wall, "steps": int(s.step_count), "N": int(s.particles.n), "t": s.time,
                "times": times[:len(ups)], "upper": np.array(ups), "lower": np.array(los),
                "snap_mean": np.array(means), "snap_max": np.array(maxes), "fluid": np.array(counts),
@@ -180,6 +187,8 @@ def main(argv=None):
     r.add_argument("--window", type=float, default=0.5)
     r.add_argument("--every", type=float, default=0.05)
     r.add_argument("--out", required=True)
+    r.add_argument("-p", "--param", action="append", default=[],
+                   help="scene parameter name=value for every case (e.g. ghost_layout=sides)")
     r.add_argument("-o", "--option", action="append", default=[],
                    help="solver option name=value for every case (e.g. merge_factor=0.5)")
     p = sub.add_parser("report")
