@@ -432,3 +432,15 @@ def test_sided_ghosts_each_side_of_a_thin_edge_sees_its_own_mirror():
         assert len(past) > 10 and all(_crosses(x[a], x[b], segs) for a, b in past)
         assert all((b, a) in pairs for a, b in seen)  # the ghosts average exactly the fluid that sees them
         assert np.all(np.isfinite(s.acc.numpy()[: s.particles.n]))
+
+
+def test_sides_options_are_checked():
+    from warpsph.errors import WarpsphError
+    with pytest.raises(WarpsphError, match="sides_fluid=True needs wall_sides=True"):
+        SolverOptions().update(sides_fluid=True)
+    with pytest.raises(WarpsphError, match="sides_cos=1.5"):
+        SolverOptions().update(sides_cos=1.5)
+    sc = build_scene(os.path.join(SCENES, "shock_tube.py"), {"nx": 50})
+    sc.options.update(wall_sides=True, sides_fluid=True)
+    with pytest.raises(WarpsphError, match=r"sides_fluid needs a 2D scene with walls \(this one: 1D, no walls\)"):
+        Solver(sc, device="cpu")

@@ -98,6 +98,8 @@ class SolverOptions:
             self.eta = DEFAULT_ETA[self.kernel]
         if self.precision not in ("float32", "float64"):
             raise WarpsphError(f"precision={self.precision!r}: use float32 or float64")
+        if self.sides_fluid and not self.wall_sides:
+            raise WarpsphError("solver option sides_fluid=True needs wall_sides=True")
         if not -1.0 <= self.sides_cos < 1.0:
             raise WarpsphError(f"solver option sides_cos={self.sides_cos!r} must lie in [-1, 1)")
         if not self.shield >= 0:

@@ -83,6 +83,9 @@ class Solver:
         if "alpha" not in fields:
             fields["alpha"] = opts.alpha_min if opts.switch else opts.alpha_max
         self.walls = scene.walls
+        if opts.sides_fluid and (dim != 2 or self.walls is None):
+            raise WarpsphError(f"solver option sides_fluid needs a 2D scene with walls (this one: {dim}D, "
+                               f"{'with' if self.walls is not None else 'no'} walls)")
         if self.walls is not None:
             tag = np.asarray(P.get("tag", np.zeros(n, dtype=np.int32)))
             wd = np.asarray(P.get("wd", np.zeros(n)), dtype=np.float64).copy()
