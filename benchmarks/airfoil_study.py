@@ -12,7 +12,8 @@ A case is `u<dx>` (uniform) or `a<dx>` (adaptive, ds_min = dx / 2), optionally `
 refine) and `...d<distance>` (the refined band's depth around the airfoil, 0.1 by default); `-p name=value` sets a scene
 parameter and `-o name=value` a solver option for every case (a case's file is named by the case alone, so each
 variant needs a --out of its own). `run` writes DIR/<case>.npz and DIR/header.txt (no matplotlib needed); `report` prints the table,
-draws error against particle count, and with --record puts both into benchmarks/RESULTS.md.
+draws error against particle count into DIR, and with --record puts both into benchmarks/RESULTS.md (the plot beside
+it).
 """
 import argparse
 import os
@@ -146,7 +147,9 @@ def report(a):
                      f"{100 * ax:.2f} % | {100 * sm.mean():.2f} +- {100 * sm.std():.2f} % | "
                      f"{100 * sx.mean():.2f} +- {100 * sx.std():.2f} % |")
     print("\n".join(lines))
-    png = os.path.join(ROOT, "benchmarks", f"airfoil_study_{dev}.png")
+    # the recorded figure sits beside RESULTS.md; a report without --record draws into DIR, so that trying out a
+    # study never overwrites the recorded one
+    png = os.path.join(ROOT, "benchmarks" if a.record else a.dir, f"airfoil_study_{dev}.png")
     try:
         import matplotlib
         matplotlib.use("Agg")
