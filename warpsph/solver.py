@@ -273,12 +273,7 @@ class Solver:
             self.nb.update(p.x, p.h, p.n)
             while self._check_lists():  # never work on truncated lists
                 pass
-            if self.walls is not None and self.opts.wall_sides:
-                # the side filter needs the fluid's wall distances and normals (kept up by the wall update
-                # from the first evaluation on)
-                if _outer == 0:
-                    self._init_wall_normals()
-                self._sides()
+            self._sides()  # its first pass gives the fluid next to ghosts its wall distances (sides_prepare)
             self.nfail.zero_()
             self._density()
             if int(self.nfail.numpy()[0]) == 0:
@@ -389,19 +384,6 @@ class Solver:
         wp.launch(self.kw.project, dim=p.n, inputs=[p.tag, p.wd, p.m, p.rho, p.h, seg, nseg, mesh,
                                                     self.dtype(0.5 * self.opts.shield), self.clock, p.x, self.nproj],
                   device=self.device)
-
-    def _init_wall_normals(self):
-        """The fluid's nearest wall distance and normal, for fluid within the wall query's range."""
-        from warpsph.kernels.walls import FAR, QUERY_RANGE
-        p = self.particles
-        x, tag, h = p.x.numpy()[: p.n], p.tag.numpy()[: p.n], p.h.numpy()[: p.n]
-        wd, wn = p.wd.numpy()[: p.n].copy(), p.wn.numpy()[: p.n].copy()
-        d, nrm = self.walls.query(x, device=self.device)
-        fluid = tag == 0
-        near = fluid & (d < QUERY_RANGE * h)
-        wd[fluid] = FAR
-        wd[near], wn[near] = d[near], nrm[near]
-        p.set_numpy(p.n, wd=wd, wn=wn)
 
     def _sides(self):
         """wall_sides: drop the pairs across a thin body's faces from the fresh lists (kernels/walls.py)."""
