@@ -241,6 +241,13 @@ class Walls:
         return fluid, ghost, d, n
 
 
+def _edge_frame(V):
+    """Edges of a closed counter-clockwise polygon: vectors V[i] -> V[i+1], lengths, outward unit normals."""
+    E = np.roll(V, -1, axis=0) - V
+    L = np.linalg.norm(E, axis=1)
+    return E, L, np.column_stack([E[:, 1], -E[:, 0]]) / L[:, None]
+
+
 def _edge_samples(starts, E, L, nrm, h):
     """Fine samples of a chain of edges (starts, edge vectors E, lengths L, normals nrm) about h / 8 apart,
     each with its edge's normal."""
@@ -305,13 +312,11 @@ def fitted_ghosts(walls, spacing, depth):
         if not isinstance(body, Polygon):
             raise WarpsphError(f"fitted ghost layers need polygon bodies; {body.name!r} is not one")
         V = body.vertices
-        E = np.roll(V, -1, axis=0) - V
-        L = np.linalg.norm(E, axis=1)
+        E, L, nrm = _edge_frame(V)
         Ep = np.roll(E, 1, axis=0)  # the edge arriving at each vertex
         cross = Ep[:, 0] * E[:, 1] - Ep[:, 1] * E[:, 0]
         if np.any(cross < -1e-9 * L * np.roll(L, 1)):
             raise WarpsphError(f"body {body.name!r} has reflex vertices: fitted ghost layers need a convex polygon")
-        nrm = np.column_stack([E[:, 1], -E[:, 0]]) / L[:, None]  # outward normal of a counter-clockwise polygon
         # fine samples of the boundary (an eighth of the layer spacing), with their edge normals
         B, N = _edge_samples(V, E, L, nrm, h)
         for k in range(layers):
@@ -345,9 +350,7 @@ def polygon_faces(body, sharp_deg=90.0):
     by more than sharp_deg), each as (vertices of the open polyline, edge normals). A polygon without a
     sharp vertex is one closed face (its first vertex repeated at the end)."""
     V = body.vertices
-    E = np.roll(V, -1, axis=0) - V
-    L = np.linalg.norm(E, axis=1)
-    nrm = np.column_stack([E[:, 1], -E[:, 0]]) / L[:, None]
+    _, _, nrm = _edge_frame(V)
     turn = np.einsum("ij,ij->i", np.roll(nrm, 1, axis=0), nrm)  # at vertex i, between edges i-1 and i
     sharp = np.nonzero(turn < math.cos(math.radians(sharp_deg)))[0]
     if len(sharp) == 0:
