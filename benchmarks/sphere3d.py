@@ -1,7 +1,8 @@
 """3D: supersonic flow past a sphere (scenes/sphere3d.py), with and without adaptivity.
 
   python -m benchmarks.sphere3d [--device cuda] [--dx 0.025] [--adapt 1,0] [--t-end 0.4] [--save DIR] [--record]
-  python -m benchmarks.sphere3d --replot DIR [--record]     (table from saved cases, e.g. a GPU run)
+  python -m benchmarks.sphere3d --replot DIR [--record]     (table from saved cases, e.g. a GPU run; the
+                                                            picture goes into DIR, or beside RESULTS.md with --record)
 
 For each case: particle count at the start and the end, steps, wall time, split and merge counts,
 the nose pressure against the Rayleigh pitot value and the bow shock's stand-off distance on the
@@ -127,7 +128,7 @@ def main(argv=None):
                      f"{r['wall']:.1f} | {r['splits']} | {r['merges']} | {r['p_nose'] / r['p_pitot']:.3f} | "
                      f"{r['standoff'] / r['standoff_billig']:.3f} |{tail}")
     if a.replot:
-        png = _picture(a.replot, rows, dev)
+        png = _picture(a.replot, rows, dev, a.record)
         if png:
             lines += ["", f"![sphere mid-plane]({os.path.basename(png)})"]
     print("\n".join(lines))
@@ -136,7 +137,7 @@ def main(argv=None):
     return 0
 
 
-def _picture(folder, rows, dev):
+def _picture(folder, rows, dev, record=False):
     """Pressure in the mid-plane z = 0 of each saved case, side by side (matplotlib)."""
     try:
         import matplotlib
@@ -162,7 +163,8 @@ def _picture(folder, rows, dev):
                      fontsize=9)
         fig.colorbar(sc, ax=ax, label="p", shrink=0.8)
     fig.tight_layout()
-    png = os.path.join(os.path.dirname(os.path.abspath(__file__)), f"sphere3d_midplane_{dev}.png")
+    # beside RESULTS.md only when recording; a trial replot draws into its own folder
+    png = os.path.join(os.path.dirname(os.path.abspath(__file__)) if record else folder, f"sphere3d_midplane_{dev}.png")
     fig.savefig(png, dpi=100)
     plt.close(fig)
     return png
