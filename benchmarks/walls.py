@@ -48,8 +48,8 @@ def main(argv=None):
         print(row, flush=True)
         lines.append(row)
     mod = load_scene_module(os.path.join(SCENES, "compression_corner.py"))
-    lines += ["", f"Compression corner (Mach 2.5, 15 degrees, t = {a.corner_t:g}, ghost lattice refined "
-              f"{a.ghost_refine}x); theta-beta-Mach: shock angle 36.94 deg, p2/p1 = 2.4675:", "",
+    lines += ["", f"Compression corner (Mach 2.5, 15 degrees, t = {a.corner_t:g}, ghost layers fitted to the floor and "
+              f"the ramp, {a.ghost_refine}x finer than the fluid; N counts the ghosts); theta-beta-Mach: shock angle 36.94 deg, p2/p1 = 2.4675:", "",
               "| dx | N (end) | steps | wall [s] | shock angle [deg] | error | plateau p/p_inf | error | penetrations |",
               "|---|---|---|---|---|---|---|---|---|"]
     for dx in [float(v) for v in a.corner_dx.split(",") if v]:

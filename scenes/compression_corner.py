@@ -6,16 +6,25 @@ p = 1/gamma (sound speed 1), u = mach. The flow enters through a supersonic inle
 leaves through an outlet at x = corner + ramp_length. The fluid starts as free stream everywhere
 (an impulsive start); the attached oblique shock from the corner settles after a few flow-through
 times. Exact steady solution: the theta-beta-Mach relation (warpsph.exact.theta_beta_mach).
-The ghost particles sit on a lattice `ghost_refine` times finer than the fluid's (default 2): the
-gas compressed against the ramp has a kernel narrower than the fluid spacing, and a coarser ghost
-lattice then under-samples the wall (at dx = 0.02 the ramp pressure is 3 % high with refine 1).
-`measure(data, ...)` returns the shock angle and the ramp plateau pressure of a snapshot.
+The ghost particles lie in layers parallel to the floor and the ramp, closed by arcs below the corner
+(`ghost_layout = "fitted"`, warpsph.bodies.fitted_ghosts), `ghost_refine` times finer than the fluid
+(default 2): the gas compressed against the ramp has a kernel narrower than the fluid spacing, and
+coarser ghosts then under-sample the wall (at dx = 0.02 the ramp pressure is 3 % high with refine 1).
+`"lattice"` cuts them from a lattice instead, which leaves a staircase under the ramp: at dx = 0.02
+shock angle +0.53 deg and ramp pressure -1.1 %, against +0.27 deg and +0.1 % with the layers
+(benchmarks/RESULTS.md).
+With `adapt`, the resolution is ds_min = dx / `refine` within `body_distance` of the floor and the
+ramp (local adaptivity) and at the shock (solution adaptivity, `adapt_shock`), growing by c_r per
+particle layer to dx elsewhere (the paper's figure 3).
+`measure(data, ...)` returns the shock angle, the ramp plateau pressure and the shock's thickness
+of a snapshot.
 """
 import math
 
 import numpy as np
 
-from warpsph.bodies import Walls, fluid_fields, ghost_depth, ghost_fields, join_particles, lattice, ramp, rectangle
+from warpsph.bodies import (Walls, fitted_ghosts, fluid_fields, ghost_depth, ghost_fields, join_particles, lattice, ramp,
+                            rectangle)
 from warpsph.boundaries import Inlet, OpenBoundaries, open_lengths
 from warpsph.errors import WarpsphError
 from warpsph.exact.shocks import theta_beta_mach
@@ -23,7 +32,8 @@ from warpsph.scene import Scene, SolverOptions
 
 
 def scene(mach=2.5, angle=15.0, gamma=1.4, dx=0.02, t_end=1.5, corner=0.5, ramp_length=1.0, height=1.0,
-          output_dt=0.0, kernel="cubic", eta=0.0, ghost_refine=2, precision="float64"):
+          output_dt=0.0, kernel="cubic", eta=0.0, ghost_refine=2, precision="float64", ghost_layout="fitted",
+          adapt=False, refine=2.0, body_distance=0.1, adapt_shock=True):
     mach, angle, gamma, dx = float(mach), float(angle), float(gamma), float(dx)
     if not mach > 1:
         raise WarpsphError(f"compression_corner: mach = {mach} must exceed 1 (supersonic inflow)")
@@ -35,7 +45,20 @@ def scene(mach=2.5, angle=15.0, gamma=1.4, dx=0.02, t_end=1.5, corner=0.5, ramp_
         theta_beta_mach(mach, angle, gamma)
     except ValueError as exc:
         raise WarpsphError(f"compression_corner: {exc} (the shock would detach)") from None
+    if ghost_layout not in ("fitted", "lattice"):
+        raise WarpsphError(f"compression_corner: ghost_layout = {ghost_layout!r} must be 'fitted' or 'lattice'")
+    refine = float(refine)
+    if not 1.0 < refine <= 4.0:
+        raise WarpsphError(f"compression_corner: refine = {refine} (ds_max / ds_min) must lie in (1, 4]")
+    if not float(body_distance) >= 0:
+        raise WarpsphError(f"compression_corner: body_distance = {body_distance} must be >= 0")
     opts = SolverOptions(kernel=kernel, eta=float(eta), precision=precision)
+    if adapt:
+        # local adaptivity along the floor and the ramp (not the top wall, which only closes the channel),
+        # solution adaptivity at the shock
+        opts.update(adapt=True, ds_max=dx, ds_min=dx / refine, adapt_shock=bool(adapt_shock))
+        if float(body_distance) > 0:
+            opts.update(body_distance=float(body_distance), refine_bodies="floor and ramp")
     eta = opts.eta
     rho0, p0 = 1.0, 1.0 / gamma
     e0 = p0 / ((gamma - 1.0) * rho0)
@@ -51,21 +74,40 @@ def scene(mach=2.5, angle=15.0, gamma=1.4, dx=0.02, t_end=1.5, corner=0.5, ramp_
     floor = ramp(corner, angle, x0 - depth, x1 + depth, depth + 1.0, "floor and ramp")
     top = rectangle((x0 - depth, height), (x1 + depth, height + depth + 1.0), "top wall")
     walls = Walls([floor, top], 2)
-    # one lattice, cell-centred, from the inlet buffer's upstream end to the removal zone
+    # one lattice, cell-centred, from the inlet buffer's upstream end to the removal zone. Its rows sit at
+    # (k + 1/2) dx above the floor, as the inlet's do, and the ghost rows at (k + 1/2) dg below it. Both used
+    # to start from y = -depth - dx, which put the first fluid row at 0.88 dx and the first ghost row at
+    # 0.37 dx below the floor (dx = 0.02 and 0.04): the flat wall's first fluid layer then started at
+    # 0.85 of the free-stream density, and the initial fill's defect reached the ramp
+    nb = int(math.ceil(depth / dx)) + 1
     ny = int(round((height + 2 * depth) / dx)) + 2
-    pts = lattice((-buffer, -depth - dx), (x_out + remove_after, -depth - dx + ny * dx), dx)
+    pts = lattice((-buffer, -nb * dx), (x_out + remove_after, (ny - nb) * dx), dx)
     pts = pts[pts[:, 0] < x_out]  # fluid starts inside the domain; the outlet zone fills as it flows
-    # the ghost layer runs on along both walls under the inlet buffer and outlet zone
-    dg = dx / int(ghost_refine)
-    ng = int(round((height + 2 * depth + 2 * dx) / dg))
-    gpts = lattice((x0, -depth - dx), (x0 + int(round((x1 - x0) / dg)) * dg, -depth - dx + ng * dg), dg)
+    # the ghost layer runs on along both walls under the inlet buffer and outlet zone. ghost_refine is
+    # relative to the fluid spacing at the wall: ds_min = dx / refine next to the floor and the ramp with
+    # adaptivity; the top wall, which adaptivity leaves coarse, keeps dx / ghost_refine
+    dg_top = dx / int(ghost_refine)
+    dg = (dx / refine if adapt and float(body_distance) > 0 else dx) / int(ghost_refine)
     fluid, _, _, _ = walls.split(pts, dx, depth)
-    _, ghost, gd, gn = walls.split(gpts, dg, depth)
     F = pts[fluid]
-    G, gd, gn = gpts[ghost], gd[ghost], gn[ghost]
+    ghosts = []
+    if ghost_layout == "fitted":
+        # layers parallel to the floor and the ramp, closed by arcs below the corner, and under the top wall
+        for body, spacing in ((floor, dg), (top, dg_top)):
+            G, gd, gn = fitted_ghosts(Walls([body], 2), spacing, depth)
+            # only the layers under the faces the fluid touches: not those of the bodies' far sides and ends
+            foot = G - gd[:, None] * gn
+            near = (foot[:, 0] > x0 - 0.5 * depth) & (foot[:, 0] < x1 + 0.5 * depth) & \
+                   (foot[:, 1] > -0.5 * depth) & (foot[:, 1] < height + 0.5 * depth)
+            ghosts.append(ghost_fields(G[near], gd[near], gn[near], spacing, 2, rho0, e0, eta, fluid_spacing=dx))
+    else:
+        ng = int(round((height + 2 * depth + 2 * dx) / dg))
+        gb = int(math.ceil((depth + dx) / dg))
+        gpts = lattice((x0, -gb * dg), (x0 + int(round((x1 - x0) / dg)) * dg, (ng - gb) * dg), dg)
+        _, ghost, gd, gn = walls.split(gpts, dg, depth)
+        ghosts.append(ghost_fields(gpts[ghost], gd[ghost], gn[ghost], dg, 2, rho0, e0, eta, fluid_spacing=dx))
     tag = np.where(F[:, 0] < 0.0, 4, 0).astype(np.int32)
-    gh = ghost_fields(G, gd, gn, dg, 2, rho0, e0, eta, fluid_spacing=dx)
-    parts = join_particles(fluid_fields(F, rho0, e0, dx, eta, (u0, 0.0), tag), gh)
+    parts = join_particles(fluid_fields(F, rho0, e0, dx, eta, (u0, 0.0), tag), *ghosts)
     ys = (np.arange(int(round(height / dx))) + 0.5) * dx
     template = np.column_stack([np.zeros_like(ys), ys])
     inlet = Inlet(x=0.0, spacing=dx, template=template, rho=rho0, v=(u0, 0.0), e=e0, h=eta * dx, buffer=buffer)
@@ -115,4 +157,42 @@ def measure(data, mach=2.5, angle=15.0, gamma=1.4, corner=0.5, ramp_length=1.0, 
             angles.append(ph[j] + w * (ph[j + 1] - ph[j]))
     beta = float(np.median(angles)) if angles else float("nan")
     return {"beta": beta, "beta_exact": ref.beta, "plateau": plateau, "plateau_exact": ref.p_ratio,
-            "arcs": len(angles)}
+            "arcs": len(angles), "shock_width": shock_width(data, beta, mach, angle, gamma, corner, ramp_length, dx)}
+
+
+def shock_width(data, beta, mach=2.5, angle=15.0, gamma=1.4, corner=0.5, ramp_length=1.0, dx=0.02):
+    """The shock's thickness: across the line from the corner at the measured angle beta, over 0.3 to
+    0.8 ramp lengths along it, the distance between the points where the binned mean pressure has
+    risen by 10 % and by 90 % of the theory's jump (bins of dx / 4; nan where the profile does not
+    cross both levels)."""
+    if not np.isfinite(beta):
+        return float("nan")
+    ref = theta_beta_mach(mach, angle, gamma)
+    p1 = 1.0 / gamma
+    f = data["tag"] == 0
+    x, y, p = data["x"][f, 0] - corner, data["x"][f, 1], data["p"][f]
+    b = math.radians(beta)
+    along = x * math.cos(b) + y * math.sin(b)
+    across = -x * math.sin(b) + y * math.cos(b)  # > 0 upstream of the shock
+    sel = (along > 0.3 * ramp_length) & (along < 0.8 * ramp_length) & (np.abs(across) < 10 * dx)
+    edges = np.arange(-10 * dx, 10 * dx + 1e-12, 0.25 * dx)
+    k = np.digitize(across[sel], edges) - 1
+    cnt = np.bincount(k, minlength=len(edges) - 1)[:len(edges) - 1]
+    tot = np.bincount(k, weights=p[sel], minlength=len(edges) - 1)[:len(edges) - 1]
+    ok = cnt > 0
+    if ok.sum() < 8:
+        return float("nan")
+    mid = 0.5 * (edges[1:] + edges[:-1])[ok]
+    prof = (tot[ok] / cnt[ok] - p1) / ((ref.p_ratio - 1.0) * p1)  # 1 behind the shock, 0 ahead
+    # from upstream (large `across`) inwards: the first bins past 10 % and 90 % of the rise
+    xs, ps = mid[::-1], prof[::-1]
+
+    def cross(level):
+        j = np.nonzero(ps >= level)[0]
+        if not j.size or j[0] == 0:
+            return float("nan")
+        j = j[0]
+        w = (level - ps[j - 1]) / (ps[j] - ps[j - 1])
+        return float(xs[j - 1] + w * (xs[j] - xs[j - 1]))
+
+    return abs(cross(0.1) - cross(0.9))

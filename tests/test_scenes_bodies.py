@@ -29,6 +29,38 @@ def test_compression_corner_short_run():
     assert np.isfinite(m["beta"]) and np.isfinite(m["plateau"])
     # the ramp has started compressing the stream
     assert m["plateau"] > 1.5
+    # upstream of the corner the floor carries the free stream: the first fluid layer (rows at dx / 2, ghost
+    # layers at dg / 2 below) keeps the free-stream density and pressure. With both lattices started at
+    # y = -depth - dx (first fluid row at 0.88 dx, first ghost row 0.37 dx down) this layer was 5 % light
+    f = d["tag"] == 0
+    x, y = d["x"][f, 0], d["x"][f, 1]
+    first = (x > 0.1) & (x < 0.4) & (y < 0.75 * 0.05)
+    assert first.sum() >= 5
+    assert abs(np.mean(d["rho"][f][first]) - 1.0) < 0.02, np.mean(d["rho"][f][first])
+    assert abs(np.mean(d["p"][f][first]) * sc.gamma - 1.0) < 0.02, np.mean(d["p"][f][first]) * sc.gamma
+
+
+def test_compression_corner_rows_and_ghost_layers_follow_the_floor():
+    """The fluid's rows sit at (k + 1/2) dx above the floor and the fitted ghost layers at (k + 1/2) dg
+    below the floor and the ramp, one ghost per dg^2, with the arcs below the corner."""
+    from warpsph.bodies import ghost_depth
+    dx = 0.04
+    sc = build_scene(os.path.join(SCENES, "compression_corner.py"), {"dx": dx})
+    x, tag = sc.particles["x"], sc.particles["tag"]
+    up = (x[:, 0] > 0.1) & (x[:, 0] < 0.4)
+    rows = np.unique(np.round(x[up & (tag == 0) & (x[:, 1] < 0.2), 1] / dx, 6))
+    assert np.allclose(rows[:3], [0.5, 1.5, 2.5])
+    g = tag == 1
+    d, n = sc.walls.query(x[g])
+    dg = dx / 2
+    k = -d / dg - 0.5
+    # under the floor and the ramp (away from the bodies' far ends, where layers meet and merge) the points
+    # sit on the layers, and the layers fill the ghost depth
+    depth = ghost_depth(dx, sc.options.eta)
+    mid = (x[g, 0] > 0.1) & (x[g, 0] < 1.3) & (x[g, 1] < 0.5)
+    assert np.all(d < 0) and np.max(np.abs(k[mid] - np.round(k[mid]))) < 0.02
+    area = 1.2 * int(np.ceil(depth / dg)) * dg
+    assert abs(mid.sum() * dg * dg / area - 1) < 0.05, (mid.sum() * dg * dg, area)
 
 
 def test_biconvex_airfoil_short_run():
@@ -163,3 +195,38 @@ def test_permute_zeroes_the_slots_past_the_live_particles():
         a = getattr(p, name).numpy()
         assert np.all(a[30:] == 0), name
         assert np.all(a[:30] == 7), name
+
+
+def test_compression_corner_adaptive_refines_the_floor_not_the_top_wall():
+    """With `adapt`, local adaptivity refines within body_distance of the floor and the ramp only
+    (refine_bodies): there the reference spacing is ds_min and the particles have split, while next to
+    the top wall, which only closes the channel, ds stays above ds_min."""
+    dx = 0.05
+    sc, s, d = _run("compression_corner.py", dx=dx, t_end=0.05, adapt=True, adapt_shock=False)
+    assert sc.options.refine_bodies == "floor and ramp"
+    assert s.stats["splits"] > 0
+    f = d["tag"] == 0
+    x, ds = d["x"][f], d["ds"][f]
+    dist_floor = sc.walls.subset("floor and ramp").query(x)[0]
+    dist_top = sc.walls.subset("top wall").query(x)[0]
+    inside = (x[:, 0] > 0.1) & (x[:, 0] < 1.4)
+    near_floor = inside & (dist_floor < 0.08)  # (a margin: ds is from the last adaptivity pass)
+    near_top = inside & (dist_top < 0.1)
+    assert near_floor.sum() > 20 and near_top.sum() > 20
+    assert np.allclose(ds[near_floor], dx / 2)
+    assert np.all(ds[near_top] > dx / 2 * 1.5)
+    # the split particles next to the floor carry a quarter of the inflow's mass
+    m0 = 1.0 * dx * dx
+    assert np.median(d["m"][f][near_floor & (x[:, 0] > 0.3)]) < 0.3 * m0
+
+
+def test_refine_bodies_is_checked():
+    import pytest
+    from warpsph.errors import WarpsphError
+    from warpsph.scene import SolverOptions
+    with pytest.raises(WarpsphError, match="needs body_distance"):
+        SolverOptions(adapt=True, refine_bodies="floor").validate()
+    sc = build_scene(os.path.join(SCENES, "compression_corner.py"), {"dx": 0.05, "adapt": True})
+    sc.options.update(refine_bodies="floor, wing")
+    with pytest.raises(WarpsphError, match="no body named 'floor', 'wing'; the bodies are"):
+        Solver(sc, device="cpu")

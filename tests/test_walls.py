@@ -312,12 +312,37 @@ def test_fitted_ghost_layers_follow_the_surface(shape):
     assert abs(len(G) * h * h / area - 1) < 0.05, (len(G) * h * h, area)
 
 
-def test_fitted_ghosts_refuse_concave_bodies():
-    from warpsph.bodies import fitted_ghosts
-    from warpsph.errors import WarpsphError
-    ell = Polygon([(0, 0), (1, 0), (1, 1), (0.5, 1), (0.5, 0.5), (0, 0.5)], name="ell")
-    with pytest.raises(WarpsphError, match="'ell' has reflex vertices"):
-        fitted_ghosts(Walls([ell], 2), 0.01, 0.03)
+@pytest.mark.parametrize("shape", ["ramp", "ell"])
+def test_fitted_ghost_layers_close_round_reflex_vertices(shape):
+    """Below a reflex vertex (the foot of a 30 degree ramp, the inner corner of an L) the
+    layers follow arcs about the vertex: the band they fill has no hole there (every point of it lies
+    within 0.75 spacing of a ghost), no two ghosts are closer than 3/4 spacing, and the count matches
+    the band's area. Without the arcs the L's band has a hole below its vertex (the check fails)."""
+    from warpsph.bodies import fitted_ghosts, ramp
+    if shape == "ramp":
+        body = ramp(0.5, 30.0, -0.3, 1.2, 0.4, "floor and ramp")
+        vertex = np.array([0.5, 0.0])
+    else:
+        body = Polygon([(0, 0), (1, 0), (1, 1), (0.5, 1), (0.5, 0.5), (0, 0.5)], name="ell")
+        vertex = np.array([0.5, 0.5])
+    w = Walls([body], 2)
+    h, layers = 0.01, 6
+    G, d, n = fitted_ghosts(w, h, layers * h - 1e-9)
+    assert np.all(body.contains(G)) and np.all(d < 0) and np.all(-d < layers * h)
+    dd = np.sqrt(((G[:, None, :] - G[None, :, :]) ** 2).sum(-1))
+    np.fill_diagonal(dd, np.inf)
+    assert dd.min() >= 0.74 * h
+    # the band within 0.2 of the reflex vertex, sampled finely: covered everywhere
+    g = np.arange(-0.2, 0.2, h / 4)
+    probe = vertex + np.stack(np.meshgrid(g, g), -1).reshape(-1, 2)
+    pd, _ = w.query(probe)
+    band = probe[(pd < -0.5 * h) & (pd > -(layers - 0.5) * h)]
+    gap = np.sqrt(((band[:, None, :] - G[None, :, :]) ** 2).sum(-1)).min(axis=1)
+    assert gap.max() < 0.75 * h, gap.max()
+    # away from the body's other corners, one ghost per h^2 of the band
+    near = np.linalg.norm(G - vertex, axis=1) < 0.2
+    area = np.sum((pd < 0) & (pd > -layers * h)) * (h / 4) ** 2
+    assert abs(near.sum() * h * h / area - 1) < 0.05, (near.sum() * h * h, area)
 
 
 def test_wall_sides_hide_the_far_face_ghosts():

@@ -204,6 +204,16 @@ class Walls:
             self.mesh_faces = np.vstack([b.faces + o for b, o in zip(bodies, offs)])
         self._dev = {}
 
+    def subset(self, names):
+        """The Walls of the bodies named in `names` (a comma-separated string or a list), same dim and slip."""
+        want = [n.strip() for n in names.split(",")] if isinstance(names, str) else list(names)
+        want = [n for n in want if n]
+        have = [b.name for b in self.bodies]
+        bad = [n for n in want if n not in have]
+        if bad or not want:
+            raise WarpsphError(f"no body named {', '.join(map(repr, bad)) or repr(names)}; the bodies are {have}")
+        return Walls([b for b in self.bodies if b.name in want], self.dim, self.slip)
+
     def device_data(self, device):
         """(segments array, nseg, mesh id, keep-alive) on a Warp device."""
         key = str(device)
@@ -248,12 +258,21 @@ def _edge_frame(V):
     return E, L, np.column_stack([E[:, 1], -E[:, 0]]) / L[:, None]
 
 
-def _edge_samples(starts, E, L, nrm, h):
+def _edge_samples(starts, E, L, nrm, h, fans=None, reach=0.0):
     """Fine samples of a chain of edges (starts, edge vectors E, lengths L, normals nrm) about h / 8 apart,
-    each with its edge's normal."""
+    each with its edge's normal. fans: optional boolean per edge; where set, samples at the edge's start
+    vertex with the normal turning from the previous edge's to this one's come first, so that the layers
+    offset by up to `reach` below a reflex vertex follow the circular arc about it without a gap."""
     fine = max(h / 8.0, 1e-3 * float(L.sum()) / len(L))
     pts, nr = [], []
-    for a, e, l, n in zip(starts, E, L, nrm):
+    for i, (a, e, l, n) in enumerate(zip(starts, E, L, nrm)):
+        if fans is not None and fans[i]:
+            n0 = nrm[i - 1]
+            turn = math.atan2(n0[0] * n[1] - n0[1] * n[0], float(np.dot(n0, n)))
+            m = max(1, int(math.ceil(abs(turn) * reach / fine)))
+            ang = math.atan2(n0[1], n0[0]) + turn * (np.arange(m) + 0.5) / m
+            pts.append(np.broadcast_to(a, (m, 2)))
+            nr.append(np.column_stack([np.cos(ang), np.sin(ang)]))
         m = max(1, int(math.ceil(l / fine)))
         t = (np.arange(m) + 0.5) / m
         pts.append(a + t[:, None] * e)
@@ -300,9 +319,10 @@ def fitted_ghosts(walls, spacing, depth):
     structure everywhere along the wall. Points nearer another part of the surface than their own
     (inside sharp edges, where the layers of the two sides meet) are dropped, each layer is cut
     there and its pieces are spaced evenly; points of the two sides closer than 3/4 spacing (near
-    the bisector of an edge, or across the middle of a thin body) are merged into one.
-    Bodies with reflex vertices (concave from the fluid side) would leave gaps between the layers
-    of their two edges and are refused. Returns (points, signed distance, outward normal)."""
+    the bisector of an edge, or across the middle of a thin body) are merged into one. Below a
+    reflex vertex (a concave corner of the fluid, as at the foot of a ramp) the layers follow arcs
+    about the vertex, which close the gap between the two edges' layers.
+    Returns (points, signed distance, outward normal)."""
     if walls.dim != 2:
         raise WarpsphError("fitted ghost layers are built for 2D polygon bodies only; use the lattice ghosts")
     h = float(spacing)
@@ -315,10 +335,10 @@ def fitted_ghosts(walls, spacing, depth):
         E, L, nrm = _edge_frame(V)
         Ep = np.roll(E, 1, axis=0)  # the edge arriving at each vertex
         cross = Ep[:, 0] * E[:, 1] - Ep[:, 1] * E[:, 0]
-        if np.any(cross < -1e-9 * L * np.roll(L, 1)):
-            raise WarpsphError(f"body {body.name!r} has reflex vertices: fitted ghost layers need a convex polygon")
-        # fine samples of the boundary (an eighth of the layer spacing), with their edge normals
-        B, N = _edge_samples(V, E, L, nrm, h)
+        reflex = cross < -1e-9 * L * np.roll(L, 1)
+        # fine samples of the boundary (an eighth of the layer spacing), with their edge normals, and the
+        # turning normals at the reflex vertices
+        B, N = _edge_samples(V, E, L, nrm, h, fans=reflex, reach=layers * h)
         for k in range(layers):
             s = (k + 0.5) * h
             Q = B - s * N

@@ -59,6 +59,7 @@ class SolverOptions:
     shock_threshold: float = 0.6   # widened shock indicator above which ds = ds_min
     adapt_shock: bool = True       # solution adaptivity at shocks
     body_distance: float = 0.0     # local adaptivity: ds = ds_min within this distance of walls (0: off)
+    refine_bodies: str = ""        # local adaptivity: only near these bodies (comma-separated names; "": every body)
     adapt_split: bool = True
     adapt_merge: bool = True
     split_factor: float = 0.0      # split above this V / V_ref (0: max(8/5, 1.1 * 2^d * 2/3), see kernels/adapt.py)
@@ -126,6 +127,10 @@ class SolverOptions:
             if self.split_factor and self.split_factor < 2 * mf:
                 raise WarpsphError(f"split_factor={self.split_factor!r} must be at least twice merge_factor "
                                    f"({mf:g}): a merged pair would split again")
+            if self.body_distance < 0:
+                raise WarpsphError(f"solver option body_distance={self.body_distance!r} must be >= 0")
+            if self.refine_bodies and not self.body_distance:
+                raise WarpsphError(f"solver option refine_bodies={self.refine_bodies!r} needs body_distance > 0")
             if not 0 < self.shock_threshold < 1:
                 raise WarpsphError(f"shock_threshold={self.shock_threshold!r} must lie in (0, 1)")
         if not (isinstance(self.fallback_steps, int) and self.fallback_steps >= 1):

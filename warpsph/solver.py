@@ -136,6 +136,15 @@ class Solver:
             self._ncrowd = wp.zeros(1, dtype=wp.int32, device=self.device)
             self.last_adapt = 0
             self.particles.ds.fill_(self.dtype(self.ds_max))
+            # the walls that local adaptivity refines next to (a placeholder when it is off)
+            self._refine_geo, self._refine_dist = (wp.zeros(1, dtype=wp.vec4d, device=self.device), 0,
+                                                   wp.uint64(0), None), 0.0
+            if opts.body_distance and self.walls is not None:
+                self._refine_dist = float(opts.body_distance)
+                self._refine_geo = (self.walls.subset(opts.refine_bodies).device_data(self.device)
+                                    if opts.refine_bodies else self._wall_geo)
+            elif opts.refine_bodies:
+                raise WarpsphError(f"solver option refine_bodies={opts.refine_bodies!r}: the scene has no walls")
         self.open = scene.open
         if self.open is not None:
             lo, hi = self.open.planes(dim)
@@ -240,7 +249,7 @@ class Solver:
             steps.append("| each chunk: lay the driven layers down afresh")
         if self.adapt:
             o = self.opts
-            parts = (["shock indicator"] if o.adapt_shock else []) + (["body distance"] if o.body_distance else []) \
+            parts = (["shock indicator"] if o.adapt_shock else []) + (["body distance" + (f" ({o.refine_bodies})" if o.refine_bodies else "")] if o.body_distance else []) \
                 + ["reference spacing + grading"] + (["merge + compaction"] if o.adapt_merge else []) + \
                 (["split"] if o.adapt_split else [])
             steps.append(f"| every {o.adapt_every} steps: " + " -> ".join(parts))
@@ -677,13 +686,10 @@ class Solver:
             wp.launch(ka.min_div, dim=n, inputs=[p.div_v, p.tag, self._dmin], device=dev)
             wp.launch(ka.indicator, dim=n, inputs=[p.div_v, p.tag, self._dmin, p.h, p.cs, self.dtype(1.0e-3),
                                                    nb.nbr, nb.count, p.shock], device=dev)
-        if self.walls is not None:
-            seg, nseg, mesh, _ = self._wall_geo
-        else:
-            seg, nseg, mesh = wp.zeros(1, dtype=wp.vec4d, device=dev), 0, wp.uint64(0)
+        seg, nseg, mesh, _ = self._refine_geo
         wp.launch(ka.target, dim=n, inputs=[p.x, p.tag, p.shock, self.dtype(self.ds_min), self.dtype(self.ds_max),
                                             self.dtype(o.shock_threshold), 1 if o.adapt_shock else 0,
-                                            self.dtype(o.body_distance if self.walls is not None else 0.0),
+                                            self.dtype(self._refine_dist),
                                             seg, nseg, mesh, p.ds], device=dev)
         tmp = wp.empty_like(p.ds)
         src, dst = p.ds, tmp
