@@ -17,7 +17,7 @@ With `adapt`, the resolution is ds_min = dx / `refine` within `body_distance` of
 ramp (local adaptivity) and at the shock (solution adaptivity, `adapt_shock`), growing by c_r per
 particle layer to dx elsewhere (the paper's figure 3).
 `measure(data, ...)` returns the shock angle, the ramp plateau pressure and the shock's thickness
-of a snapshot.
+near the corner and farther out of a snapshot.
 """
 import math
 
@@ -157,14 +157,16 @@ def measure(data, mach=2.5, angle=15.0, gamma=1.4, corner=0.5, ramp_length=1.0, 
             angles.append(ph[j] + w * (ph[j + 1] - ph[j]))
     beta = float(np.median(angles)) if angles else float("nan")
     return {"beta": beta, "beta_exact": ref.beta, "plateau": plateau, "plateau_exact": ref.p_ratio,
-            "arcs": len(angles), "shock_width": shock_width(data, beta, mach, angle, gamma, corner, ramp_length, dx)}
+            "arcs": len(angles),
+            "shock_width": shock_width(data, beta, mach, angle, gamma, corner, ramp_length, dx),
+            "shock_width_far": shock_width(data, beta, mach, angle, gamma, corner, ramp_length, dx, (0.4, 0.8))}
 
 
-def shock_width(data, beta, mach=2.5, angle=15.0, gamma=1.4, corner=0.5, ramp_length=1.0, dx=0.02):
-    """The shock's thickness: across the line from the corner at the measured angle beta, over 0.3 to
-    0.8 ramp lengths along it, the distance between the points where the binned mean pressure has
-    risen by 10 % and by 90 % of the theory's jump (bins of dx / 4; nan where the profile does not
-    cross both levels)."""
+def shock_width(data, beta, mach=2.5, angle=15.0, gamma=1.4, corner=0.5, ramp_length=1.0, dx=0.02, span=(0.1, 0.4)):
+    """The shock's thickness: across the line from the corner at the measured angle beta, over `span`
+    (fractions of the ramp length along it), the pressure binned in dx / 4 (fraction of the theory's
+    jump) and the thickness 1 / max slope, the slope taken over two bins. Robust to the small bumps
+    ahead of the shock that a 10-90 % rise distance picks up. nan with too few bins."""
     if not np.isfinite(beta):
         return float("nan")
     ref = theta_beta_mach(mach, angle, gamma)
@@ -174,25 +176,16 @@ def shock_width(data, beta, mach=2.5, angle=15.0, gamma=1.4, corner=0.5, ramp_le
     b = math.radians(beta)
     along = x * math.cos(b) + y * math.sin(b)
     across = -x * math.sin(b) + y * math.cos(b)  # > 0 upstream of the shock
-    sel = (along > 0.3 * ramp_length) & (along < 0.8 * ramp_length) & (np.abs(across) < 10 * dx)
-    edges = np.arange(-10 * dx, 10 * dx + 1e-12, 0.25 * dx)
-    k = np.digitize(across[sel], edges) - 1
-    cnt = np.bincount(k, minlength=len(edges) - 1)[:len(edges) - 1]
-    tot = np.bincount(k, weights=p[sel], minlength=len(edges) - 1)[:len(edges) - 1]
-    ok = cnt > 0
-    if ok.sum() < 8:
+    sel = (along > span[0] * ramp_length) & (along < span[1] * ramp_length) & (np.abs(across) < 10 * dx)
+    w = 0.25 * dx
+    edges = np.arange(-10 * dx, 10 * dx + 1e-12, w)
+    nb = len(edges) - 1
+    k = np.clip(np.digitize(across[sel], edges) - 1, 0, nb - 1)
+    cnt = np.bincount(k, minlength=nb)
+    tot = np.bincount(k, weights=p[sel], minlength=nb)
+    if np.count_nonzero(cnt) < 8:
         return float("nan")
-    mid = 0.5 * (edges[1:] + edges[:-1])[ok]
-    prof = (tot[ok] / cnt[ok] - p1) / ((ref.p_ratio - 1.0) * p1)  # 1 behind the shock, 0 ahead
-    # from upstream (large `across`) inwards: the first bins past 10 % and 90 % of the rise
-    xs, ps = mid[::-1], prof[::-1]
-
-    def cross(level):
-        j = np.nonzero(ps >= level)[0]
-        if not j.size or j[0] == 0:
-            return float("nan")
-        j = j[0]
-        w = (level - ps[j - 1]) / (ps[j] - ps[j - 1])
-        return float(xs[j - 1] + w * (xs[j] - xs[j - 1]))
-
-    return abs(cross(0.1) - cross(0.9))
+    prof = np.full(nb, np.nan)
+    prof[cnt > 0] = (tot[cnt > 0] / cnt[cnt > 0] - p1) / ((ref.p_ratio - 1.0) * p1)
+    slope = np.abs(prof[2:] - prof[:-2]) / (2 * w)
+    return float(1.0 / np.nanmax(slope)) if np.any(np.isfinite(slope)) else float("nan")
