@@ -3,7 +3,7 @@ angle and ramp plateau pressure against theta-beta-Mach, the shock's 10-90 % thi
 wall time, and the velocity divergence of each run one above the other.
 
   python -m benchmarks.corner run --device cuda --cases u0.02,a0.02,u0.01 --out DIR
-  python -m benchmarks.corner report DIR [DIR2 ...] [--record]
+  python -m benchmarks.corner report DIR [DIR2 ...] [--picture-dx DX] [--record]
 
 A case is `u<dx>` (uniform), `a<dx>` (local adaptivity within 0.1 of the floor and the ramp and solution
 adaptivity at the shock, ds_min = dx / 2) or `s<dx>` (solution adaptivity only). `-o name=value` sets a solver
@@ -67,6 +67,7 @@ def run(a):
                "fluid": int(np.count_nonzero(d["tag"] == 0)), "N": int(s.particles.n),
                "splits": int(st.get("splits", 0)), "merges": int(st.get("merges", 0)),
                "penetrations": int(st.get("penetrations", 0)),
+               "merge": float(sc.options.merge_factor or 2.0 / 3.0) if kind != "u" else 0.0,
                **{k: float(v) for k, v in res.items()}}
         f = d["tag"] == 0
         np.savez_compressed(os.path.join(a.out, f"{text}.npz"), **out,
@@ -85,7 +86,12 @@ def report(a):
             if name.endswith(".npz"):
                 z = dict(np.load(os.path.join(folder, name), allow_pickle=False))
                 rows.append({k: (v.item() if np.ndim(v) == 0 else v) for k, v in z.items()})
-    rows.sort(key=lambda r: (bool(r.get("options")), "uas".index(r["kind"]), -r["dx"], r.get("options", "")))
+    for r in rows:
+        if r["kind"] != "u" and "merge" not in r:
+            # runs saved before the scene's merge_factor (0.5) took the solver's default, 2/3, unless told
+            m = re.search(r"merge_factor=([0-9.]+)", r.get("options", ""))
+            r["merge"] = float(m.group(1)) if m else 2.0 / 3.0
+    rows.sort(key=lambda r: ("uas".index(r["kind"]), -r.get("merge", 0.0), r.get("options", ""), -r["dx"]))
     # the measurements again from the saved particles, so that a report follows the scene's current `measure`
     from warpsph.run import load_scene_module
     mod = load_scene_module(os.path.join(SCENES, "compression_corner.py"))
@@ -103,7 +109,10 @@ def report(a):
              "| run | dx | fluid N (end) | steps | wall [s] | splits / merges | shock angle (error) | plateau (error) | "
              "thickness near | thickness far | penetrations |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        lab = KINDS[r["kind"]] + (f", {r['options']}" if r.get("options") else "")
+        rest = re.sub(r"\s*merge_factor=[0-9.]+", "", r.get("options", "")).strip()
+        lab = KINDS[r["kind"]] + (f", merge below {r['merge']:.2g} V_ref" if r["kind"] != "u" else "") + \
+            (f", {rest}" if rest else "")
+        r["label"] = lab
         if not r["completed"]:
             lines.append(f"| {lab} | {r['dx']:g} | {r['fluid']} | {r['steps']} | {r['wall']:.1f} | | FAILED at t = "
                          f"{r['t']:.3f}: {r['message'][:100]} | | | | |")
@@ -122,21 +131,21 @@ def report(a):
         import matplotlib.pyplot as plt
     except ImportError:
         plt = None
-    done = [r for r in rows if r["completed"]]
+    done = [r for r in rows if r["completed"] and (not a.picture_dx or abs(r["dx"] - a.picture_dx) < 1e-9)]
     if plt is not None and done:
-        fig, axs = plt.subplots(len(done), 1, figsize=(8, 3.4 * len(done)), squeeze=False)
+        fig, axs = plt.subplots(len(done), 1, figsize=(7, 3.0 * len(done)), squeeze=False)
         for ax, r in zip(axs[:, 0], done):
             x, dv = r["p_x"], r["p_div_v"]
-            size = 2.0e4 * (r["p_m"] / r["p_rho"])
+            size = 1.2e4 * (r["p_m"] / r["p_rho"])
             lo = np.percentile(dv, 1)
             sc = ax.scatter(x[:, 0], x[:, 1], c=dv, s=size, cmap="viridis_r", vmin=lo, vmax=0.0, linewidths=0)
             ax.set_xlim(0.0, 1.5)
             ax.set_ylim(0.0, 1.0)
             ax.set_aspect("equal")
-            ax.set_title(f"{KINDS[r['kind']]}, dx = {r['dx']:g}: {r['fluid']} fluid particles, div v", fontsize=9)
+            ax.set_title(f"{r['label']}, dx = {r['dx']:g}: {r['fluid']} fluid particles, div v", fontsize=9)
             fig.colorbar(sc, ax=ax, shrink=0.8)
         fig.tight_layout()
-        fig.savefig(png, dpi=100)
+        fig.savefig(png, dpi=72)
         plt.close(fig)
         lines += ["", f"![corner div v]({os.path.basename(png)})"]
         print("plot:", png)
@@ -158,6 +167,7 @@ def main(argv=None):
     p = sub.add_parser("report")
     p.add_argument("dir", nargs="+", help="one or more run folders (variants with -o each have their own)")
     p.add_argument("--record", action="store_true")
+    p.add_argument("--picture-dx", type=float, default=0.0, help="draw only the runs of this dx (0: all)")
     a = ap.parse_args(argv)
     return run(a) if a.cmd == "run" else report(a)
 

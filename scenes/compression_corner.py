@@ -15,7 +15,8 @@ shock angle +0.53 deg and ramp pressure -1.1 %, against +0.27 deg and +0.1 % wit
 (benchmarks/RESULTS.md).
 With `adapt`, the resolution is ds_min = dx / `refine` within `body_distance` of the floor and the
 ramp (local adaptivity) and at the shock (solution adaptivity, `adapt_shock`), growing by c_r per
-particle layer to dx elsewhere (the paper's figure 3).
+particle layer to dx elsewhere (the paper's figure 3); particles merge below `merge_factor` V_ref
+(0.5, below the shock's compression of the gas; the solver's default is 2/3).
 `measure(data, ...)` returns the shock angle, the ramp plateau pressure and the shock's thickness
 near the corner and farther out of a snapshot.
 """
@@ -33,7 +34,7 @@ from warpsph.scene import Scene, SolverOptions
 
 def scene(mach=2.5, angle=15.0, gamma=1.4, dx=0.02, t_end=1.5, corner=0.5, ramp_length=1.0, height=1.0,
           output_dt=0.0, kernel="cubic", eta=0.0, ghost_refine=2, precision="float64", ghost_layout="fitted",
-          adapt=False, refine=2.0, body_distance=0.1, adapt_shock=True):
+          adapt=False, refine=2.0, body_distance=0.1, adapt_shock=True, merge_factor=0.5):
     mach, angle, gamma, dx = float(mach), float(angle), float(gamma), float(dx)
     if not mach > 1:
         raise WarpsphError(f"compression_corner: mach = {mach} must exceed 1 (supersonic inflow)")
@@ -56,7 +57,11 @@ def scene(mach=2.5, angle=15.0, gamma=1.4, dx=0.02, t_end=1.5, corner=0.5, ramp_
     if adapt:
         # local adaptivity along the floor and the ramp (not the top wall, which only closes the channel),
         # solution adaptivity at the shock
-        opts.update(adapt=True, ds_max=dx, ds_min=dx / refine, adapt_shock=bool(adapt_shock))
+        # merges below V / V_ref = 0.5, not 2/3: the shock compresses the gas 1.87 times, to 0.54 V_ref, and with
+        # 2/3 the whole shocked layer merged again just behind the shock (dx = 0.02: ramp pressure -0.73 % and
+        # shock angle +0.38 deg against -0.02 % and -0.02 deg; benchmarks/RESULTS.md)
+        opts.update(adapt=True, ds_max=dx, ds_min=dx / refine, adapt_shock=bool(adapt_shock),
+                    merge_factor=float(merge_factor))
         if float(body_distance) > 0:
             opts.update(body_distance=float(body_distance), refine_bodies="floor and ramp")
     eta = opts.eta
