@@ -68,6 +68,7 @@ def run(a):
                "splits": int(st.get("splits", 0)), "merges": int(st.get("merges", 0)),
                "penetrations": int(st.get("penetrations", 0)),
                "merge": float(sc.options.merge_factor or 2.0 / 3.0) if kind != "u" else 0.0,
+               "rev": 2,  # 2: the ghosts' h starts at eta ds_min with adaptivity (RESULTS.md, "Ghosts out of reach")
                **{k: float(v) for k, v in res.items()}}
         f = d["tag"] == 0
         np.savez_compressed(os.path.join(a.out, f"{text}.npz"), **out,
@@ -91,7 +92,8 @@ def report(a):
             # runs saved before the scene's merge_factor (0.5) took the solver's default, 2/3, unless told
             m = re.search(r"merge_factor=([0-9.]+)", r.get("options", ""))
             r["merge"] = float(m.group(1)) if m else 2.0 / 3.0
-    rows.sort(key=lambda r: ("uas".index(r["kind"]), -r.get("merge", 0.0), r.get("options", ""), -r["dx"]))
+    rows.sort(key=lambda r: ("uas".index(r["kind"]), -r.get("rev", 1), -r.get("merge", 0.0), r.get("options", ""),
+                             -r["dx"]))
     # the measurements again from the saved particles, so that a report follows the scene's current `measure`
     from warpsph.run import load_scene_module
     mod = load_scene_module(os.path.join(SCENES, "compression_corner.py"))
@@ -111,7 +113,8 @@ def report(a):
     for r in rows:
         rest = re.sub(r"\s*merge_factor=[0-9.]+", "", r.get("options", "")).strip()
         lab = KINDS[r["kind"]] + (f", merge below {r['merge']:.2g} V_ref" if r["kind"] != "u" else "") + \
-            (f", {rest}" if rest else "")
+            (f", {rest}" if rest else "") + \
+            (", ghosts' h from dx (before the fix)" if r["kind"] != "u" and r.get("rev", 1) < 2 else "")
         r["label"] = lab
         if not r["completed"]:
             lines.append(f"| {lab} | {r['dx']:g} | {r['fluid']} | {r['steps']} | {r['wall']:.1f} | | FAILED at t = "
@@ -142,7 +145,10 @@ def report(a):
             ax.set_xlim(0.0, 1.5)
             ax.set_ylim(0.0, 1.0)
             ax.set_aspect("equal")
-            ax.set_title(f"{r['label']}, dx = {r['dx']:g}: {r['fluid']} fluid particles, div v", fontsize=9)
+            short = "uniform" if r["kind"] == "u" else (f"{'adaptive' if r['kind'] == 'a' else 'shock-adaptive'}, merge < "
+                                                        f"{r['merge']:.2g} V_ref" +
+                                                        (", old ghost h" if r.get("rev", 1) < 2 else ""))
+            ax.set_title(f"{short}, dx = {r['dx']:g}: {r['fluid']} fluid, div v", fontsize=8)
             fig.colorbar(sc, ax=ax, shrink=0.8)
         fig.tight_layout()
         fig.savefig(png, dpi=72)

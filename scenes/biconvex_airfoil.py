@@ -83,7 +83,10 @@ def scene(mach=2.0, thickness=0.1, alpha=0.0, gamma=1.4, dx=0.02, t_end=2.0, hal
         G, gd, gn = gpts[ghost], gd[ghost], gn[ghost]
     tag = np.where(F[:, 0] < x_in, 4, 0).astype(np.int32)
     tag[(tag == 0) & (np.abs(F[:, 1]) > H)] = 3
-    gh = ghost_fields(G, gd, gn, dg, 2, rho0, e0, eta, fluid_spacing=dx)
+    # the ghosts' h starts at the wall's fluid spacing (ds_min with adaptivity): a ghost that never sees fluid (the
+    # deep layers under refined fluid) keeps it, and with the coarse h it reached the fluid with its own kernel
+    # (the b-term of the MI1 force) while keeping its initial state
+    gh = ghost_fields(G, gd, gn, dg, 2, rho0, e0, eta, fluid_spacing=dg * int(ghost_refine))
     parts = join_particles(fluid_fields(F, rho0, e0, dx, eta, (u0, 0.0), tag), gh)
     ys = -Y + (np.arange(ny) + 0.5) * dx
     inlet = Inlet(x=x_in, spacing=dx, template=np.column_stack([np.zeros(ny), ys]), rho=rho0, v=(u0, 0.0), e=e0,

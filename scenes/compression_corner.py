@@ -58,8 +58,8 @@ def scene(mach=2.5, angle=15.0, gamma=1.4, dx=0.02, t_end=1.5, corner=0.5, ramp_
         # local adaptivity along the floor and the ramp (not the top wall, which only closes the channel),
         # solution adaptivity at the shock
         # merges below V / V_ref = 0.5, not 2/3: the shock compresses the gas 1.87 times, to 0.54 V_ref, and with
-        # 2/3 the whole shocked layer merged again just behind the shock (dx = 0.02: ramp pressure -0.73 % and
-        # shock angle +0.38 deg against -0.02 % and -0.02 deg; benchmarks/RESULTS.md)
+        # 2/3 the whole shocked layer merged again just behind the shock (dx = 0.02, runs with the ghosts' old h:
+        # ramp pressure -0.73 % and shock angle +0.38 deg against -0.02 % and -0.02 deg; benchmarks/RESULTS.md)
         opts.update(adapt=True, ds_max=dx, ds_min=dx / refine, adapt_shock=bool(adapt_shock),
                     merge_factor=float(merge_factor))
         if float(body_distance) > 0:
@@ -104,7 +104,10 @@ def scene(mach=2.5, angle=15.0, gamma=1.4, dx=0.02, t_end=1.5, corner=0.5, ramp_
             foot = G - gd[:, None] * gn
             near = (foot[:, 0] > x0 - 0.5 * depth) & (foot[:, 0] < x1 + 0.5 * depth) & \
                    (foot[:, 1] > -0.5 * depth) & (foot[:, 1] < height + 0.5 * depth)
-            ghosts.append(ghost_fields(G[near], gd[near], gn[near], spacing, 2, rho0, e0, eta, fluid_spacing=dx))
+            # h starts at the wall's fluid spacing: ghosts that never see fluid (the deep layers under refined
+            # fluid) keep it, and with the coarse h they each listed some 220 neighbours instead of 70
+            ghosts.append(ghost_fields(G[near], gd[near], gn[near], spacing, 2, rho0, e0, eta,
+                                       fluid_spacing=spacing * int(ghost_refine)))
     else:
         ng = int(round((height + 2 * depth + 2 * dx) / dg))
         gb = int(math.ceil((depth + dx) / dg))

@@ -230,3 +230,17 @@ def test_refine_bodies_is_checked():
     sc.options.update(refine_bodies="floor, wing")
     with pytest.raises(WarpsphError, match="no body named 'floor', 'wing'; the bodies are"):
         Solver(sc, device="cpu")
+
+
+def test_adaptive_corner_ghosts_out_of_the_fluids_reach_stay_out_of_it():
+    """With adaptivity the ghosts lie at ds_min / 2 and their h starts at eta ds_min. A ghost that never
+    sees fluid within the fluid's support keeps its initial state (at rest); with the coarse h it started
+    from before, its own kernel still reached 21 % of the fluid (the b-term of the MI1 force, and the
+    signal speed that sets dt). Now few fluid particles are within reach of such a ghost."""
+    sc, s, d = _run("compression_corner.py", dx=0.05, t_end=0.1, adapt=True)
+    stale = (d["tag"] == 1) & (np.linalg.norm(d["v"], axis=1) == 0.0)
+    assert stale.sum() > 100  # the deep layers under the refined floor
+    xs, hs = d["x"][stale], d["h"][stale]
+    f = np.nonzero(d["tag"] == 0)[0]
+    reached = sum(bool(np.any(np.linalg.norm(xs - d["x"][a], axis=1) < 2.0 * hs)) for a in f)
+    assert reached < 0.06 * len(f), (reached, len(f))
