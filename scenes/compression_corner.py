@@ -16,7 +16,8 @@ shock angle +0.53 deg and ramp pressure -1.1 %, against +0.27 deg and +0.1 % wit
 With `adapt`, the resolution is ds_min = dx / `refine` within `body_distance` of the floor and the
 ramp (local adaptivity) and at the shock (solution adaptivity, `adapt_shock`), growing by c_r per
 particle layer to dx elsewhere (the paper's figure 3); particles merge below `merge_factor` V_ref
-(0.5, below the shock's compression of the gas; the solver's default is 2/3).
+(0.5, below the shock's compression of the gas; the solver's default is 2/3), and the split
+threshold follows (2.2 V_ref).
 `measure(data, ...)` returns the shock angle, the ramp plateau pressure and the shock's thickness
 near the corner and farther out of a snapshot.
 """
