@@ -16,28 +16,25 @@ import argparse
 import os
 import re
 import sys
-import time
 
 import numpy as np
 
-from benchmarks.common import RESULTS, ROOT, SCENES, header, replace_section
+from benchmarks.common import RESULTS, ROOT, SCENES, header, replace_section, run_case
 
 CASE = re.compile(r"^([uas])([0-9.]+)$")
 KINDS = {"u": "uniform", "a": "adaptive (wall and shock)", "s": "adaptive (shock only)"}
 
 
 def run(a):
-    import warp as wp
-
     import warpsph
-    from warpsph.errors import SimulationFailure
-    from warpsph.run import build_scene, load_scene_module, parse_value
-    from warpsph.solver import Solver
+    from warpsph.kernels.adapt import merge_factor
+    from warpsph.run import load_scene_module, parse_value
     warpsph.quiet_warp()
     mod = load_scene_module(os.path.join(SCENES, "compression_corner.py"))
     os.makedirs(a.out, exist_ok=True)
     with open(os.path.join(a.out, "header.txt"), "w") as f:
         f.write(header(a.device) + "\n")
+    options = {k: parse_value(v) for k, v in (kv.split("=", 1) for kv in a.option)}
     for text in [c for c in a.cases.split(",") if c]:
         m = CASE.match(text.strip())
         if not m:
@@ -46,20 +43,8 @@ def run(a):
         params = {"dx": dx, "t_end": a.t_end, "adapt": kind != "u"}
         if kind == "s":
             params["body_distance"] = 0.0
-        sc = build_scene(os.path.join(SCENES, "compression_corner.py"), params)
-        if a.option:
-            sc.options.update(**{k: parse_value(v) for k, v in (kv.split("=", 1) for kv in a.option)})
-        s = Solver(sc, device=a.device, precision="float64")
-        s.initialise()
-        ok, msg = True, ""
-        t0 = time.perf_counter()
-        try:
-            s.advance_to(a.t_end)
-        except SimulationFailure as exc:
-            ok, msg = False, str(exc)
-        wp.synchronize_device(s.device)
-        wall = time.perf_counter() - t0
-        d = s.particles.to_numpy()
+        r = run_case("compression_corner.py", params, device=a.device, precision="float64", options=options)
+        sc, s, d, ok, msg, wall = r["scene"], r["solver"], r["data"], r["completed"], r["message"], r["wall"]
         res = mod.measure(d, dx=dx) if ok else {}
         st = s.stats
         out = {"case": text, "kind": kind, "dx": dx, "options": " ".join(a.option), "completed": int(ok),
@@ -67,7 +52,7 @@ def run(a):
                "fluid": int(np.count_nonzero(d["tag"] == 0)), "N": int(s.particles.n),
                "splits": int(st.get("splits", 0)), "merges": int(st.get("merges", 0)),
                "penetrations": int(st.get("penetrations", 0)),
-               "merge": float(sc.options.merge_factor or 2.0 / 3.0) if kind != "u" else 0.0,
+               "merge": merge_factor(sc.options.merge_factor) if kind != "u" else 0.0,
                "rev": 2,  # 2: the ghosts' h starts at eta ds_min with adaptivity (RESULTS.md, "Ghosts out of reach")
                **{k: float(v) for k, v in res.items()}}
         f = d["tag"] == 0
@@ -80,6 +65,7 @@ def run(a):
 
 
 def report(a):
+    from warpsph.kernels.adapt import merge_factor
     head = open(os.path.join(a.dir[0], "header.txt")).read().strip()
     rows = []
     for folder in a.dir:
@@ -91,7 +77,7 @@ def report(a):
         if r["kind"] != "u" and "merge" not in r:
             # runs saved before the scene's merge_factor (0.5) took the solver's default, 2/3, unless told
             m = re.search(r"merge_factor=([0-9.]+)", r.get("options", ""))
-            r["merge"] = float(m.group(1)) if m else 2.0 / 3.0
+            r["merge"] = merge_factor(float(m.group(1)) if m else 0.0)
     rows.sort(key=lambda r: ("uas".index(r["kind"]), -r.get("rev", 1), -r.get("merge", 0.0), r.get("options", ""),
                              -r["dx"]))
     # the measurements again from the saved particles, so that a report follows the scene's current `measure`
