@@ -114,7 +114,9 @@ def scene(mach=2.5, angle=15.0, gamma=1.4, dx=0.02, t_end=1.5, corner=0.5, ramp_
         gb = int(math.ceil((depth + dx) / dg))
         gpts = lattice((x0, -gb * dg), (x0 + int(round((x1 - x0) / dg)) * dg, (ng - gb) * dg), dg)
         _, ghost, gd, gn = walls.split(gpts, dg, depth)
-        ghosts.append(ghost_fields(gpts[ghost], gd[ghost], gn[ghost], dg, 2, rho0, e0, eta, fluid_spacing=dx))
+        # h from the wall's fluid spacing, as in the fitted layout
+        ghosts.append(ghost_fields(gpts[ghost], gd[ghost], gn[ghost], dg, 2, rho0, e0, eta,
+                                   fluid_spacing=dg * int(ghost_refine)))
     tag = np.where(F[:, 0] < 0.0, 4, 0).astype(np.int32)
     parts = join_particles(fluid_fields(F, rho0, e0, dx, eta, (u0, 0.0), tag), *ghosts)
     ys = (np.arange(int(round(height / dx))) + 0.5) * dx

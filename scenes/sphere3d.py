@@ -48,7 +48,10 @@ def scene(mach=2.0, radius=0.1, dx=0.025, t_end=0.4, upstream=0.3, downstream=0.
     _, ghost, gd, gn = walls.split(gpts, dg, depth)
     G, gd, gn = gpts[ghost], gd[ghost], gn[ghost]
     tag = np.where(F[:, 0] < x_in, 4, 0).astype(np.int32)
-    gh = ghost_fields(G, gd, gn, dg, 3, rho0, e0, eta, fluid_spacing=dx)
+    # the ghosts' h starts at the wall's fluid spacing (ds_min with local adaptivity): the deep ghosts that never
+    # see fluid keep it, and with the coarse h their own kernels reached the refined fluid in their initial state
+    wall_spacing = opts.ds_min if (adapt and float(body_distance) > 0) else dx
+    gh = ghost_fields(G, gd, gn, dg, 3, rho0, e0, eta, fluid_spacing=wall_spacing)
     parts = join_particles(fluid_fields(F, rho0, e0, dx, eta, (mach, 0.0, 0.0), tag), gh)
     ys = -W + (np.arange(n_w) + 0.5) * dx
     Yt, Zt = np.meshgrid(ys, ys, indexing="ij")

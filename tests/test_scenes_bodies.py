@@ -3,6 +3,7 @@ measurements work (small, fast versions; accuracy sweeps live in benchmarks/wall
 import os
 
 import numpy as np
+import pytest
 
 from tests.conftest import SCENES
 from warpsph.run import build_scene, load_scene_module
@@ -221,7 +222,6 @@ def test_compression_corner_adaptive_refines_the_floor_not_the_top_wall():
 
 
 def test_refine_bodies_is_checked():
-    import pytest
     from warpsph.errors import WarpsphError
     from warpsph.scene import SolverOptions
     with pytest.raises(WarpsphError, match="needs body_distance"):
@@ -232,15 +232,23 @@ def test_refine_bodies_is_checked():
         Solver(sc, device="cpu")
 
 
-def test_adaptive_corner_ghosts_out_of_the_fluids_reach_stay_out_of_it():
-    """With adaptivity the ghosts lie at ds_min / 2 and their h starts at eta ds_min. A ghost that never
-    sees fluid within the fluid's support keeps its initial state (at rest); with the coarse h it started
-    from before, its own kernel still reached 21 % of the fluid (the b-term of the MI1 force, and the
-    signal speed that sets dt). Now few fluid particles are within reach of such a ghost."""
-    sc, s, d = _run("compression_corner.py", dx=0.05, t_end=0.1, adapt=True)
+@pytest.mark.parametrize("name, params, deep", [
+    ("compression_corner.py", {"dx": 0.05, "t_end": 0.1, "adapt": True}, 100),
+    ("compression_corner.py", {"dx": 0.05, "t_end": 0.1, "adapt": True, "ghost_layout": "lattice"}, 100),
+    ("sphere3d.py", {"dx": 0.05, "t_end": 0.02, "adapt": True}, 4),
+])
+def test_adaptive_ghosts_out_of_the_fluids_reach_stay_out_of_it(name, params, deep):
+    """With local adaptivity the ghosts' h starts at eta ds_min, the fluid's at the wall. A ghost that never
+    sees fluid within the fluid's support keeps its initial state (at rest); with the coarse h (eta dx) it
+    started from before, its own kernel still reached 21 % of the corner's fluid (the b-term of the MI1
+    force, and the signal speed that sets dt). Now few fluid particles are within reach of such a ghost."""
+    sc, s, d = _run(name, **params)
     stale = (d["tag"] == 1) & (np.linalg.norm(d["v"], axis=1) == 0.0)
-    assert stale.sum() > 100  # the deep layers under the refined floor
+    assert stale.sum() > deep  # the deep layers under the refined wall
     xs, hs = d["x"][stale], d["h"][stale]
-    f = np.nonzero(d["tag"] == 0)[0]
-    reached = sum(bool(np.any(np.linalg.norm(xs - d["x"][a], axis=1) < 2.0 * hs)) for a in f)
-    assert reached < 0.06 * len(f), (reached, len(f))
+    fx = d["x"][d["tag"] == 0]
+    reached = 0
+    for k in range(0, len(fx), 512):  # blocks of fluid particles against every stale ghost
+        r = np.linalg.norm(fx[k:k + 512, None, :] - xs[None, :, :], axis=2)
+        reached += int(np.count_nonzero(np.any(r < 2.0 * hs[None, :], axis=1)))
+    assert reached < 0.06 * len(fx), (reached, len(fx))
