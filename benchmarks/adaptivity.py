@@ -14,7 +14,7 @@ default 2D split threshold (2.93 V_ref) leaves the rarefaction (V grows 2.35x) u
 particle mean of |rho - exact| over [0.1, 0.9]; `vol L1` weights each particle by its volume m / rho,
 the fair norm between runs whose particles have different sizes.
 
-  python -m benchmarks.adaptivity --convergence 100,200,400,800 [--record]
+  python -m benchmarks.adaptivity --convergence 100,200,400,800 [-o name=value] [--record]
 
 runs the 1D volume-mass tube at each nx: uniform at ds_max, adaptive (ds_min = ds_max / 2) and
 adaptive with splits only, and splits the volume-weighted L1(rho) into the part from the
@@ -36,11 +36,13 @@ def main(argv=None):
     ap.add_argument("--dim", type=int, default=1, choices=(1, 2))
     ap.add_argument("--record", action="store_true")
     ap.add_argument("--convergence", default="", help="comma-separated nx list: the 1D convergence study")
+    ap.add_argument("-o", "--option", action="append", default=[],
+                    help="with --convergence: solver option name=value for every run (its own record)")
     a = ap.parse_args(argv)
     import warpsph
     warpsph.quiet_warp()
     if a.convergence:
-        return convergence([int(v) for v in a.convergence.split(",")], a.device, a.record)
+        return convergence([int(v) for v in a.convergence.split(",")], a.device, a.record, a.option)
     nx = a.nx or (200 if a.dim == 1 else 100)
     base = {"dim": a.dim} if a.dim == 1 else {"dim": a.dim, "layers": 8}
     rows = []
@@ -100,8 +102,11 @@ def fan_split(sc, d, t):
     return float(err.sum()), float(err[fan].sum())
 
 
-def convergence(nxs, device, record):
-    lines = ["### Adaptivity: convergence of the 1D Sod (" + device + ", float64, volume masses)", "",
+def convergence(nxs, device, record, option=()):
+    from warpsph.run import parse_value
+    extra = {k: parse_value(v) for k, v in (kv.split("=", 1) for kv in option)}
+    lines = ["### Adaptivity: convergence of the 1D Sod (" + device + ", float64, volume masses"
+             + "".join(f", {kv}" for kv in option) + ")", "",
              header(device), "",
              "vol L1 rho over [0.1, 0.9] at t = 0.2, and its part from the rarefaction fan.", "",
              "| nx (ds_max = 1/nx) | run | fluid N in [0,1] | steps | wall [s] | splits | merges | vol L1 rho | "
@@ -109,15 +114,16 @@ def convergence(nxs, device, record):
              "|---|---|---|---|---|---|---|---|---|---|"]
     for nx in nxs:
         P = {"dim": 1, "nx": nx, "masses": "volume"}
-        for name, opts in (("uniform", None), ("adaptive", {"adapt": True}),
+        for name, opts in (("uniform", {}), ("adaptive", {"adapt": True}),
                            ("adaptive, splits only", {"adapt": True, "adapt_merge": False})):
-            r, cols, tail = _tube_run(P, device, opts)
+            r, cols, tail = _tube_run(P, device, dict(opts, **extra) or None)
             tot, fan = fan_split(r["scene"], r["data"], r["t"]) if r["completed"] else (np.nan, np.nan)
             row = f"| {nx} | {name} | {cols} | {tot:.3e} | {fan:.3e} | {tot - fan:.3e} |" + tail
             print(row, flush=True)
             lines.append(row)
     if record:
-        replace_section(RESULTS, f"adaptivity:{device.split(':')[0]}:convergence", "\n".join(lines))
+        replace_section(RESULTS, f"adaptivity:{device.split(':')[0]}:convergence" + "".join(f":{kv}" for kv in option),
+                        "\n".join(lines))
     return 0
 
 

@@ -12,6 +12,14 @@ With `gvol`, ghost particles (walls) count in n by their volume relative to the 
 V_g / V_a with V_a = (h_a / eta)^d at the start of the evaluation, instead of one each: the ghost
 lattice is finer than the fluid's (ghost_refine), and counted one each its ghosts shrank the first
 fluid layer's h to about 0.76 of the interior's.
+
+`envelope` (solver option h_envelope = s > 0) then raises h to an upper Lipschitz envelope over the fluid
+neighbours, h_a = max(h_a, max_b (h_b - s |x_ab|)), one neighbour ring per pass, never past the list's reach
+(skin times h at the start of the evaluation), and `rho_at_h` sums the density again at that h. Across a jump in
+particle mass (a split front, a refined band's edge) h from the number density halves within a kernel width; the
+fine side's kernels then sample the coarse particles too sparsely, and the interface pulls on the fine side with
+a net force of 5 % of p (1D 2:1 jump at rest). With s = 0.1 the coarse h reaches some ten fine spacings into the
+fine side, and that force falls below 0.1 % of p (benchmarks/RESULTS.md, "Refined band").
 """
 import functools
 from types import SimpleNamespace
@@ -115,4 +123,44 @@ def density_kernels(dim, dtype, kernel, fast_math=False):
         hlim[i] = h[i]
         conv[i] = wp.where(tag[i] == 0, 0, 1)
 
-    return SimpleNamespace(newton=newton, copy_h=copy_h)
+    @wp.kernel(module=mod)
+    def envelope(x: wp.array(dtype=vec), h_in: wp.array(dtype=dtype), nbr: wp.array2d(dtype=wp.int32),
+                 count: wp.array(dtype=wp.int32), period: vec, slope: dtype, hlim: wp.array(dtype=dtype),
+                 skin: dtype, hcap: dtype, tag: wp.array(dtype=wp.int32), h_out: wp.array(dtype=dtype)):
+        a = wp.tid()
+        ha = h_in[a]
+        if tag[a] == 0:
+            xa = x[a]
+            for k in range(count[a]):
+                b = nbr[k, a]
+                if tag[b] == 0:
+                    dx = sep(xa, x[b], period)
+                    ha = wp.max(ha, h_in[b] - slope * wp.sqrt(wp.dot(dx, dx)))
+            # within the neighbour list's reach, and the periodic box's cap
+            ha = wp.min(wp.min(ha, hlim[a] * skin), wp.max(hcap, h_in[a]))
+        h_out[a] = ha
+
+    @wp.kernel(module=mod)
+    def rho_at_h(x: wp.array(dtype=vec), m: wp.array(dtype=dtype), h: wp.array(dtype=dtype),
+                 nbr: wp.array2d(dtype=wp.int32), count: wp.array(dtype=wp.int32), period: vec,
+                 tag: wp.array(dtype=wp.int32), rho: wp.array(dtype=dtype), numden: wp.array(dtype=dtype)):
+        a = wp.tid()
+        if tag[a] != 0:
+            return
+        xa = x[a]
+        ha = h[a]
+        R = dtype(SUPPORT) * ha
+        n = K.W(dtype(0.0), ha)
+        r = m[a] * n
+        for k in range(count[a]):
+            b = nbr[k, a]
+            dx = sep(xa, x[b], period)
+            r2 = wp.dot(dx, dx)
+            if r2 < R * R:
+                w = K.W(wp.sqrt(r2), ha)
+                n += w
+                r += m[b] * w
+        rho[a] = r
+        numden[a] = n
+
+    return SimpleNamespace(newton=newton, copy_h=copy_h, envelope=envelope, rho_at_h=rho_at_h)

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from tests.reference import density, forces, gradients, hessians
+from tests.reference import density, forces, gradients, hessians, separations
 from warpsph.scene import Scene, SolverOptions
 from warpsph.solver import Solver
 
@@ -65,3 +65,33 @@ def test_passes_match_reference(dim, n, kernel, order):
     assert np.abs((m[:, None] * got_acc).sum(0)).max() < 1e-12 * np.abs(m[:, None] * got_acc).sum()
     power = (m * (got_e + (v * got_acc).sum(1))).sum()
     assert abs(power) < 1e-12 * (np.abs(m * got_e).sum() + np.abs(m[:, None] * v * got_acc).sum())
+
+
+@pytest.mark.parametrize("dim,n", [(1, 40), (2, 100), (3, 216)])
+def test_h_envelope_matches_reference(dim, n):
+    """The h envelope (h_envelope > 0) against a NumPy Jacobi sweep of h_a = max(h_a, max_b h_b - s r_ab) over
+    the fluid neighbours, capped at skin times the evaluation's starting h, and the density summed at that h
+    (masses spread over 8:1). The jittered lattice's h varies enough for the envelope to lift some particles."""
+    sc = random_scene(dim, n, "cubic", seed=7 * dim + n)
+    rng = np.random.default_rng(dim)
+    sc.particles["m"] = sc.particles["m"] * np.exp(rng.uniform(np.log(1 / 8), 0, len(sc.particles["m"])))
+    s_ = 0.1
+    sc.options.update(h_envelope=s_, h_envelope_passes=3)
+    s = Solver(sc, device="cpu")
+    s.initialise()  # converges h without the envelope
+    P0 = s.particles.to_numpy()
+    x, m, h0 = P0["x"], P0["m"], P0["h"]
+    s._density()  # Newton from the converged h (no change) and then the envelope
+    P = s.particles.to_numpy()
+    d = separations(x, sc.period)
+    r = np.sqrt((d ** 2).sum(-1))
+    near = r < 2.0 * np.maximum(h0[:, None], h0[None, :]) * sc.options.skin  # within the lists' reach
+    h = h0.copy()
+    for _ in range(3):
+        cand = np.where(near, h[None, :] - s_ * r, -np.inf).max(1)
+        h = np.minimum(np.maximum(h, cand), h0 * sc.options.skin)
+    lifted = h > h0 * (1 + 1e-9)
+    assert lifted.sum() >= 5 and not lifted.all()  # the test exercises the envelope
+    assert np.allclose(P["h"], h, rtol=1e-12)
+    _, rho = density("cubic", dim, x, m, h, sc.period)
+    assert np.allclose(P["rho"], rho, rtol=1e-12)

@@ -12,10 +12,11 @@ from warpsph.solver import Solver
 needs_cuda = pytest.mark.skipif(not wp.is_cuda_available(), reason="no CUDA device")
 
 
-def _sod(device, precision, nx=200, fast_math=False, integrator="rk2"):
+def _sod(device, precision, nx=200, fast_math=False, integrator="rk2", **options):
     sc = build_scene(os.path.join(SCENES, "shock_tube.py"), {"nx": nx})
     sc.options.fast_math = fast_math
     sc.options.integrator = integrator
+    sc.options.update(**options)
     s = Solver(sc, device=device, precision=precision)
     s.advance_to(sc.t_end)
     d = s.particles.to_numpy()
@@ -33,6 +34,16 @@ def test_cuda_sod_matches_cpu(precision, tol, integrator):
     for k in cpu:
         scale = np.abs(cpu[k]).max()
         assert np.max(np.abs(cpu[k] - gpu[k])) <= tol * scale, k
+
+
+@needs_cuda
+def test_cuda_sod_h_envelope_matches_cpu():
+    # the h envelope's passes (kernels/density.py) run inside the captured chunk: same result as the CPU's
+    cpu, n_cpu = _sod("cpu", "float64", integrator="kdk", h_envelope=0.1)
+    gpu, n_gpu = _sod("cuda", "float64", integrator="kdk", h_envelope=0.1)
+    assert n_cpu == n_gpu
+    for k in cpu:
+        assert np.max(np.abs(cpu[k] - gpu[k])) <= 1e-8 * np.abs(cpu[k]).max(), k
 
 
 @needs_cuda

@@ -58,3 +58,46 @@ def test_unconverged_particles_are_reported():
     s.nfail.zero_()
     s._density()
     assert int(s.nfail.numpy()[0]) > 0
+
+
+def _mass_interface(envelope):
+    """1D periodic lattice at rest: spacing 2 dx (masses 2 dx) on [0, 0.5), dx on [0.5, 1), the same e. Returns
+    the net force on the fine side of the interface at x = 0.5, over the mean pressure, after ten evaluations
+    (the envelope grows h by at most the list skin per evaluation), and the density range."""
+    dx = 0.01
+    x = np.concatenate([np.arange(0.0, 0.5, 2 * dx) + dx, np.arange(0.5, 1.0, dx) + 0.5 * dx])[:, None]
+    sp = np.where(x[:, 0] < 0.5, 2 * dx, dx)
+    n = len(x)
+    sc = Scene(name="interface", dim=1, domain=((0.0, 1.0),), periodic=(True,), gamma=1.4, t_end=1.0,
+               particles={"x": x, "v": np.zeros((n, 1)), "m": sp.copy(), "e": np.full(n, 2.5), "h": 1.2 * sp},
+               options=SolverOptions(h_envelope=envelope))
+    s = Solver(sc, device="cpu")
+    s.initialise()
+    for _ in range(10):
+        s._evaluate(want_dt=False, switch=False)
+    d = s.particles.to_numpy()
+    fine = (d["x"][:, 0] > 0.5) & (d["x"][:, 0] < 0.75)
+    force = np.sum(d["m"][fine] * s.acc.numpy()[:n, 0][fine]) / d["p"].mean()
+    return force, d["rho"].min(), d["rho"].max()
+
+
+def test_h_envelope_removes_the_pull_of_a_mass_interface():
+    """Across a 2:1 jump in particle mass at uniform density, h from the number density halves within a kernel
+    width, and the fine side's kernels sample the coarse particles too sparsely: the summation density dips 6 %
+    and the interface pulls the fine side with a net force of 5 % of p. In a refined band along a wall that pull
+    sets the band's pressure 4-6 % low (benchmarks/RESULTS.md, "Refined band"). The envelope of slope 0.1 takes
+    the force below 0.5 % of p and the density's dip below 3 %."""
+    f0, lo0, hi0 = _mass_interface(0.0)
+    f1, lo1, hi1 = _mass_interface(0.1)
+    assert abs(f0) > 0.03, f0
+    assert abs(f1) < 0.005, f1
+    assert lo0 < 0.95 and lo1 > 0.97, (lo0, lo1)
+    assert hi1 < 1.03
+
+
+def test_h_envelope_is_checked():
+    from warpsph.errors import WarpsphError
+    with pytest.raises(WarpsphError, match="h_envelope=1.5 must lie in"):
+        SolverOptions(h_envelope=1.5).validate()
+    with pytest.raises(WarpsphError, match="h_envelope_passes=0"):
+        SolverOptions(h_envelope=0.1, h_envelope_passes=0).validate()

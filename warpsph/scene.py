@@ -19,6 +19,9 @@ class SolverOptions:
     eta: float = 0.0               # h = eta * (number density)^(-1/d); 0: the kernel's default
     h_tol: float = 1.0e-5          # Newton tolerance on |dh|/h
     h_iterations: int = 4          # Newton passes per force evaluation (converged particles skip)
+    h_envelope: float = 0.0        # raise h to max_b (h_b - s r_ab) over fluid neighbours, slope s (0: off; 0.1 for
+    #                                adaptive runs: see kernels/density.py)
+    h_envelope_passes: int = 6     # neighbour rings the envelope spreads over per evaluation
     h_max: float = 0.0             # largest h (0: none; periodic boxes cap h at period / (4.6 skin))
     cfl: float = 0.3
     dt_max: float = math.inf
@@ -135,6 +138,11 @@ class SolverOptions:
                 raise WarpsphError(f"shock_threshold={self.shock_threshold!r} must lie in (0, 1)")
         if not (isinstance(self.fallback_steps, int) and self.fallback_steps >= 1):
             raise WarpsphError(f"fallback_steps={self.fallback_steps!r} must be a positive integer")
+        if not 0 <= self.h_envelope < 1:
+            raise WarpsphError(f"h_envelope={self.h_envelope!r} must lie in [0, 1) (a slope of h per unit distance; "
+                               f"0: off)")
+        if self.h_envelope and self.h_envelope_passes < 1:
+            raise WarpsphError(f"h_envelope_passes={self.h_envelope_passes!r} must be at least 1")
         if self.h_iterations < 1:
             raise WarpsphError(f"h_iterations={self.h_iterations!r} must be at least 1")
         if not (0 <= self.alpha_min <= self.alpha_max):

@@ -216,6 +216,7 @@ class Solver:
         self._stale = True  # kdk: acc/dedt do not hold the rates of the current state
         self.numden = wp.zeros(cap, dtype=dt, device=dev)
         self.hlim = wp.zeros(cap, dtype=dt, device=dev)
+        self._h_env = wp.zeros(cap if self.opts.h_envelope > 0 else 1, dtype=dt, device=dev)
         self.conv = wp.zeros(cap, dtype=wp.int32, device=dev)
         self.s_prev = wp.zeros(cap, dtype=dt, device=dev)
 
@@ -227,7 +228,7 @@ class Solver:
 
     def stage_names(self):
         ev = ["neighbours"] + (["wall sides"] if self.walls is not None and self.opts.wall_sides else []) + \
-            ["density"] + (["driven boundary"] if self.driven is not None else []) + \
+            ["density"] + (["h envelope, density at it"] if self.opts.h_envelope > 0 else []) + (["driven boundary"] if self.driven is not None else []) + \
             (["walls (ghosts, wall distance)"] if self.walls is not None else []) + \
             (["prune lists"] if self.opts.prune else []) + \
             ["gradients+hessian" if self.opts.reconstruction > 1 else "gradients", "forces"]
@@ -347,6 +348,19 @@ class Solver:
                               self.dtype(o.skin), self.dtype(o.h_tol), final, self.clock, self.dtype(self.h_cap),
                               self.ncap, 1 if (o.ghost_volume_count and self.walls is not None) else 0, p.tag, p.vol,
                               p.h, p.rho, self.numden, self.conv, self.nfail], device=dev)
+        if o.h_envelope > 0 and self._initialised:
+            # the upper envelope of h over the fluid neighbours, then the density at that h (kernels/density.py).
+            # Not while the initial h is solved: the Newton passes there must converge from the envelope-free h.
+            src, dst = p.h, self._h_env
+            for _ in range(o.h_envelope_passes):
+                wp.launch(self.kd.envelope, dim=p.n, inputs=[p.x, src, self.nb.nbr, self.nb.count, self.period,
+                                                             self.dtype(o.h_envelope), self.hlim, self.dtype(o.skin),
+                                                             self.dtype(self.h_cap), p.tag, dst], device=dev)
+                src, dst = dst, src
+            if src is not p.h:
+                wp.copy(p.h, src, count=p.n)
+            wp.launch(self.kd.rho_at_h, dim=p.n, inputs=[p.x, p.m, p.h, self.nb.nbr, self.nb.count, self.period,
+                                                         p.tag, p.rho, self.numden], device=dev)
 
     def _gradients(self, switch, init_switch=False):
         p, o = self.particles, self.opts
