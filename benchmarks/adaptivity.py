@@ -26,7 +26,7 @@ import sys
 
 import numpy as np
 
-from benchmarks.common import RESULTS, header, replace_section, run_case, tube_errors
+from benchmarks.common import RESULTS, header, replace_section, run_case, tube_errors, tube_sample
 
 
 def main(argv=None):
@@ -88,12 +88,8 @@ def _tube_run(params, device, opts):
 
 def fan_split(sc, d, t):
     """Volume-weighted L1(rho) over [0.1, 0.9], and the part of it from the rarefaction fan."""
-    x = np.asarray(d["x"][:, 0], dtype=np.float64)
-    sel = (x > 0.1) & (x < 0.9) & (d["tag"] == 0)
-    ex = sc.exact(x[sel], t)
-    rho = np.asarray(d["rho"][sel], dtype=np.float64)
-    w = np.asarray(d["m"][sel], dtype=np.float64) / rho
-    err = w * np.abs(rho - ex["rho"]) / np.sum(w)
+    _, ex, _, drho, w = tube_sample(sc, d, t)
+    err = w * drho / np.sum(w)
     # the fan: where the exact velocity lies strictly between the resting state ahead of it and the
     # plateau's u* (the plateau, the contact and the shocked gas all move at u*)
     u = np.asarray(ex["u"], dtype=np.float64)
@@ -103,8 +99,8 @@ def fan_split(sc, d, t):
 
 
 def convergence(nxs, device, record, option=()):
-    from warpsph.run import parse_value
-    extra = {k: parse_value(v) for k, v in (kv.split("=", 1) for kv in option)}
+    from warpsph.run import parse_params
+    extra = parse_params(option)
     lines = ["### Adaptivity: convergence of the 1D Sod (" + device + ", float64, volume masses"
              + "".join(f", {kv}" for kv in option) + ")", "",
              header(device), "",

@@ -44,7 +44,7 @@ def run(a):
 
     import warpsph
     from warpsph.errors import SimulationFailure
-    from warpsph.run import build_scene, load_scene_module, parse_value
+    from warpsph.run import build_scene, load_scene_module, parse_params, parse_value
     from warpsph.solver import Solver
     warpsph.quiet_warp()
     mod = load_scene_module(os.path.join(SCENES, "biconvex_airfoil.py"))
@@ -67,7 +67,7 @@ def run(a):
             params[k] = parse_value(v)
         sc = build_scene(os.path.join(SCENES, "biconvex_airfoil.py"), params)
         if a.option:
-            sc.options.update(**{k: parse_value(v) for k, v in (kv.split("=", 1) for kv in a.option)})
+            sc.options.update(**parse_params(a.option))
         s = Solver(sc, device=a.device, precision="float64")
         s.initialise()
         n_samples = int(round(a.window / a.every)) + 1

@@ -25,16 +25,21 @@ def card(device):
     return f"CPU, one Warp thread ({platform.processor() or platform.machine()})"
 
 
+def tube_sample(sc, d, t):
+    """The fluid in [0.1, 0.9] of a tube snapshot: (selection, exact solution there, rho, |rho - exact|, particle
+    volumes m / rho), in float64 (float32 runs: the exact solution at float64 positions)."""
+    x = np.asarray(d["x"][:, 0], dtype=np.float64)
+    sel = (x > 0.1) & (x < 0.9) & (d["tag"] == 0)
+    ex = sc.exact(x[sel], t)
+    rho = np.asarray(d["rho"][sel], dtype=np.float64)
+    return sel, ex, rho, np.abs(rho - ex["rho"]), np.asarray(d["m"][sel], dtype=np.float64) / rho
+
+
 def tube_errors(sc, d, t):
     """L1 errors over the fluid in [0.1, 0.9]: particle means of |rho|, |u|, |p| - exact, and `rho_vol`, |rho -
     exact| weighted by particle volume m / rho (the L1 integral's quadrature, which does not count refined
     regions more: the fair norm between runs whose particles have different sizes)."""
-    x = np.asarray(d["x"][:, 0], dtype=np.float64)  # float32 runs: the exact solution at float64 positions
-    sel = (x > 0.1) & (x < 0.9) & (d["tag"] == 0)
-    ex = sc.exact(x[sel], t)
-    rho = np.asarray(d["rho"][sel], dtype=np.float64)
-    drho = np.abs(rho - ex["rho"])
-    w = np.asarray(d["m"][sel], dtype=np.float64) / rho
+    sel, ex, _, drho, w = tube_sample(sc, d, t)
     return {"rho": float(np.mean(drho)),
             "u": float(np.mean(np.abs(np.asarray(d["v"][sel, 0], dtype=np.float64) - ex["u"]))),
             "p": float(np.mean(np.abs(np.asarray(d["p"][sel], dtype=np.float64) - ex["p"]))),

@@ -28,13 +28,13 @@ KINDS = {"u": "uniform", "a": "adaptive (wall and shock)", "s": "adaptive (shock
 def run(a):
     import warpsph
     from warpsph.kernels.adapt import merge_factor
-    from warpsph.run import load_scene_module, parse_value
+    from warpsph.run import load_scene_module, parse_params
     warpsph.quiet_warp()
     mod = load_scene_module(os.path.join(SCENES, "compression_corner.py"))
     os.makedirs(a.out, exist_ok=True)
     with open(os.path.join(a.out, "header.txt"), "w") as f:
         f.write(header(a.device) + "\n")
-    options = {k: parse_value(v) for k, v in (kv.split("=", 1) for kv in a.option)}
+    options = parse_params(a.option)
     for text in [c for c in a.cases.split(",") if c]:
         m = CASE.match(text.strip())
         if not m:

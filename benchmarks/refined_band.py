@@ -18,7 +18,7 @@ import sys
 import numpy as np
 
 from benchmarks.common import RESULTS, header, replace_section, run_case
-from warpsph.run import parse_value
+from warpsph.run import parse_params
 
 LAYERS = (("wall layers", 0.0, None), ("band", None, 0.08), ("band top", 0.08, 0.12), ("above", 0.12, 0.2),
           ("far", 0.3, 0.5))
@@ -50,7 +50,7 @@ def main(argv=None):
     ap.add_argument("-o", "--option", action="append", default=[], help="solver option name=value for every run")
     ap.add_argument("--record", action="store_true")
     a = ap.parse_args(argv)
-    opts = {k: parse_value(v) for k, v in (kv.split("=", 1) for kv in a.option)}
+    opts = parse_params(a.option)
     tag = ", ".join(a.option)
     import warpsph
     warpsph.quiet_warp()

@@ -228,7 +228,8 @@ class Solver:
 
     def stage_names(self):
         ev = ["neighbours"] + (["wall sides"] if self.walls is not None and self.opts.wall_sides else []) + \
-            ["density"] + (["h envelope, density at it"] if self.opts.h_envelope > 0 else []) + (["driven boundary"] if self.driven is not None else []) + \
+            ["density"] + (["h envelope, density at it"] if self.opts.h_envelope > 0 else []) + \
+            (["driven boundary"] if self.driven is not None else []) + \
             (["walls (ghosts, wall distance)"] if self.walls is not None else []) + \
             (["prune lists"] if self.opts.prune else []) + \
             ["gradients+hessian" if self.opts.reconstruction > 1 else "gradients", "forces"]
