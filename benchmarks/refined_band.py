@@ -4,8 +4,10 @@
 
 The compression corner scene (scenes/compression_corner.py, Mach 2.5) upstream of its corner is a uniform stream
 along a flat floor. With `adapt` (local adaptivity only: ds_min = dx / 2 within `body_distance` = 0.1 of the floor,
-no shock refinement) the particles split as they enter that band at the inlet and flow on along the floor as
-daughters of a quarter of the inflow's mass. The exact solution there is the free stream, so every deviation is the
+no shock refinement) the band enters refined: the inlet emits rows of spacing ds_min up to the band's top
+(the scene's `refined_inlet`, on by default; 0.16 above the floor at dx = 0.04, 0.12 at dx = 0.02). The third run
+(`refined_inlet = false`) splits the particles as they enter the band at the inlet instead; they flow on along
+the floor as daughters of a quarter of the inflow's mass. The exact solution there is the free stream, so every deviation is the
 method's. The table gives the mean of p / p_inf - 1 and of the entropy error s / s_inf - 1 (s = p / rho^gamma) over
 fluid particles with 0.1 < x < 0.35 (clear of the inlet and of the corner's reach), by height above the floor:
 the first two fine layers (y < dx), the band's interior (dx to 0.08), the band's top (0.08 to 0.12, where the
@@ -63,8 +65,10 @@ def main(argv=None):
              f"| dx | run | fluid N | steps | wall [s] | splits | merges | {cols} |",
              "|---|---|---|---|---|---|---|" + "---|" * len(LAYERS)]
     for dx in [float(v) for v in a.dx.split(",") if v]:
-        for name, extra in (("uniform", {}), ("adaptive (ds_min = dx/2 within 0.1)", {"adapt": True,
-                                                                                    "adapt_shock": False})):
+        for name, extra in (("uniform", {}),
+                            ("adaptive (ds_min = dx/2 within 0.1), refined inlet", {"adapt": True, "adapt_shock": False}),
+                            ("adaptive, split at the inlet", {"adapt": True, "adapt_shock": False,
+                                                              "refined_inlet": False})):
             r = run_case("compression_corner.py", dict(dx=dx, t_end=a.t_end, **extra), a.device, "float64",
                          options=opts or None)
             d = r["data"]

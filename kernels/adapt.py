@@ -89,13 +89,24 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
     @wp.kernel(module=mod)
     def target(x: wp.array(dtype=vec), tag: wp.array(dtype=wp.int32), shock: wp.array(dtype=dtype),
                ds_min: dtype, ds_max: dtype, threshold: dtype, use_shock: int, body_distance: dtype,
-               seg: wp.array(dtype=wp.vec4d), nseg: int, mesh: wp.uint64, ds: wp.array(dtype=dtype)):
+               seg: wp.array(dtype=wp.vec4d), nseg: int, mesh: wp.uint64, boxes: wp.array(dtype=vec), nbox: int,
+               ds: wp.array(dtype=dtype)):
         a = wp.tid()
         if tag[a] != 0:
             return
         d = ds_max
         if use_shock != 0 and shock[a] > threshold:
             d = ds_min
+        xa = x[a]
+        for j in range(nbox):
+            lo = boxes[2 * j]
+            hi = boxes[2 * j + 1]
+            inside = True
+            for k in range(wp.static(dim)):
+                if xa[k] < lo[k] or xa[k] > hi[k]:
+                    inside = False
+            if inside:
+                d = ds_min
         if body_distance > dtype(0.0) and d > ds_min:
             r = query(x[a], seg, nseg, mesh, body_distance)
             if r[0] < body_distance:

@@ -95,7 +95,8 @@ def open_kernels(dim, dtype):
 
     @wp.kernel(module=mod)
     def emit(start: int, per_layer: int, x_first: dtype, dx: dtype, layer_pos: wp.array(dtype=vec), v_in: vec,
-             e_in: dtype, rho_in: dtype, m_in: dtype, h_in: dtype, alpha_in: dtype, id0: wp.int64,
+             e_in: dtype, rho_in: dtype, layer_vol: wp.array(dtype=dtype), layer_h: wp.array(dtype=dtype),
+             alpha_in: dtype, id0: wp.int64,
              x: wp.array(dtype=vec), v: wp.array(dtype=vec), e: wp.array(dtype=dtype),
              rho: wp.array(dtype=dtype), m: wp.array(dtype=dtype), h: wp.array(dtype=dtype),
              alpha: wp.array(dtype=dtype), tag: wp.array(dtype=wp.int32), ids: wp.array(dtype=wp.int64),
@@ -105,13 +106,13 @@ def open_kernels(dim, dtype):
         q = j - layer * per_layer
         i = start + j
         pos = layer_pos[q]
-        pos[0] = x_first - dtype(layer) * dx
+        pos[0] = x_first - dtype(layer) * dx + pos[0]  # the template's x is an offset within its layer
         x[i] = pos
         v[i] = v_in
         e[i] = e_in
         rho[i] = rho_in
-        m[i] = m_in
-        h[i] = h_in
+        m[i] = rho_in * layer_vol[q]
+        h[i] = layer_h[q]
         alpha[i] = alpha_in
         tag[i] = TAG_INLET
         ids[i] = id0 + wp.int64(j)

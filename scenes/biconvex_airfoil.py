@@ -7,7 +7,10 @@ beyond them freeze and keep feeding the fluid a free-stream neighbourhood until 
 attached leading-edge shocks and the expansion fans over the arcs are described by shock-expansion
 theory (warpsph.exact.biconvex_cp). With `adapt`, the resolution is ds_min = dx / refine within
 `body_distance` of the airfoil and at shocks, growing by c_r per neighbour ring to dx elsewhere.
-`refine` (2 by default) is ds_max / ds_min. `measure(data, ...)` gives the surface Cp against the theory. The ghosts lie in layers parallel to
+`refine` (2 by default) is ds_max / ds_min. `refined_inlet` (off by default; integer `refine`) lets a strip
+about the chord line enter refined (the inlet emits rows of spacing ds_min there, half-width
+warpsph.bodies.refined_band_top) and keeps it refined up to the leading edge (a refine box), so the flow that
+meets the leading edge has not just crossed a split front. `measure(data, ...)` gives the surface Cp against the theory. The ghosts lie in layers parallel to
 the surface (`ghost_layout = "fitted"`, spacing ds / ghost_refine, ds the fluid spacing at the wall:
 dx, or dx / refine with `adapt`); `"lattice"` cuts them from a
 lattice instead, whose partial rows along the nearly flat crest put a wiggle of about 15 % of the
@@ -20,7 +23,8 @@ import math
 
 import numpy as np
 
-from warpsph.bodies import (Walls, biconvex, fitted_ghosts, fluid_fields, ghost_depth, ghost_fields, join_particles,
+from warpsph.bodies import (Walls, banded_lattice, biconvex, fitted_ghosts, fluid_fields, ghost_depth, ghost_fields,
+                            inlet_layer, join_particles, refined_band_top,
                             lattice, sided_ghosts)
 from warpsph.boundaries import Inlet, OpenBoundaries, open_lengths
 from warpsph.errors import WarpsphError
@@ -30,7 +34,7 @@ from warpsph.scene import Scene, SolverOptions
 
 def scene(mach=2.0, thickness=0.1, alpha=0.0, gamma=1.4, dx=0.02, t_end=2.0, half_height=1.0, adapt=False,
           body_distance=0.1, ghost_refine=2, ghost_layout="fitted", output_dt=0.0, kernel="cubic", eta=0.0,
-          precision="float64", refine=2.0):
+          precision="float64", refine=2.0, refined_inlet=False):
     mach, thickness, alpha, gamma, dx = float(mach), float(thickness), float(alpha), float(gamma), float(dx)
     if not mach > 1.3:
         raise WarpsphError(f"biconvex_airfoil: mach = {mach} must exceed 1.3 (attached leading-edge shocks)")
@@ -62,10 +66,22 @@ def scene(mach=2.0, thickness=0.1, alpha=0.0, gamma=1.4, dx=0.02, t_end=2.0, hal
     # leading edge) the lower surface's first bins were 22 % low and the upper surface 7 % high all along.
     ny = 2 * int(math.ceil((H + remove_after + travel) / dx))
     Y = 0.5 * ny * dx
-    pts = lattice((x_in - buffer, -Y), (x_out, -Y + ny * dx), dx)
+    lo, hi = (x_in - buffer, -Y), (x_out, -Y + ny * dx)
+    if adapt and refined_inlet:
+        # a strip about the chord line enters refined (the inlet emits rows of spacing ds_min there) and stays
+        # refined up to the leading edge (a refine box), where the airfoil's band takes over: the flow that
+        # meets the leading edge never crossed a split front
+        if abs(refine - round(refine)) > 1e-9:
+            raise WarpsphError(f"biconvex_airfoil: refined_inlet needs an integer refine, got {refine}")
+        yb = refined_band_top(dx, dx / refine, float(body_distance), opts)
+        pts, spc = banded_lattice(lo, hi, dx, int(round(refine)), 1, (-yb, yb))
+        opts.update(refine_boxes=f"{lo[0] - dx} {-yb} 0 {yb}")
+    else:
+        pts = lattice(lo, hi, dx)
+        spc = np.full(len(pts), dx)
     depth = ghost_depth(dx, eta)
     fluid, _, _, _ = walls.split(pts, dx, depth)
-    F = pts[fluid]
+    F, spf = pts[fluid], spc[fluid]
     # ghost_refine is relative to the fluid spacing at the wall: ds_min = dx / refine with adaptivity. Ghosts at
     # dx / 2 there (as fine as the wall's fluid, not finer) left the adaptive Cp 20-37 % low behind the
     # leading edge; at ds_min / 2 the largest error went 26 % -> 14 % (benchmarks/RESULTS.md)
@@ -87,10 +103,11 @@ def scene(mach=2.0, thickness=0.1, alpha=0.0, gamma=1.4, dx=0.02, t_end=2.0, hal
     # deep layers under refined fluid) keeps it, and with the coarse h it reached the fluid with its own kernel
     # (the b-term of the MI1 force) while keeping its initial state
     gh = ghost_fields(G, gd, gn, dg, 2, rho0, e0, eta, fluid_spacing=dg * int(ghost_refine))
-    parts = join_particles(fluid_fields(F, rho0, e0, dx, eta, (u0, 0.0), tag), gh)
-    ys = -Y + (np.arange(ny) + 0.5) * dx
-    inlet = Inlet(x=x_in, spacing=dx, template=np.column_stack([np.zeros(ny), ys]), rho=rho0, v=(u0, 0.0), e=e0,
-                  h=eta * dx, buffer=buffer)
+    parts = join_particles(fluid_fields(F, rho0, e0, spf, eta, (u0, 0.0), tag), gh)
+    # the inlet's layer: one column of the (banded) lattice, the buffer's first
+    template, tvol, tspc = inlet_layer(pts, spc, lo[0] + 0.5 * dx, dx)
+    inlet = Inlet(x=x_in, spacing=dx, template=template, rho=rho0, v=(u0, 0.0), e=e0, h=eta * dx, buffer=buffer,
+                  template_vol=tvol, template_h=eta * tspc)
     openb = OpenBoundaries(inlet=inlet, outlet_lo=(None, -H), outlet_hi=(x_out, H), remove_after=remove_after)
     domain = ((x_in - buffer - 2 * dx, x_out + remove_after + travel + 2 * dx), (-Y - 2 * dx, Y + 2 * dx))
     return Scene(name="biconvex_airfoil", dim=2, domain=domain, gamma=gamma, t_end=float(t_end),

@@ -17,7 +17,11 @@ With `adapt`, the resolution is ds_min = dx / `refine` within `body_distance` of
 ramp (local adaptivity) and at the shock (solution adaptivity, `adapt_shock`), growing by c_r per
 particle layer to dx elsewhere (the paper's figure 3); particles merge below `merge_factor` V_ref
 (0.5, below the shock's compression of the gas; the solver's default is 2/3), and the split
-threshold follows (2.2 V_ref).
+threshold follows (2.2 V_ref). With local adaptivity the band along the floor enters refined
+(`refined_inlet`, default on, integer `refine`): the inlet emits rows of spacing ds_min up to the band's top
+(warpsph.bodies.refined_band_top: 0.16 at dx = 0.04, 0.12 at dx = 0.02), so no particle splits on its way in.
+Split at the inlet instead, the split front kicked the wall layers apart and the floor's pressure fell 5-12 %
+downstream of it (benchmarks/RESULTS.md, "Refined band").
 `measure(data, ...)` returns the shock angle, the ramp plateau pressure and the shock's thickness
 near the corner and farther out of a snapshot.
 """
@@ -25,7 +29,7 @@ import math
 
 import numpy as np
 
-from warpsph.bodies import (Walls, fitted_ghosts, fluid_fields, ghost_depth, ghost_fields, join_particles, lattice, ramp,
+from warpsph.bodies import (Walls, banded_lattice, refined_band_top, fitted_ghosts, inlet_layer, fluid_fields, ghost_depth, ghost_fields, join_particles, lattice, ramp,
                             rectangle)
 from warpsph.boundaries import Inlet, OpenBoundaries, open_lengths
 from warpsph.errors import WarpsphError
@@ -35,7 +39,7 @@ from warpsph.scene import Scene, SolverOptions
 
 def scene(mach=2.5, angle=15.0, gamma=1.4, dx=0.02, t_end=1.5, corner=0.5, ramp_length=1.0, height=1.0,
           output_dt=0.0, kernel="cubic", eta=0.0, ghost_refine=2, precision="float64", ghost_layout="fitted",
-          adapt=False, refine=2.0, body_distance=0.1, adapt_shock=True, merge_factor=0.5):
+          adapt=False, refine=2.0, body_distance=0.1, adapt_shock=True, merge_factor=0.5, refined_inlet=True):
     mach, angle, gamma, dx = float(mach), float(angle), float(gamma), float(dx)
     if not mach > 1:
         raise WarpsphError(f"compression_corner: mach = {mach} must exceed 1 (supersonic inflow)")
@@ -87,15 +91,30 @@ def scene(mach=2.5, angle=15.0, gamma=1.4, dx=0.02, t_end=1.5, corner=0.5, ramp_
     # 0.85 of the free-stream density, and the initial fill's defect reached the ramp
     nb = int(math.ceil(depth / dx)) + 1
     ny = int(round((height + 2 * depth) / dx)) + 2
-    pts = lattice((-buffer, -nb * dx), (x_out + remove_after, (ny - nb) * dx), dx)
-    pts = pts[pts[:, 0] < x_out]  # fluid starts inside the domain; the outlet zone fills as it flows
+    band = None
+    if adapt and float(body_distance) > 0 and refined_inlet:
+        if abs(refine - round(refine)) > 1e-9:
+            raise WarpsphError(f"compression_corner: refined_inlet needs an integer refine, got {refine} "
+                               "(or pass refined_inlet=false)")
+        band = refined_band_top(dx, dx / refine, float(body_distance), opts)
+    lo, hi = (-buffer, -nb * dx), (x_out + remove_after, (ny - nb) * dx)
+    if band is None:
+        pts = lattice(lo, hi, dx)
+        spc = np.full(len(pts), dx)
+    else:
+        # the band along the floor enters already refined: the inlet emits rows of spacing ds_min there, so
+        # no particle splits at the inlet (a split front on the wall kicked the wall layers apart, and the
+        # band's pressure then fell 5-12 % along the floor: benchmarks/RESULTS.md, "Refined band")
+        pts, spc = banded_lattice(lo, hi, dx, int(round(refine)), 1, (lo[1], band))
+    inside = pts[:, 0] < x_out  # fluid starts inside the domain; the outlet zone fills as it flows
+    pts, spc = pts[inside], spc[inside]
     # the ghost layer runs on along both walls under the inlet buffer and outlet zone. ghost_refine is
     # relative to the fluid spacing at the wall: ds_min = dx / refine next to the floor and the ramp with
     # adaptivity; the top wall, which adaptivity leaves coarse, keeps dx / ghost_refine
     dg_top = dx / int(ghost_refine)
     dg = (dx / refine if adapt and float(body_distance) > 0 else dx) / int(ghost_refine)
     fluid, _, _, _ = walls.split(pts, dx, depth)
-    F = pts[fluid]
+    F, spf = pts[fluid], spc[fluid]
     ghosts = []
     if ghost_layout == "fitted":
         # layers parallel to the floor and the ramp, closed by arcs below the corner, and under the top wall
@@ -118,10 +137,14 @@ def scene(mach=2.5, angle=15.0, gamma=1.4, dx=0.02, t_end=1.5, corner=0.5, ramp_
         ghosts.append(ghost_fields(gpts[ghost], gd[ghost], gn[ghost], dg, 2, rho0, e0, eta,
                                    fluid_spacing=dg * int(ghost_refine)))
     tag = np.where(F[:, 0] < 0.0, 4, 0).astype(np.int32)
-    parts = join_particles(fluid_fields(F, rho0, e0, dx, eta, (u0, 0.0), tag), *ghosts)
-    ys = (np.arange(int(round(height / dx))) + 0.5) * dx
-    template = np.column_stack([np.zeros_like(ys), ys])
-    inlet = Inlet(x=0.0, spacing=dx, template=template, rho=rho0, v=(u0, 0.0), e=e0, h=eta * dx, buffer=buffer)
+    parts = join_particles(fluid_fields(F, rho0, e0, spf, eta, (u0, 0.0), tag), *ghosts)
+    # one column of the lattice (its cells centred on the buffer's first column) is the inlet's layer
+    x_col = -buffer + 0.5 * dx
+    template, tvol, tspc = inlet_layer(pts, spc, x_col, dx)
+    keep = (template[:, 1] > 0.0) & (template[:, 1] < height)
+    template, tvol, tspc = template[keep], tvol[keep], tspc[keep]
+    inlet = Inlet(x=0.0, spacing=dx, template=template, rho=rho0, v=(u0, 0.0), e=e0, h=eta * dx, buffer=buffer,
+                  template_vol=tvol, template_h=eta * tspc)
     # the inlet lattice continues the initial buffer: its upstream end sits at -buffer + dx/2
     openb = OpenBoundaries(inlet=inlet, outlet_hi=(x_out, None), remove_after=remove_after)
     domain = ((x0 - depth - dx, x1 + depth + dx), (-depth - 2 * dx, height + depth + 2 * dx))

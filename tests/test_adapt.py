@@ -242,3 +242,46 @@ def test_merge_factor_sets_the_merge_threshold():
         SolverOptions(adapt=True, merge_factor=0.7, split_factor=1.2).validate()
     with pytest.raises(WarpsphError, match="merge_factor=1.5"):
         SolverOptions(adapt=True, merge_factor=1.5).validate()
+
+
+def test_refine_boxes_split_what_lies_inside_and_nothing_else():
+    """refine_boxes sets ds = ds_min inside each box: with ds_min = dx / 2 every particle inside splits in
+    the first pass, and the graded target of its neighbours outside (ds_min + (c_r - 1) dx = 0.65 dx) is
+    above the split threshold's 0.58 dx, so nothing outside does."""
+    n = 24
+    dx = 1.0 / n
+    X, Y = np.meshgrid((np.arange(n) + 0.5) * dx, (np.arange(n) + 0.5) * dx, indexing="ij")
+    x = np.column_stack([X.ravel(), Y.ravel()])
+    N = len(x)
+    P = {"x": x, "v": np.zeros((N, 2)), "m": np.full(N, dx * dx), "rho": np.ones(N), "e": np.full(N, 2.5)}
+    boxes = ((0.2, 0.3, 0.45, 0.5), (0.7, 0.1, 0.9, 0.2))
+    opts = SolverOptions(adapt=True, adapt_shock=False, adapt_merge=False, ds_max=dx, ds_min=0.5 * dx,
+                         refine_boxes="; ".join(" ".join(str(v) for v in b) for b in boxes))
+    sc = Scene(name="boxes", dim=2, particles=P, domain=((0.0, 1.0), (0.0, 1.0)), periodic=(True, True),
+               t_end=1.0, options=opts)
+    s = Solver(sc, device="cpu")
+    s.initialise()
+    s.adapt_pass()
+    inside = np.zeros(N, dtype=bool)
+    for x0, y0, x1, y1 in boxes:
+        inside |= (x[:, 0] >= x0) & (x[:, 0] <= x1) & (x[:, 1] >= y0) & (x[:, 1] <= y1)
+    assert inside.sum() > 20
+    assert s.stats["splits"] == inside.sum()
+    d = s.particles.to_numpy()
+    fine = d["m"] < 0.5 * dx * dx
+    assert fine.sum() == 4 * inside.sum()
+    # every daughter lies within a quarter spacing (per axis) of a box
+    near = np.zeros(len(d["m"]), dtype=bool)
+    q = 0.25 * dx + 1e-12
+    for x0, y0, x1, y1 in boxes:
+        near |= (d["x"][:, 0] >= x0 - q) & (d["x"][:, 0] <= x1 + q) & (d["x"][:, 1] >= y0 - q) & (d["x"][:, 1] <= y1 + q)
+    assert np.all(near[fine])
+
+
+@pytest.mark.parametrize("text, match", [("0 0 1", "needs lo and hi corners"), ("0 0 1 x", "not a list of numbers"),
+                                         ("0.5 0 0.4 1", "lo >= hi")])
+def test_refine_boxes_are_validated(text, match):
+    with pytest.raises(Exception, match=match):
+        SolverOptions(adapt=True, refine_boxes=text).validate()
+    with pytest.raises(Exception, match="needs lo and hi"):
+        SolverOptions(adapt=True, refine_boxes="0 0 0 1 1 1").boxes(2)

@@ -221,6 +221,28 @@ def test_compression_corner_adaptive_refines_the_floor_not_the_top_wall():
     assert np.median(d["m"][f][near_floor & (x[:, 0] > 0.3)]) < 0.3 * m0
 
 
+@pytest.mark.parametrize("refined_inlet", [True, False])
+def test_compression_corner_refined_inlet_carries_the_free_stream_along_the_floor(refined_inlet):
+    """With adaptivity the band along the floor enters refined (the inlet emits rows of spacing ds_min there,
+    the default): no particle splits on its way in, and the first two fine layers keep the free stream within
+    2.5 %. Split at the inlet instead (refined_inlet=False), the split front kicks the wall layers apart and
+    their pressure is 11-13 % low by x = 0.1-0.4 (dx = 0.05, t = 0.4): that case is the check that the test
+    can fail."""
+    dx = 0.05
+    sc, s, d = _run("compression_corner.py", dx=dx, t_end=0.4, adapt=True, adapt_shock=False,
+                    refined_inlet=refined_inlet)
+    tmpl = sc.open.inlet.template
+    assert (np.sum(tmpl[:, 1] < 0.1) >= 8) == refined_inlet  # fine rows at the wall in the inlet's layer
+    f = d["tag"] == 0
+    x, y = d["x"][f, 0], d["x"][f, 1]
+    worst = 0.0
+    for lo, hi in ((0.0, 0.5 * dx), (0.5 * dx, dx)):
+        sel = (x > 0.1) & (x < 0.4) & (y >= lo) & (y < hi)
+        assert sel.sum() >= 8
+        worst = max(worst, abs(np.mean(d["rho"][f][sel]) - 1.0), abs(np.mean(d["p"][f][sel]) * sc.gamma - 1.0))
+    assert (worst < 0.025) == refined_inlet, worst
+
+
 def test_refine_bodies_is_checked():
     from warpsph.errors import WarpsphError
     from warpsph.scene import SolverOptions

@@ -186,6 +186,43 @@ def lattice(lo, hi, dx):
     return np.column_stack([g.ravel() for g in grids])
 
 
+def banded_lattice(lo, hi, dx, refine, axis, band):
+    """A cell-centred lattice of spacing dx over the box [lo, hi] whose cells with centre in
+    band = (b0, b1) along `axis` are each filled by refine^dim points of spacing dx / refine instead.
+    b0 and b1 should sit on cell faces (lo[axis] + k dx). Returns (points, spacing per point).
+    Refining at the inlet a band that adaptivity keeps refined spares the flow a split front there."""
+    refine = int(refine)
+    if refine < 1:
+        raise WarpsphError(f"banded_lattice: refine = {refine} must be a positive integer")
+    coarse = lattice(lo, hi, dx)
+    inb = (coarse[:, axis] > band[0]) & (coarse[:, axis] < band[1])
+    ds = dx / refine
+    sub = lattice([0.0] * len(lo), [dx] * len(lo), ds) - 0.5 * dx
+    fine = (coarse[inb][:, None, :] + sub[None, :, :]).reshape(-1, len(lo))
+    pts = np.concatenate([coarse[~inb], fine])
+    spacing = np.concatenate([np.full(int((~inb).sum()), dx), np.full(len(fine), ds)])
+    return pts, spacing
+
+
+def refined_band_top(dx, ds_min, body_distance, opts, dim=2):
+    """Where a band refined from the inlet should end, as a distance from the wall (or the band's axis):
+    the smallest multiple of dx whose first coarse row, half a spacing beyond it, lies far enough out that its
+    graded target ds (ds_min + (c_r - 1) (d - body_distance)) does not split it."""
+    from warpsph.kernels.adapt import split_factor
+    split = split_factor(dim, opts.split_factor, opts.merge_factor)
+    d_split = max(0.0, (dx / math.sqrt(split) - ds_min) / (opts.c_r - 1.0))
+    return dx * math.ceil((body_distance + d_split - 0.5 * dx) / dx - 1e-9)
+
+
+def inlet_layer(pts, spacing, x_layer, dx):
+    """The inlet template of a (banded) lattice: its points in the column of cells centred on x = x_layer
+    (axis 0), as (offset along x, transverse position) rows, with their volumes spacing^dim."""
+    col = np.abs(pts[:, 0] - x_layer) < 0.5 * dx - 1e-9 * dx
+    t = pts[col].copy()
+    t[:, 0] -= x_layer
+    return t, spacing[col] ** pts.shape[1], spacing[col]
+
+
 class Walls:
     """The bodies of a scene. slip: free-slip walls (default) or no-slip."""
 

@@ -10,9 +10,13 @@ from warpsph.errors import WarpsphError
 class Inlet:
     """Supersonic inflow through the plane x = x (axis 0), coming from x < x.
 
-    template: (k, dim) positions of one lattice layer (only the transverse components are used);
-    spacing: the lattice spacing along x; buffer: length of the inlet buffer upstream of the plane
+    template: (k, dim) positions of one layer of the inlet lattice: the transverse components, and along
+    x an offset from the layer's position (0 for a plain lattice; a layer may hold a finer sub-lattice,
+    e.g. a refined band along a wall, whose rows then sit at several offsets, all within one spacing);
+    spacing: the layer spacing along x; buffer: length of the inlet buffer upstream of the plane
     (at least a kernel support plus the distance the flow travels between two open passes).
+    template_vol, template_h: optional (k,) volume and smoothing length of each template particle
+    (default spacing^dim and h); the mass is rho * volume.
     """
     x: float
     spacing: float
@@ -22,11 +26,39 @@ class Inlet:
     e: float
     h: float
     buffer: float
+    template_vol: np.ndarray = None
+    template_h: np.ndarray = None
+
+    def volumes(self, dim):
+        k = len(self.template)
+        if self.template_vol is None:
+            return np.full(k, self.spacing ** dim)
+        return np.asarray(self.template_vol, dtype=np.float64)
+
+    def lengths(self):
+        if self.template_h is None:
+            return np.full(len(self.template), float(self.h))
+        return np.asarray(self.template_h, dtype=np.float64)
+
+    def min_offset(self):
+        return float(np.asarray(self.template, dtype=np.float64)[:, 0].min())
 
     def validate(self, dim):
         t = np.asarray(self.template, dtype=np.float64)
         if t.ndim != 2 or t.shape[1] != dim or len(t) == 0:
             raise WarpsphError(f"inlet template must be a non-empty (k, {dim}) array, got shape {t.shape}")
+        off = t[:, 0]
+        if not np.all(np.isfinite(t)) or off.max() - off.min() >= self.spacing or abs(off).max() >= self.spacing:
+            raise WarpsphError(f"inlet template x offsets must span less than one spacing ({self.spacing:g}) and lie "
+                               f"within one spacing of 0; got [{off.min():g}, {off.max():g}]")
+        for name in ("template_vol", "template_h"):
+            a = getattr(self, name)
+            if a is not None:
+                a = np.asarray(a, dtype=np.float64)
+                if a.shape != (len(t),) or not np.all(a > 0) or not np.all(np.isfinite(a)):
+                    bad = a[~(a > 0)][:3] if a.shape == (len(t),) else a.shape
+                    raise WarpsphError(f"inlet {name} must hold {len(t)} positive values, one per template "
+                                       f"particle; got {bad}")
         if not (self.rho > 0 and self.e > 0 and self.h > 0 and self.spacing > 0):
             raise WarpsphError(f"inlet state needs positive rho, e, h and spacing (rho={self.rho}, e={self.e}, "
                                f"h={self.h}, spacing={self.spacing})")

@@ -63,6 +63,8 @@ class SolverOptions:
     adapt_shock: bool = True       # solution adaptivity at shocks
     body_distance: float = 0.0     # local adaptivity: ds = ds_min within this distance of walls (0: off)
     refine_bodies: str = ""        # local adaptivity: only near these bodies (comma-separated names; "": every body)
+    refine_boxes: str = ""         # local adaptivity: ds = ds_min inside these boxes, "lo..., hi...; ..." (e.g. a
+    #                                band refined from the inlet on, kept fine up to the body it feeds)
     adapt_split: bool = True
     adapt_merge: bool = True
     split_factor: float = 0.0      # split above this V / V_ref (0: max(8/5, 1.1 * 2^d * 2/3), see kernels/adapt.py)
@@ -94,6 +96,24 @@ class SolverOptions:
                 setattr(self, k, type(getattr(self, k))(v))
         self.validate()
         return self
+
+    def boxes(self, dim=None):
+        """refine_boxes as a list of (lo, hi) tuples; dim checks each box's size."""
+        out = []
+        for text in [t for t in self.refine_boxes.split(";") if t.strip()]:
+            try:
+                vals = [float(v) for v in text.replace(",", " ").split()]
+            except ValueError:
+                raise WarpsphError(f"solver option refine_boxes: box {text.strip()!r} is not a list of numbers") from None
+            if len(vals) % 2 or not vals or (dim is not None and len(vals) != 2 * dim):
+                raise WarpsphError(f"solver option refine_boxes: box {text.strip()!r} needs lo and hi corners "
+                                   f"({'2 x dim' if dim is None else 2 * dim} numbers)")
+            k = len(vals) // 2
+            lo, hi = tuple(vals[:k]), tuple(vals[k:])
+            if not all(a < b for a, b in zip(lo, hi)):
+                raise WarpsphError(f"solver option refine_boxes: box {text.strip()!r} has lo >= hi")
+            out.append((lo, hi))
+        return out
 
     def validate(self):
         if self.kernel not in KERNEL_NAMES:
@@ -134,6 +154,7 @@ class SolverOptions:
                 raise WarpsphError(f"solver option body_distance={self.body_distance!r} must be >= 0")
             if self.refine_bodies and not self.body_distance:
                 raise WarpsphError(f"solver option refine_bodies={self.refine_bodies!r} needs body_distance > 0")
+            self.boxes()
             if not 0 < self.shock_threshold < 1:
                 raise WarpsphError(f"shock_threshold={self.shock_threshold!r} must lie in (0, 1)")
         if not (isinstance(self.fallback_steps, int) and self.fallback_steps >= 1):

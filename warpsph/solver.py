@@ -145,6 +145,10 @@ class Solver:
                                     if opts.refine_bodies else self._wall_geo)
             elif opts.refine_bodies:
                 raise WarpsphError(f"solver option refine_bodies={opts.refine_bodies!r}: the scene has no walls")
+            boxes = opts.boxes(dim)
+            self._nbox = len(boxes)
+            self._boxes = wp.array([c for b in boxes for c in b] if boxes else [[0.0] * dim], dtype=self.vec,
+                                   device=self.device)
         self.open = scene.open
         if self.open is not None:
             lo, hi = self.open.planes(dim)
@@ -157,6 +161,10 @@ class Solver:
             if inl is not None:
                 self._template = wp.array(np.asarray(inl.template, dtype=np.float64), dtype=self.vec,
                                           device=self.device)
+                self._template_vol = wp.array(inl.volumes(self.dim), dtype=self.dtype, device=self.device)
+                self._template_h = wp.array(inl.lengths(), dtype=self.dtype, device=self.device)
+                self._inlet_off = inl.min_offset()
+                self._inlet_hmax = float(inl.lengths().max())
             self._tail = wp.zeros(1, dtype=self.dtype, device=self.device)
             self.stats.update({"inflow": 0, "outflow": 0})
         self.driven = scene.driven
@@ -508,7 +516,7 @@ class Solver:
                 if self.open is not None and self.open.inlet is not None:
                     # the inlet buffer must not run dry before the next open pass
                     inl = self.open.inlet
-                    travel = inl.buffer - 2.0 * SUPPORT * inl.h * self.opts.skin - 2.0 * inl.spacing
+                    travel = inl.buffer - 2.0 * SUPPORT * self._inlet_hmax * self.opts.skin - 2.0 * inl.spacing
                     chunk = max(1, min(chunk, int(travel / (inl.v[0] * self.dt_last * 1.5))))
                 if self.driven is not None and self.driven.refill is not None and self.driven.speed > 0:
                     chunk = max(1, min(chunk, int(self.driven.travel / (self.driven.speed * self.dt_last))))
@@ -628,6 +636,8 @@ class Solver:
         tail = float(self._tail.numpy()[0])
         if tail >= 1e29:
             tail = inl.x  # the buffer ran empty (cannot happen with the chunk limit): refill from the plane
+        else:
+            tail -= self._inlet_off  # the last layer's base (its template's most upstream offset lies below it)
         layers = int(math.floor((tail - (inl.x - inl.buffer)) / inl.spacing + 1e-9))
         if layers <= 0:
             return
@@ -635,11 +645,10 @@ class Solver:
         new = layers * per
         if p.n + new > p.capacity:
             self._grow(int((p.n + new) * GROW) + 64)
-        vol = inl.spacing ** self.dim
         wp.launch(ko.emit, dim=new,
                   inputs=[p.n, per, self.dtype(tail - inl.spacing), self.dtype(inl.spacing), self._template,
-                          self.vec(*inl.v), self.dtype(inl.e), self.dtype(inl.rho), self.dtype(inl.rho * vol),
-                          self.dtype(inl.h), self.dtype(self.opts.alpha_min if self.opts.switch else self.opts.alpha_max),
+                          self.vec(*inl.v), self.dtype(inl.e), self.dtype(inl.rho), self._template_vol,
+                          self._template_h, self.dtype(self.opts.alpha_min if self.opts.switch else self.opts.alpha_max),
                           wp.int64(self.next_id), p.x, p.v, p.e, p.rho, p.m, p.h, p.alpha, p.tag, p.id, p.div_v],
                   device=dev)
         self.next_id += new
@@ -705,7 +714,7 @@ class Solver:
         wp.launch(ka.target, dim=n, inputs=[p.x, p.tag, p.shock, self.dtype(self.ds_min), self.dtype(self.ds_max),
                                             self.dtype(o.shock_threshold), 1 if o.adapt_shock else 0,
                                             self.dtype(self._refine_dist),
-                                            seg, nseg, mesh, p.ds], device=dev)
+                                            seg, nseg, mesh, self._boxes, self._nbox, p.ds], device=dev)
         tmp = wp.empty_like(p.ds)
         src, dst = p.ds, tmp
         for _ in range(self._grade_passes):
