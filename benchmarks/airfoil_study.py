@@ -6,7 +6,7 @@ case here samples the surface Cp every `--every` over the last `--window` of the
 curves, and reports the errors of the average beside the per-snapshot mean and spread.
 
   python -m benchmarks.airfoil_study run --device cuda --cases u0.012,u0.01,u0.009,a0.012,a0.01 --out DIR
-  python -m benchmarks.airfoil_study report DIR [--record]
+  python -m benchmarks.airfoil_study report DIR [--record [--tag NAME]]
 
 A case is `u<dx>` (uniform) or `a<dx>` (adaptive, ds_min = dx / 2), optionally `a<dx>r<refine>` (ds_min = dx /
 refine) and `...d<distance>` (the refined band's depth around the airfoil, 0.1 by default); `-p name=value` sets a scene
@@ -149,7 +149,8 @@ def report(a):
     print("\n".join(lines))
     # the recorded figure sits beside RESULTS.md; a report without --record draws into DIR, so that trying out a
     # study never overwrites the recorded one
-    png = os.path.join(ROOT, "benchmarks" if a.record else a.dir, f"airfoil_study_{dev}.png")
+    suffix = f"_{a.tag}" if a.tag else ""
+    png = os.path.join(ROOT, "benchmarks" if a.record else a.dir, f"airfoil_study_{dev}{suffix}.png")
     try:
         import matplotlib
         matplotlib.use("Agg")
@@ -176,7 +177,7 @@ def report(a):
         plt.close(fig)
         lines += ["", f"![airfoil Cp error against N]({os.path.basename(png)})"]
     if a.record:
-        replace_section(RESULTS, f"airfoil_study:{dev}", "\n".join(lines))
+        replace_section(RESULTS, f"airfoil_study:{dev}" + (f":{a.tag}" if a.tag else ""), "\n".join(lines))
     return 0
 
 
@@ -197,6 +198,7 @@ def main(argv=None):
     p = sub.add_parser("report")
     p.add_argument("dir")
     p.add_argument("--record", action="store_true")
+    p.add_argument("--tag", default="", help="record as a section (and plot) of its own, named by this tag")
     a = ap.parse_args(argv)
     return run(a) if a.cmd == "run" else report(a)
 

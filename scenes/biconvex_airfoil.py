@@ -7,10 +7,12 @@ beyond them freeze and keep feeding the fluid a free-stream neighbourhood until 
 attached leading-edge shocks and the expansion fans over the arcs are described by shock-expansion
 theory (warpsph.exact.biconvex_cp). With `adapt`, the resolution is ds_min = dx / refine within
 `body_distance` of the airfoil and at shocks, growing by c_r per neighbour ring to dx elsewhere.
-`refine` (2 by default) is ds_max / ds_min. `refined_inlet` (off by default; integer `refine`) lets a strip
-about the chord line enter refined (the inlet emits rows of spacing ds_min there, half-width
+`refine` (2 by default) is ds_max / ds_min. With `adapt`, `refined_inlet` (default on; integer `refine`) lets a
+strip about the chord line enter refined (the inlet emits rows of spacing ds_min there, half-width
 warpsph.bodies.refined_band_top) and keeps it refined up to the leading edge (a refine box), so the flow that
-meets the leading edge has not just crossed a split front. `measure(data, ...)` gives the surface Cp against the theory. The ghosts lie in layers parallel to
+meets the leading edge has not just crossed a split front; and the solver's `h_envelope` is set to `h_envelope`
+(0.1), which takes the refined band's edge force away. With both, the adaptive Cp error is below the uniform
+run's at the same particle count; with either alone it was above (benchmarks/RESULTS.md). `measure(data, ...)` gives the surface Cp against the theory. The ghosts lie in layers parallel to
 the surface (`ghost_layout = "fitted"`, spacing ds / ghost_refine, ds the fluid spacing at the wall:
 dx, or dx / refine with `adapt`); `"lattice"` cuts them from a
 lattice instead, whose partial rows along the nearly flat crest put a wiggle of about 15 % of the
@@ -34,7 +36,7 @@ from warpsph.scene import Scene, SolverOptions
 
 def scene(mach=2.0, thickness=0.1, alpha=0.0, gamma=1.4, dx=0.02, t_end=2.0, half_height=1.0, adapt=False,
           body_distance=0.1, ghost_refine=2, ghost_layout="fitted", output_dt=0.0, kernel="cubic", eta=0.0,
-          precision="float64", refine=2.0, refined_inlet=False):
+          precision="float64", refine=2.0, refined_inlet=True, h_envelope=0.1):
     mach, thickness, alpha, gamma, dx = float(mach), float(thickness), float(alpha), float(gamma), float(dx)
     if not mach > 1.3:
         raise WarpsphError(f"biconvex_airfoil: mach = {mach} must exceed 1.3 (attached leading-edge shocks)")
@@ -51,7 +53,12 @@ def scene(mach=2.0, thickness=0.1, alpha=0.0, gamma=1.4, dx=0.02, t_end=2.0, hal
     # the first fluid layer's h): Cp 13.3 % -> 10.2 % (mean) uniform at dx = 0.02 with the lattice ghosts
     opts = SolverOptions(kernel=kernel, eta=float(eta), precision=precision, ghost_volume_count=True)
     if adapt:
-        opts.update(adapt=True, ds_max=dx, ds_min=dx / refine, body_distance=float(body_distance))
+        # with the h envelope the refined band's edge no longer pulls on its fine side (kernels/density.py); with
+        # the refined inlet strip (below) no split front lies just ahead of the leading edge. Together they bring
+        # the adaptive Cp below the uniform run's at the same particle count (benchmarks/RESULTS.md); either
+        # alone made it worse
+        opts.update(adapt=True, ds_max=dx, ds_min=dx / refine, body_distance=float(body_distance),
+                    h_envelope=float(h_envelope))
     eta = opts.eta
     rho0, p0 = 1.0, 1.0 / gamma
     e0 = p0 / ((gamma - 1.0) * rho0)

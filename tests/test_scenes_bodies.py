@@ -164,6 +164,36 @@ def test_biconvex_airfoil_particles_mirror_about_the_chord_line():
         assert abs(ys[len(ys) // 2] - 0.5 * dx) < 1e-12  # the chord line midway between two rows
 
 
+def test_biconvex_airfoil_adaptive_strip_enters_refined_and_stays_so_to_the_leading_edge():
+    """With adaptivity a strip about the chord line enters at ds_min (the inlet's layer holds its fine rows) and a
+    refine box keeps it fine up to the leading edge, where the airfoil's band takes over; the fluid's start is
+    still mirror-symmetric about the chord line. Without the box the strip's particles merge back to dx on their way."""
+    dx = 0.04
+    sc, s, d = _run("biconvex_airfoil.py", dx=dx, t_end=0.25, adapt=True)
+    assert sc.options.h_envelope == 0.1 and sc.options.refine_boxes
+    (lo, hi), = sc.options.boxes(2)
+    yb = hi[1]
+    assert abs(lo[1] + yb) < 1e-12 and yb > 0.1
+    tmpl = np.asarray(sc.open.inlet.template)
+    fine_rows = np.unique(np.round(tmpl[np.asarray(sc.open.inlet.template_vol) < dx * dx * 0.5, 1], 9))
+    assert np.allclose(fine_rows, -fine_rows[::-1]) and len(fine_rows) == int(round(2 * yb / (dx / 2)))
+    f = d["tag"] == 0
+    x, m = d["x"][f], d["m"][f]
+    ahead = (x[:, 0] > -0.45) & (x[:, 0] < -0.15)
+    strip = ahead & (np.abs(x[:, 1]) < yb - dx)
+    outside = ahead & (np.abs(x[:, 1]) > yb + dx)
+    assert strip.sum() > 20 and outside.sum() > 20
+    assert np.allclose(m[strip], dx * dx / 4)   # fine all the way
+    assert np.allclose(m[outside], dx * dx)     # and only in the strip
+    s2 = build_scene(os.path.join(SCENES, "biconvex_airfoil.py"), {"dx": dx, "adapt": True})
+    x0 = np.asarray(s2.particles["x"])
+    # the fluid (the fitted ghost layers at dx / 4 have two unpaired ghosts at the crest, x = 0.5)
+    near = (np.abs(x0[:, 0] - 0.2) < 0.3) & (np.abs(x0[:, 1]) < 0.3) & (np.asarray(s2.particles["tag"]) != 1)
+    p = x0[near]
+    gap = np.sqrt(np.sum((p[:, None, :] - (p * np.array([1.0, -1.0]))[None, :, :]) ** 2, axis=-1)).min(axis=1)
+    assert gap.max() < 1e-9 * dx
+
+
 def test_inlet_scene_repeats_bit_for_bit():
     """Two runs of a scene with an inlet and an outlet give identical particles. Compaction used to
     leave the slots past the live particles uninitialised, and inlet particles emitted into them
