@@ -256,8 +256,8 @@ def test_compression_corner_refined_inlet_carries_the_free_stream_along_the_floo
     """With adaptivity the band along the floor enters refined (the inlet emits rows of spacing ds_min there,
     the default): no particle splits on its way in, and the first two fine layers keep the free stream within
     2.5 %. Split at the inlet instead (refined_inlet=False), the split front kicks the wall layers apart and
-    their pressure is 11-13 % low by x = 0.1-0.4 (dx = 0.05, t = 0.4): that case is the check that the test
-    can fail."""
+    their pressure is 4 % low by x = 0.1-0.4 (dx = 0.05, t = 0.4; 11-13 % without the ghosts' volume count):
+    that case is the check that the test can fail."""
     dx = 0.05
     sc, s, d = _run("compression_corner.py", dx=dx, t_end=0.4, adapt=True, adapt_shock=False,
                     refined_inlet=refined_inlet)
