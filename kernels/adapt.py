@@ -108,7 +108,7 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
             if inside:
                 d = ds_min
         if body_distance > dtype(0.0) and d > ds_min:
-            r = query(x[a], seg, nseg, mesh, body_distance)
+            r = query(xa, seg, nseg, mesh, body_distance)
             if r[0] < body_distance:
                 d = ds_min
         ds[a] = d

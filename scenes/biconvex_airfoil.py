@@ -26,8 +26,7 @@ import math
 import numpy as np
 
 from warpsph.bodies import (Walls, banded_lattice, biconvex, fitted_ghosts, fluid_fields, ghost_depth, ghost_fields,
-                            inlet_layer, join_particles, refined_band_top,
-                            lattice, sided_ghosts)
+                            inlet_layer, join_particles, lattice, refined_band_top, sided_ghosts)
 from warpsph.boundaries import Inlet, OpenBoundaries, open_lengths
 from warpsph.errors import WarpsphError
 from warpsph.exact.shocks import biconvex_cp
@@ -74,6 +73,7 @@ def scene(mach=2.0, thickness=0.1, alpha=0.0, gamma=1.4, dx=0.02, t_end=2.0, hal
     ny = 2 * int(math.ceil((H + remove_after + travel) / dx))
     Y = 0.5 * ny * dx
     lo, hi = (x_in - buffer, -Y), (x_out, -Y + ny * dx)
+    band = None
     if adapt and refined_inlet:
         # a strip about the chord line enters refined (the inlet emits rows of spacing ds_min there) and stays
         # refined up to the leading edge (a refine box), where the airfoil's band takes over: the flow that
@@ -81,11 +81,9 @@ def scene(mach=2.0, thickness=0.1, alpha=0.0, gamma=1.4, dx=0.02, t_end=2.0, hal
         if abs(refine - round(refine)) > 1e-9:
             raise WarpsphError(f"biconvex_airfoil: refined_inlet needs an integer refine, got {refine}")
         yb = refined_band_top(dx, dx / refine, float(body_distance), opts)
-        pts, spc = banded_lattice(lo, hi, dx, int(round(refine)), 1, (-yb, yb))
+        band = (-yb, yb)
         opts.update(refine_boxes=f"{lo[0] - dx} {-yb} 0 {yb}")
-    else:
-        pts = lattice(lo, hi, dx)
-        spc = np.full(len(pts), dx)
+    pts, spc = banded_lattice(lo, hi, dx, refine, 1, band)
     depth = ghost_depth(dx, eta)
     fluid, _, _, _ = walls.split(pts, dx, depth)
     F, spf = pts[fluid], spc[fluid]

@@ -30,8 +30,8 @@ import math
 
 import numpy as np
 
-from warpsph.bodies import (Walls, banded_lattice, refined_band_top, fitted_ghosts, inlet_layer, fluid_fields, ghost_depth, ghost_fields, join_particles, lattice, ramp,
-                            rectangle)
+from warpsph.bodies import (Walls, banded_lattice, fitted_ghosts, fluid_fields, ghost_depth, ghost_fields, inlet_layer,
+                            join_particles, lattice, ramp, rectangle, refined_band_top)
 from warpsph.boundaries import Inlet, OpenBoundaries, open_lengths
 from warpsph.errors import WarpsphError
 from warpsph.exact.shocks import theta_beta_mach
@@ -96,21 +96,17 @@ def scene(mach=2.5, angle=15.0, gamma=1.4, dx=0.02, t_end=1.5, corner=0.5, ramp_
     # 0.85 of the free-stream density, and the initial fill's defect reached the ramp
     nb = int(math.ceil(depth / dx)) + 1
     ny = int(round((height + 2 * depth) / dx)) + 2
+    lo, hi = (-buffer, -nb * dx), (x_out + remove_after, (ny - nb) * dx)
     band = None
     if adapt and float(body_distance) > 0 and refined_inlet:
-        if abs(refine - round(refine)) > 1e-9:
-            raise WarpsphError(f"compression_corner: refined_inlet needs an integer refine, got {refine} "
-                               "(or pass refined_inlet=false)")
-        band = refined_band_top(dx, dx / refine, float(body_distance), opts)
-    lo, hi = (-buffer, -nb * dx), (x_out + remove_after, (ny - nb) * dx)
-    if band is None:
-        pts = lattice(lo, hi, dx)
-        spc = np.full(len(pts), dx)
-    else:
         # the band along the floor enters already refined: the inlet emits rows of spacing ds_min there, so
         # no particle splits at the inlet (a split front on the wall kicked the wall layers apart, and the
         # band's pressure then fell 5-12 % along the floor: benchmarks/RESULTS.md, "Refined band")
-        pts, spc = banded_lattice(lo, hi, dx, int(round(refine)), 1, (lo[1], band))
+        if abs(refine - round(refine)) > 1e-9:
+            raise WarpsphError(f"compression_corner: refined_inlet needs an integer refine, got {refine} "
+                               "(or pass refined_inlet=false)")
+        band = (lo[1], refined_band_top(dx, dx / refine, float(body_distance), opts))
+    pts, spc = banded_lattice(lo, hi, dx, refine, 1, band)
     inside = pts[:, 0] < x_out  # fluid starts inside the domain; the outlet zone fills as it flows
     pts, spc = pts[inside], spc[inside]
     # the ghost layer runs on along both walls under the inlet buffer and outlet zone. ghost_refine is

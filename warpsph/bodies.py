@@ -186,15 +186,18 @@ def lattice(lo, hi, dx):
     return np.column_stack([g.ravel() for g in grids])
 
 
-def banded_lattice(lo, hi, dx, refine, axis, band):
+def banded_lattice(lo, hi, dx, refine=1, axis=0, band=None):
     """A cell-centred lattice of spacing dx over the box [lo, hi] whose cells with centre in
-    band = (b0, b1) along `axis` are each filled by refine^dim points of spacing dx / refine instead.
-    b0 and b1 should sit on cell faces (lo[axis] + k dx). Returns (points, spacing per point).
-    Refining at the inlet a band that adaptivity keeps refined spares the flow a split front there."""
-    refine = int(refine)
-    if refine < 1:
-        raise WarpsphError(f"banded_lattice: refine = {refine} must be a positive integer")
+    band = (b0, b1) along `axis` are each filled by refine^dim points of spacing dx / refine instead
+    (band None: the plain lattice). b0 and b1 should sit on cell faces (lo[axis] + k dx). Returns
+    (points, spacing per point). Refining at the inlet a band that adaptivity keeps refined spares the
+    flow a split front there."""
     coarse = lattice(lo, hi, dx)
+    if band is None:
+        return coarse, np.full(len(coarse), float(dx))
+    if not (abs(refine - round(refine)) < 1e-9 and round(refine) >= 1):
+        raise WarpsphError(f"banded_lattice: refine = {refine} must be a positive integer")
+    refine = int(round(refine))
     inb = (coarse[:, axis] > band[0]) & (coarse[:, axis] < band[1])
     ds = dx / refine
     sub = lattice([0.0] * len(lo), [dx] * len(lo), ds) - 0.5 * dx
