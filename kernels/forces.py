@@ -11,7 +11,8 @@ is undefined (0/0) and damped for close pairs by exp(-((eta_ab - eta_crit)/eta_f
 (e has a limiter of its own slope ratio, and its reconstructed jump is kept between 0 and the raw
 jump, so the conductivity never runs against the gradient):
   mu_a = min(0, v^_ab . eta_a / (eta_a^2 + eps^2)), eta_a = x_ab / h_a, on approaching pairs
-  (v_ab . x_ab < 0) only, so that the viscous heating is never negative,
+  (v_ab . x_ab < 0) only, so that the viscous heating is never negative, with v^_ab . x_ab kept between
+  v_ab . x_ab and 0 (the reconstruction lowers the dissipation; it never raises it past the raw pair's),
   Q_a = rho_a mu_a (-alpha_a c_a + beta mu_a).
 The same limiter and reconstruction give e^_ab for the conductivity; v_sig,u = sqrt(|P_a-P_b|/rho_ab),
 G_ab = (G_a + G_b)/2. Both sums are antisymmetric in (a, b): momentum and total energy are
@@ -233,7 +234,10 @@ def force_kernels(dim, dtype, kernel, order, fast_math=False):
             mua = dtype(0.0)
             mub = dtype(0.0)
             if vdx < dtype(0.0):
-                vhdx = wp.dot(vh, dx)
+                # the reconstructed approach speed is kept between 0 and the raw one: the reconstruction
+                # may take dissipation away, never add more than the unreconstructed pair has (an
+                # ill-conditioned quadratic fit in a sparse wake once gave 100 times the raw jump)
+                vhdx = wp.clamp(wp.dot(vh, dx), vdx, dtype(0.0))
                 mua = wp.min(dtype(0.0), vhdx * ia / (r2 * ia2 + eps2))
                 mub = wp.min(dtype(0.0), vhdx * ib / (r2 * ib * ib + eps2))
             Qa = ra * mua * (-ala * ca + beta * mua)

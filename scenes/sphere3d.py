@@ -10,6 +10,7 @@ pitot value (warpsph.exact.rayleigh_pitot). With `adapt` (default), ds = dx / 2 
 """
 import numpy as np
 
+from warpsph.analysis import bow_shock
 from warpsph.bodies import Walls, fluid_fields, ghost_depth, ghost_fields, join_particles, lattice, sphere
 from warpsph.boundaries import Inlet, OpenBoundaries, open_lengths
 from warpsph.errors import WarpsphError
@@ -77,3 +78,9 @@ def nose_pressure(data, radius=0.1, band=1.5):
     ang = np.degrees(np.arccos(np.clip(-x[:, 0] / np.maximum(r, 1e-300), -1, 1)))
     sel = (r - radius < band * spacing) & (r > radius) & (ang < 25.0)
     return float(np.mean(data["p"][f][sel])) if np.any(sel) else float("nan")
+
+
+def measure(data, mach=2.0, radius=0.1, gamma=1.4, **_):
+    """The bow shock of a snapshot: stand-off distance on the stagnation line against Billig's sphere
+    correlation and nose pressure against Rayleigh's pitot value (warpsph.analysis.bow_shock)."""
+    return bow_shock(data, mach, radius, gamma=gamma, body="sphere")

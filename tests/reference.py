@@ -138,8 +138,9 @@ def forces(name, dim, x, v, e, m, rho, h, p, cs, alpha, C, dv, de, ddv, dde, per
             eta2a, eta2b = r[a, b] ** 2 / h[a] ** 2, r[a, b] ** 2 / h[b] ** 2
             mua = mub = 0.0
             if vab @ dx < 0:  # viscosity on approaching pairs only
-                mua = min(0.0, (vh @ (dx / h[a])) / (eta2a + eps ** 2))
-                mub = min(0.0, (vh @ (dx / h[b])) / (eta2b + eps ** 2))
+                vhdx = min(max(vh @ dx, vab @ dx), 0.0)  # the reconstruction never raises the approach speed
+                mua = min(0.0, (vhdx / h[a]) / (eta2a + eps ** 2))
+                mub = min(0.0, (vhdx / h[b]) / (eta2b + eps ** 2))
             Qa = rho[a] * mua * (-alpha[a] * cs[a] + beta * mua)
             Qb = rho[b] * mub * (-alpha[b] * cs[b] + beta * mub)
             Pa = (p[a] + Qa) / rho[a] ** 2

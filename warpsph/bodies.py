@@ -282,6 +282,15 @@ class Walls:
         wp.launch(k.classify, dim=len(pts), inputs=[x, seg, nseg, mesh, float(max_dist), dist, nrm], device=dev)
         return dist.numpy(), nrm.numpy().reshape(-1, self.dim)
 
+    def nearest(self, point):
+        """(name, signed distance) of the body nearest to one point (negative inside it)."""
+        best = (None, math.inf)
+        for b in self.bodies:
+            d, _ = Walls([b], self.dim, self.slip).query(np.asarray(point, dtype=np.float64).reshape(1, self.dim))
+            if abs(d[0]) < abs(best[1]):
+                best = (b.name, float(d[0]))
+        return best
+
     def split(self, points, spacing, depth):
         """Split candidate points into fluid (outside every body) and ghosts (inside, at most depth
         below the surface). Returns (fluid_mask, ghost_mask, distance, normal)."""

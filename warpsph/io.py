@@ -117,4 +117,5 @@ def snapshot_attrs(solver, params):
             "scene": solver.scene.name, "params": params, "version": __version__, "dt": st["dt"],
             "dt_prev": st["dt_prev"], "last_reorder": st["last_reorder"], "dt_next": st["dt_next"],
             "precision": solver.opts.precision, "integrator": "kdk" if solver.kdk else "rk2",
-            "fallback_step": -1 if solver.fallback is None else int(solver.fallback[0])}
+            "fallback_step": -1 if solver.fallback is None else int(solver.fallback[0]),
+            "fallbacks": len(solver.fallback_log)}

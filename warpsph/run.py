@@ -165,8 +165,12 @@ def run_scene(scene, out_dir, device=None, precision=None, restart=None, dry_run
                      f"{len(entries)} snapshots in {out_dir}\n")
     st = solver.stats
     if solver.fallback is not None:
-        stream.write(f"integrator: the leapfrog failed; TVD-RK2 from step {solver.fallback[0]}, "
-                     f"t = {solver.fallback[1]:.6g} on\n")
+        what = "; ".join(f"step {f} ({why}), redone from step {r}" for f, r, why in solver.fallback_log) or \
+            "before the restart"
+        stream.write(f"integrator: {len(solver.fallback_log)} fallback(s) of the leapfrog: {what}; TVD-RK2 from step "
+                     f"{solver.fallback[0]}, t = {solver.fallback[1]:.6g} on\n")
+    else:
+        stream.write(f"integrator: {solver._integrator_text()}, no fallback\n")
     if st.get("penetrations"):
         stream.write(f"warning: {st['penetrations']} particle-evaluations found a fluid particle inside a body "
                      f"(wall projections: {st.get('wall_projections', 0)})\n")

@@ -63,6 +63,7 @@ class Solver:
         self.fallback = None  # "auto": (step, time, reason) where the leapfrog failed and TVD-RK2 took over
         self._safe = []       # "auto": host copies of earlier states to redo a failure from (_safe_point)
         self._redo = None     # "auto": (level, first failed step, step redone from) after a fall-back
+        self.fallback_log = []  # "auto": one (failed step, step redone from, reason) per fall-back, for the summary
         P = scene.particles
         n = len(np.asarray(P["m"]))
         # the count is fixed unless particles flow in and out (then the arrays grow when needed)
@@ -604,6 +605,7 @@ class Solver:
             self.last_adapt = sp["last_adapt"]
         self._redo = (level, first, sp["step"])
         self.fallback = (self.step_count, self.time, reason)
+        self.fallback_log.append((int(fail_step), int(self.step_count), reason.split(";")[0].split(": ", 1)[-1]))
         what = "the leapfrog" if level == 1 else "the TVD-RK2 redo"
         print(f"warpsph: {what} failed at step {fail_step} ({reason.split(';')[0].split(': ', 1)[-1]}); "
               f"redoing from step {self.step_count}, t = {self.time:.6g}, with TVD-RK2", file=sys.stderr, flush=True)
@@ -825,15 +827,39 @@ class Solver:
         if reason == FAIL_DT:
             msg.append(f"time step fell below dt_floor = {self.opts.dt_floor:g}")
         if idx >= 0:
-            d = p.to_numpy(("x", "v", "rho", "e", "p", "h", "id"))
+            d = p.to_numpy(("x", "v", "rho", "e", "p", "h", "id", "m"))
             msg.append(f"particle id {int(d['id'][idx])} at x = {d['x'][idx].tolist()}: rho = {float(d['rho'][idx])!r}, "
                        f"e = {float(d['e'][idx])!r}, p = {float(d['p'][idx])!r}, v = {d['v'][idx].tolist()}, "
                        f"h = {float(d['h'][idx])!r}")
+            msg.append(self._failure_context(idx, d))
             bad = np.nonzero(~((d["rho"] > 0) & (d["e"] > 0) & np.isfinite(d["e"]) &
                                np.all(np.isfinite(d["x"]), axis=1) & np.all(np.isfinite(d["v"]), axis=1)))[0]
             if bad.size:
                 msg.append(f"{bad.size} particle(s) bad; ids {[int(i) for i in d['id'][bad[:10]]]}")
         return SimulationFailure("; ".join(msg))
+
+    def _failure_context(self, idx, d):
+        """Where the failing particle sits (the nearest body, in its own spacings) and which rate of the last
+        evaluation drove it: the acceleration (dt |a| against the sound speed) or the energy equation (dt |de/dt|
+        against e), with its neighbour count."""
+        out = []
+        x = d["x"][idx]
+        spacing = float(d["m"][idx] / d["rho"][idx]) ** (1.0 / self.dim) if d["rho"][idx] > 0 else float(d["h"][idx])
+        if self.walls is not None:
+            name, dist = self.walls.nearest(x)
+            side = "inside" if dist < 0 else "from"
+            out.append(f"{abs(dist):.3g} ({abs(dist) / spacing:.2g} spacings) {side} body {name!r}")
+        a = self.acc.numpy()[idx].reshape(-1)
+        v = d["v"][idx].reshape(-1)
+        dedt = float(self.dedt.numpy()[idx]) - (float(np.dot(v, a)) if self._total else 0.0)
+        dt = self.dt_last
+        cs = math.sqrt(max(self.scene.gamma * (self.scene.gamma - 1.0) * abs(float(d["e"][idx])), 0.0))
+        ra = dt * float(np.linalg.norm(a)) / max(cs, 1e-300)
+        re = dt * abs(dedt) / max(abs(float(d["e"][idx])), 1e-300)
+        term = "the energy equation" if re >= ra else "the acceleration"
+        out.append(f"driven by {term}: |dv/dt| = {float(np.linalg.norm(a)):.4g} (dt |a| / c = {ra:.3g}), "
+                   f"de/dt = {dedt:.4g} (dt |de/dt| / |e| = {re:.3g}), {int(self.nb.count.numpy()[idx])} neighbours")
+        return "; ".join(out)
 
     # ------------------------------------------------------------------ state
     def state_numpy(self):

@@ -2,5 +2,5 @@
 from .riemann import RiemannSolution, exact_riemann  # noqa: F401
 from .noh import noh, noh_shock_radius  # noqa: F401,E402
 from .sedov import SedovSolution, sedov  # noqa: F401,E402
-from .shocks import (ObliqueShock, ReflectedShock, biconvex_cp, prandtl_meyer, reflected_shock,  # noqa: F401,E402
-                     rayleigh_pitot, shock_expansion_cp, theta_beta_mach)
+from .shocks import (ObliqueShock, ReflectedShock, billig_standoff, biconvex_cp, normal_shock_p_ratio,  # noqa: F401,E402
+                     prandtl_meyer, rayleigh_pitot, reflected_shock, shock_expansion_cp, theta_beta_mach)

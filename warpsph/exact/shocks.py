@@ -156,3 +156,25 @@ def rayleigh_pitot(mach, gamma=1.4):
         return (1 + 0.5 * (g - 1) * M * M) ** (g / (g - 1))
     a = ((g + 1) ** 2 * M * M / (4 * g * M * M - 2 * (g - 1))) ** (g / (g - 1))
     return a * (1 - g + 2 * g * M * M) / (g + 1)
+
+
+# Billig's (1967) stand-off correlations, Delta / R = a exp(b / M^2), for a cylinder and a sphere
+BILLIG = {"cylinder": (0.386, 4.67), "sphere": (0.143, 3.24)}
+
+
+def billig_standoff(mach, body="cylinder"):
+    """The bow shock's stand-off distance on the stagnation line of a blunt body in supersonic flow,
+    as a fraction of the nose radius (Billig's correlation; fitted for gamma = 1.4)."""
+    M = float(mach)
+    if body not in BILLIG:
+        raise ValueError(f"billig_standoff: body {body!r} is not one of {sorted(BILLIG)}")
+    if not M > 1:
+        raise ValueError(f"billig_standoff needs supersonic flow, got Mach {M}")
+    a, b = BILLIG[body]
+    return a * math.exp(b / (M * M))
+
+
+def normal_shock_p_ratio(mach, gamma=1.4):
+    """p2 / p1 across a normal shock of upstream Mach number `mach`."""
+    M, g = float(mach), float(gamma)
+    return 1.0 + 2.0 * g / (g + 1.0) * (M * M - 1.0)

@@ -1,0 +1,128 @@
+"""Bow shocks of blunt bodies started impulsively: stand-off distance and nose pressure against theory, uniform
+against adaptive, as the resolution grows.
+
+  python -m benchmarks.bow_shock run [--scene cylinder|sphere3d] [--mach 2,3,4] [--dx 0.04,0.02] [--adapt 0,1]
+                                     [--t-end T] [--device cpu|cuda] [--out DIR]
+  python -m benchmarks.bow_shock report DIR [--record]
+
+`run` writes one JSON line per case into DIR/cases.jsonl (appending, so a study can be run in parts, on
+several machines). Each case runs the scene with its defaults from the impulsive start to t_end (the scene's
+unless --t-end) and measures the bow shock (warpsph.analysis.bow_shock) on the last quarter of the run, at
+8 times; the stand-off and the nose pressure are the means over those times. A case records its fluid
+particle count (mean over the samples), steps, wall time, and whether the default integrator fell back.
+`report` prints the table (one row per case) and, with --record, writes it into benchmarks/RESULTS.md.
+The question it answers: with how many particles does each mode reach a given error (the paper's claim of
+more fidelity per particle, on the flow class it was made for)?
+"""
+import argparse
+import json
+import os
+import sys
+import time
+
+import numpy as np
+
+from benchmarks.common import RESULTS, SCENES, card, header, replace_section
+from warpsph.errors import SimulationFailure
+from warpsph.run import build_scene, load_scene_module
+
+
+def run_one(scene, mach, dx, adapt, device, t_end, samples=8):
+    import warp as wp
+
+    from warpsph.solver import Solver
+
+    params = {"mach": mach, "dx": dx, "adapt": bool(adapt)}
+    sc = build_scene(os.path.join(SCENES, f"{scene}.py"), params)
+    if t_end:
+        sc.t_end = float(t_end)
+    mod = load_scene_module(os.path.join(SCENES, f"{scene}.py"))
+    s = Solver(sc, device=device)
+    t0 = time.perf_counter()
+    s.initialise()
+    rows, ok, msg = [], True, ""
+    times = sc.t_end * (0.75 + 0.25 * np.arange(1, samples + 1) / samples)
+    try:
+        for t in times:
+            s.advance_to(float(t))
+            d = s.particles.to_numpy()
+            r = mod.measure(d, mach=mach, radius=sc.params.get("radius", 0.2 if scene == "cylinder" else 0.1))
+            r["N"] = int(np.count_nonzero(d["tag"] == 0))
+            rows.append(r)
+    except SimulationFailure as exc:
+        ok, msg = False, str(exc)
+    wp.synchronize_device(s.device)
+    wall = time.perf_counter() - t0
+
+    def mean(k):
+        v = [r[k] for r in rows if np.isfinite(r[k])]
+        return float(np.mean(v)) if v else float("nan")
+
+    out = {"scene": scene, "mach": mach, "dx": dx, "adapt": bool(adapt), "completed": ok, "message": msg[:300],
+           "t_end": sc.t_end, "steps": s.step_count, "wall": wall, "fallback": s.fallback is not None,
+           "card": card(s.device), "precision": sc.options.precision}
+    for k in ("standoff", "standoff_exact", "nose", "nose_exact", "spacings", "N"):
+        out[k] = mean(k)
+    out["standoff_error"] = out["standoff"] / out["standoff_exact"] - 1.0
+    out["nose_error"] = out["nose"] / out["nose_exact"] - 1.0
+    return out
+
+
+def table(cases):
+    lines = ["| scene | Mach | dx | mode | fluid N | spacings across | stand-off / R (Billig) | error | "
+             "nose p / p_inf (pitot) | error | steps | wall s | fallback |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for c in sorted(cases, key=lambda c: (c["scene"], c["mach"], c["adapt"], -c["dx"])):
+        if not c["completed"]:
+            lines.append(f"| {c['scene']} | {c['mach']:g} | {c['dx']:g} | {'adaptive' if c['adapt'] else 'uniform'} "
+                         f"| | | failed: {c['message'][:80]} | | | | {c['steps']} | {c['wall']:.0f} | |")
+            continue
+        lines.append(
+            f"| {c['scene']} | {c['mach']:g} | {c['dx']:g} | {'adaptive' if c['adapt'] else 'uniform'} | {c['N']:.0f} | "
+            f"{c['spacings']:.1f} | {c['standoff']:.3f} ({c['standoff_exact']:.3f}) | {100 * c['standoff_error']:+.1f} % | "
+            f"{c['nose']:.3f} ({c['nose_exact']:.3f}) | {100 * c['nose_error']:+.2f} % | {c['steps']} | "
+            f"{c['wall']:.0f} | {'yes' if c['fallback'] else 'no'} |")
+    return "\n".join(lines)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    r = sub.add_parser("run")
+    r.add_argument("--scene", default="cylinder", choices=("cylinder", "sphere3d"))
+    r.add_argument("--mach", default="2,3,4")
+    r.add_argument("--dx", default="0.04,0.02")
+    r.add_argument("--adapt", default="0,1")
+    r.add_argument("--t-end", type=float, default=0.0)
+    r.add_argument("--device", default="cpu")
+    r.add_argument("--out", default=os.path.join("benchmarks", "out", "bow_shock"))
+    p = sub.add_parser("report")
+    p.add_argument("dir")
+    p.add_argument("--record", action="store_true")
+    a = ap.parse_args(argv)
+    import warpsph
+    warpsph.quiet_warp()
+    if a.cmd == "run":
+        os.makedirs(a.out, exist_ok=True)
+        path = os.path.join(a.out, "cases.jsonl")
+        for mach in [float(v) for v in a.mach.split(",")]:
+            for dx in [float(v) for v in a.dx.split(",")]:
+                for adapt in [int(v) for v in a.adapt.split(",")]:
+                    c = run_one(a.scene, mach, dx, adapt, a.device, a.t_end)
+                    with open(path, "a") as f:
+                        f.write(json.dumps(c) + "\n")
+                    print(table([c]).splitlines()[-1], flush=True)
+        return 0
+    cases = [json.loads(line) for line in open(os.path.join(a.dir, "cases.jsonl")) if line.strip()]
+    text = table(cases)
+    print(text)
+    if a.record:
+        cards = sorted({c["card"] for c in cases})
+        cmd = "python -m benchmarks.bow_shock run --scene SCENE --mach M --dx DX --adapt 0,1 --device DEVICE"
+        replace_section(RESULTS, "bow_shock", f"## Bow shocks from an impulsive start (benchmarks/bow_shock.py)\n\n"
+                        f"`{cmd}`; cards: {', '.join(cards)}; {header('cpu').split('; ', 1)[1]}\n\n{text}\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

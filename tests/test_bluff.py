@@ -1,0 +1,159 @@
+"""Blunt bodies in a supersonic stream: the correlations, the bow-shock measure, the scene builder's checks, and
+impulsive starts that survive the near-vacuum wake."""
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from benchmarks.common import SCENES
+from warpsph.analysis import bow_shock
+from warpsph.bodies import Polygon, circle
+from warpsph.errors import SimulationFailure, WarpsphError
+from warpsph.exact.shocks import billig_standoff, normal_shock_p_ratio, rayleigh_pitot
+from warpsph.run import build_scene
+from warpsph.setup import body_in_stream
+from warpsph.solver import Solver
+
+
+def test_billig_and_normal_shock():
+    assert billig_standoff(3.0, "cylinder") == pytest.approx(0.386 * math.exp(4.67 / 9.0), rel=1e-15)
+    assert billig_standoff(2.0, "sphere") == pytest.approx(0.143 * math.exp(3.24 / 4.0), rel=1e-15)
+    # Mach 2, gamma 1.4: p2/p1 = 4.5 (normal-shock tables), pitot 5.640
+    assert normal_shock_p_ratio(2.0) == pytest.approx(4.5, rel=1e-15)
+    assert rayleigh_pitot(2.0) == pytest.approx(5.6404, rel=1e-4)
+    with pytest.raises(ValueError, match="Mach 1.0"):
+        billig_standoff(1.0)
+    with pytest.raises(ValueError, match="wedge"):
+        billig_standoff(2.0, "wedge")
+
+
+def _synthetic(mach, radius, x_shock, p0, dx=0.01, jitter=0.0, seed=0):
+    """Fluid on a lattice around a circle of `radius`: free stream upstream of x_shock, the normal shock's p2
+    behind it, and p = p0 (1 - 0.3 theta^2) in the layer next to the surface (theta from the stagnation line)."""
+    rng = np.random.default_rng(seed)
+    gx = np.arange(-1.0, 0.5, dx) + 0.5 * dx
+    gy = np.arange(-0.5, 0.5, dx) + 0.5 * dx
+    X, Y = np.meshgrid(gx, gy, indexing="ij")
+    x = np.column_stack([X.ravel(), Y.ravel()]) + jitter * dx * rng.uniform(-1, 1, (X.size, 2))
+    r = np.linalg.norm(x, axis=1)
+    keep = r > radius
+    x, r = x[keep], r[keep]
+    p_inf = 1.0 / 1.4
+    p = np.where(x[:, 0] < x_shock, p_inf, normal_shock_p_ratio(mach) * p_inf)
+    th = np.arccos(np.clip(-x[:, 0] / r, -1, 1))
+    near = r - radius < 2 * dx
+    p[near] = p0 * p_inf * (1.0 - 0.3 * th[near] ** 2)
+    n = len(x)
+    return {"x": x, "p": p, "m": np.full(n, dx * dx), "rho": np.ones(n), "tag": np.zeros(n, dtype=np.int32)}
+
+
+@pytest.mark.parametrize("jitter", [0.0, 0.3])
+def test_bow_shock_measure_finds_the_shock_and_the_nose(jitter):
+    R, M = 0.2, 3.0
+    x_shock = -R - billig_standoff(M) * R * 1.1
+    d = _synthetic(M, R, x_shock, p0=12.0, jitter=jitter)
+    out = bow_shock(d, M, R)
+    # a step between two particles is located to within their spacing; the nose's p0 from the theta^2 fit
+    assert abs(out["standoff"] * R - (-R - x_shock)) < 0.01
+    assert out["standoff_error"] == pytest.approx(0.1, abs=0.01 / (billig_standoff(M) * R))
+    assert out["nose"] == pytest.approx(12.0, rel=1e-9)
+    assert out["spacings"] == pytest.approx(-(x_shock + R) / 0.01, abs=1.0)
+
+
+def test_body_in_stream_refuses_bad_input():
+    c = circle((0.0, 0.0), 0.2, n=64)
+    with pytest.raises(WarpsphError, match="mach = 1 must exceed 1"):
+        body_in_stream("s", [c], 1.0, 0.02)
+    with pytest.raises(WarpsphError, match="dx = 0.2 puts 2 spacings"):
+        body_in_stream("s", [c], 3.0, 0.2)
+    with pytest.raises(WarpsphError, match="upstream = 0.01 leaves the body"):
+        body_in_stream("s", [c], 3.0, 0.02, upstream=0.01)
+    with pytest.raises(WarpsphError, match="half_width = 0.22 leaves the body"):
+        body_in_stream("s", [c], 3.0, 0.02, half_width=0.22)
+    with pytest.raises(WarpsphError, match="downstream = 0.02 leaves"):
+        body_in_stream("s", [c], 3.0, 0.02, downstream=0.02)
+
+
+def test_cylinder_bad_input_exits_2():
+    r = subprocess.run([sys.executable, "-m", "warpsph", "run", os.path.join(SCENES, "cylinder.py"), "-p", "mach=0.9",
+                        "--dry-run", "--device", "cpu"], capture_output=True, text=True)
+    assert r.returncode == 2 and "warpsph: error: cylinder: mach = 0.9 must exceed 1" in r.stderr
+
+
+def _run(sc, t_end):
+    sc.t_end = t_end
+    s = Solver(sc, device="cpu")
+    s.advance_to(t_end)
+    d = s.particles.to_numpy()
+    return s, d
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("adapt", [False, True])
+def test_cylinder_mach3_impulsive_start(adapt):
+    """A cylinder started at Mach 3 from rest (the whole domain free stream), default options: it runs past the
+    start-up (the near-vacuum wake forms and closes) with the default integrator's leapfrog alone, never falls
+    back, keeps every fluid particle out of the body, and the bow shock has detached in front of it."""
+    sc = build_scene(os.path.join(SCENES, "cylinder.py"), {"mach": 3.0, "dx": 0.05, "adapt": adapt})
+    s, d = _run(sc, 0.4)
+    assert s.fallback is None
+    f = d["tag"] == 0
+    assert d["e"][f].min() > 0 and d["rho"][f].min() > 0
+    assert s.stats["penetrations"] == 0
+    out = bow_shock(d, 3.0, 0.2)
+    # the shock has detached and stands off the nose: at this coarse size and early time (three body diameters
+    # of flow) within 40 % of Billig's distance (uniform: +17 %), and the nose pressure within 25 % of pitot's
+    # (uniform: +15 %, the start-up's overshoot)
+    assert 0.0 < out["standoff"] and abs(out["standoff_error"]) < 0.4 and abs(out["nose_error"]) < 0.25
+
+
+def test_failure_names_the_body_and_the_rate():
+    """A failure report (the message a run that fails stops with) names the step, the particle, the nearest body
+    with the particle's distance from it, and the rate of the last evaluation that drove it. The health check's
+    record is set by hand for the fluid particle nearest the body: runs of this scene no longer fail."""
+    from warpsph.kernels.integrate import FAIL_E
+
+    sc = build_scene(os.path.join(SCENES, "cylinder.py"), {"mach": 3.0, "dx": 0.05})
+    s, d = _run(sc, 0.05)
+    f = np.nonzero(d["tag"] == 0)[0]
+    dist, _ = sc.walls.query(d["x"][f])
+    i = int(f[np.argmin(dist)])
+    text = str(s._failure(np.array([1, s.step_count, i, FAIL_E])))
+    assert f"simulation failed at step {s.step_count}" in text and f"particle id {int(d['id'][i])}" in text
+    spacing = float(np.sqrt(d["m"][i] / d["rho"][i]))
+    assert f"{dist.min():.3g} ({dist.min() / spacing:.2g} spacings) from body 'cylinder'" in text
+    assert "driven by the" in text and "de/dt = " in text and "neighbours" in text
+
+
+def test_polygon_body_refuses_too_coarse_a_lattice():
+    square = Polygon([(-0.1, -0.1), (0.1, -0.1), (0.1, 0.1), (-0.1, 0.1)], "square")
+    with pytest.raises(WarpsphError, match="at least 4 are needed: dx <= 0.05"):
+        body_in_stream("square", [square], 2.0, 0.06)
+
+
+@pytest.mark.slow
+def test_readme_own_scene_runs_with_its_defaults():
+    """The README's "Your own scene" example is docs/examples/diamond.py (each line of the README's block stands in
+    the file), and it runs with its defaults: no fallback, and the front faces' pressure within 3 % of the
+    attached oblique shock's."""
+    import re
+
+    from tests.conftest import ROOT
+    from warpsph.run import load_scene_module
+
+    readme = open(os.path.join(ROOT, "README.md")).read()
+    block = re.search(r"### Your own scene.*?```python\n(.*?)```", readme, re.S).group(1)
+    path = os.path.join(ROOT, "docs", "examples", "diamond.py")
+    text = open(path).read()
+    for line in block.splitlines():
+        assert line.strip() in text, line
+    assert len(text.splitlines()) <= 60
+    sc = build_scene(path, {})
+    s = Solver(sc, device="cpu")
+    s.advance_to(sc.t_end)
+    assert s.fallback is None
+    out = load_scene_module(path).measure(s.particles.to_numpy())
+    assert out["p_face"] == pytest.approx(out["p_exact"], rel=0.03)

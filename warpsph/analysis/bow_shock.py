@@ -1,0 +1,67 @@
+"""The bow shock of a blunt body (a cylinder in 2D, a sphere in 3D) in a stream along +x: its stand-off
+distance on the stagnation line and the pressure at the nose, against Billig's correlation and Rayleigh's
+pitot formula."""
+import math
+
+import numpy as np
+
+from warpsph.exact.shocks import billig_standoff, normal_shock_p_ratio, rayleigh_pitot
+
+
+def bow_shock(data, mach, radius, center=None, gamma=1.4, p_inf=None, body=None):
+    """Stand-off and nose pressure of a snapshot (a dict of particle fields, as warpsph.io.load gives).
+
+    The stand-off: along the stagnation line (fluid within 1.5 spacings of the axis through the body's
+    centre), the pressure is averaged in bins of half a spacing from the inlet side towards the nose, and the
+    shock sits where it first rises through the middle of the normal shock's jump, (p1 + p2) / 2; Delta is
+    the distance from there to the nose. The nose pressure: fluid within 1.5 spacings of the surface and 20
+    degrees of the stagnation line, fitted by p0 + c theta^2 (on a blunt nose p falls as cos^2 theta, so a
+    plain mean over the window would read low); p0 is returned.
+    Returns a dict with the measured `standoff` (Delta / R), `standoff_exact` (Billig), their relative error
+    `standoff_error`, `nose` (p0 / p_inf), `nose_exact` (pitot / p_inf), `nose_error`, and the spacings across
+    the measured stand-off (`spacings`)."""
+    x = np.asarray(data["x"], dtype=np.float64)
+    dim = x.shape[1]
+    body = body or ("cylinder" if dim == 2 else "sphere")
+    c = np.zeros(dim) if center is None else np.asarray(center, dtype=np.float64)
+    p_inf = 1.0 / gamma if p_inf is None else float(p_inf)
+    f = np.asarray(data["tag"]) == 0
+    x, p = x[f] - c, np.asarray(data["p"], dtype=np.float64)[f]
+    spacing = (np.asarray(data["m"])[f] / np.asarray(data["rho"])[f]) ** (1.0 / dim)
+    r = np.linalg.norm(x, axis=1)
+    perp = np.linalg.norm(x[:, 1:], axis=1)
+    p2 = normal_shock_p_ratio(mach, gamma) * p_inf
+    p_mid = 0.5 * (p_inf + p2)
+    # the free stream's spacing sets the bins (the stagnation line ahead of the shock is undisturbed)
+    ahead = (x[:, 0] < -radius) & (perp < 3.0 * radius)
+    ds = float(np.median(spacing[ahead])) if np.any(ahead) else float(np.median(spacing))
+    line = (x[:, 0] < -radius) & (perp < 1.5 * ds)
+    standoff = math.nan
+    if np.count_nonzero(line) > 4:
+        xs, ps = x[line, 0], p[line]
+        w = 0.5 * ds
+        edges = np.arange(xs.min(), -radius + w, w)
+        k = np.clip(np.digitize(xs, edges) - 1, 0, len(edges) - 1)
+        cnt = np.bincount(k, minlength=len(edges))
+        tot = np.bincount(k, weights=ps, minlength=len(edges))
+        have = cnt > 0
+        centres = (edges + 0.5 * w)[have]
+        prof = tot[have] / cnt[have]
+        up = np.nonzero(prof >= p_mid)[0]
+        if up.size and up[0] > 0:
+            j = up[0]
+            a = (p_mid - prof[j - 1]) / (prof[j] - prof[j - 1])
+            x_shock = centres[j - 1] + a * (centres[j] - centres[j - 1])
+            standoff = (-radius - x_shock) / radius
+    nose = math.nan
+    ang = np.arccos(np.clip(-x[:, 0] / np.maximum(r, 1e-300), -1.0, 1.0))
+    sel = (r > radius) & (r - radius < 1.5 * spacing) & (ang < math.radians(20.0))
+    if np.count_nonzero(sel) >= 3:
+        A = np.column_stack([np.ones(np.count_nonzero(sel)), ang[sel] ** 2])
+        coef, *_ = np.linalg.lstsq(A, p[sel], rcond=None)
+        nose = float(coef[0]) / p_inf
+    s_ex = billig_standoff(mach, body)
+    n_ex = rayleigh_pitot(mach, gamma)
+    return {"standoff": standoff, "standoff_exact": s_ex, "standoff_error": standoff / s_ex - 1.0,
+            "nose": nose, "nose_exact": n_ex, "nose_error": nose / n_ex - 1.0,
+            "spacings": standoff * radius / ds if math.isfinite(standoff) else math.nan}
