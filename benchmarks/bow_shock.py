@@ -2,7 +2,7 @@
 against adaptive, as the resolution grows.
 
   python -m benchmarks.bow_shock run [--scene cylinder|sphere3d] [--mach 2,3,4] [--dx 0.04,0.02] [--adapt 0,1]
-                                     [--t-end T] [--device cpu|cuda] [--out DIR]
+                                     [--t-end T] [-p name=value ...] [--device cpu|cuda] [--out DIR]
   python -m benchmarks.bow_shock report DIR [--record]
 
 `run` writes one JSON line per case into DIR/cases.jsonl (appending, so a study can be run in parts, on
@@ -24,15 +24,15 @@ import numpy as np
 
 from benchmarks.common import RESULTS, SCENES, card, header, replace_section
 from warpsph.errors import SimulationFailure
-from warpsph.run import build_scene, load_scene_module
+from warpsph.run import build_scene, load_scene_module, parse_params
 
 
-def run_one(scene, mach, dx, adapt, device, t_end, samples=8):
+def run_one(scene, mach, dx, adapt, device, t_end, samples=8, extra=None):
     import warp as wp
 
     from warpsph.solver import Solver
 
-    params = {"mach": mach, "dx": dx, "adapt": bool(adapt)}
+    params = dict(extra or {}, mach=mach, dx=dx, adapt=bool(adapt))
     sc = build_scene(os.path.join(SCENES, f"{scene}.py"), params)
     if t_end:
         sc.t_end = float(t_end)
@@ -59,6 +59,7 @@ def run_one(scene, mach, dx, adapt, device, t_end, samples=8):
         return float(np.mean(v)) if v else float("nan")
 
     out = {"scene": scene, "mach": mach, "dx": dx, "adapt": bool(adapt), "completed": ok, "message": msg[:300],
+           "params": dict(extra or {}),
            "t_end": sc.t_end, "steps": s.step_count, "wall": wall, "fallback": s.fallback is not None,
            "card": card(s.device), "precision": sc.options.precision}
     for k in ("standoff", "standoff_exact", "nose", "nose_exact", "spacings", "N"):
@@ -95,6 +96,8 @@ def main(argv=None):
     r.add_argument("--adapt", default="0,1")
     r.add_argument("--t-end", type=float, default=0.0)
     r.add_argument("--device", default="cpu")
+    r.add_argument("-p", dest="params", action="append", default=[],
+                   help="scene parameter name=value (e.g. a smaller domain: upstream, downstream, half_width)")
     r.add_argument("--out", default=os.path.join("benchmarks", "out", "bow_shock"))
     p = sub.add_parser("report")
     p.add_argument("dir")
@@ -108,7 +111,7 @@ def main(argv=None):
         for mach in [float(v) for v in a.mach.split(",")]:
             for dx in [float(v) for v in a.dx.split(",")]:
                 for adapt in [int(v) for v in a.adapt.split(",")]:
-                    c = run_one(a.scene, mach, dx, adapt, a.device, a.t_end)
+                    c = run_one(a.scene, mach, dx, adapt, a.device, a.t_end, extra=parse_params(a.params))
                     with open(path, "a") as f:
                         f.write(json.dumps(c) + "\n")
                     print(table([c]).splitlines()[-1], flush=True)

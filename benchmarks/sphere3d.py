@@ -6,13 +6,11 @@
 
 For each case: particle count at the start and the end, steps, wall time, split and merge counts,
 the nose pressure against the Rayleigh pitot value and the bow shock's stand-off distance on the
-stagnation line against Billig's correlation (Delta / R = 0.143 exp(3.24 / M^2)). The stand-off is
-where the pressure along the stagnation line first rises above the mean of the free-stream and the
-pitot pressures. Progress is printed every 10 s of wall time.
+stagnation line against Billig's correlation (Delta / R = 0.143 exp(3.24 / M^2)), both from the scene's
+measure (warpsph.analysis.bow_shock). Progress is printed every 10 s of wall time.
 """
 import argparse
 import json
-import math
 import os
 import sys
 import time
@@ -21,26 +19,6 @@ import numpy as np
 
 from benchmarks.common import RESULTS, SCENES, header, replace_section
 from warpsph.run import build_scene, load_scene_module
-
-
-def standoff(data, radius, dx, p_inf, p_pitot):
-    """Distance from the nose to the bow shock on the stagnation line (NaN if none is found)."""
-    f = data["tag"] == 0
-    x = data["x"][f]
-    line = (np.abs(x[:, 1]) < dx) & (np.abs(x[:, 2]) < dx) & (x[:, 0] < -radius)
-    if line.sum() < 4:
-        return math.nan
-    xs, ps = x[line, 0], data["p"][f][line]
-    # bin along x (one spacing) and walk upstream from the nose
-    edges = np.arange(-radius, xs.min() - dx, -dx)[::-1]
-    idx = np.digitize(xs, edges)
-    half = 0.5 * (p_inf + p_pitot)
-    cent = 0.5 * (edges[1:] + edges[:-1])
-    prof = np.array([ps[idx == k + 1].mean() if np.any(idx == k + 1) else np.nan for k in range(len(cent))])
-    for k in range(len(cent) - 1, -1, -1):
-        if np.isfinite(prof[k]) and prof[k] < half:
-            return float(-radius - cent[k])
-    return math.nan
 
 
 def main(argv=None):
@@ -105,12 +83,13 @@ def main(argv=None):
                 d = s.particles.to_numpy()
                 p_inf = 1.0 / sc.gamma
                 p_pitot = rayleigh_pitot(2.0, sc.gamma) * p_inf
+                bow = mod.measure(d, mach=2.0, radius=0.1, gamma=sc.gamma)
                 row = {"dx": dx, "adapt": ad, "precision": a.precision, "N0": n0,
                        "N1": int((d["tag"] == 0).sum()), "steps": int(s.step_count), "t": float(s.time),
                        "wall": wall, "splits": int(s.stats.get("splits", 0)), "merges": int(s.stats.get("merges", 0)),
-                       "completed": ok, "message": msg[:200], "p_nose": mod.nose_pressure(d),
-                       "p_pitot": p_pitot, "standoff": standoff(d, 0.1, dx, p_inf, p_pitot),
-                       "standoff_billig": 0.1 * 0.143 * math.exp(3.24 / 4.0)}
+                       "completed": ok, "message": msg[:200], "p_nose": bow["nose"] * p_inf,
+                       "p_pitot": p_pitot, "standoff": bow["standoff"] * 0.1,
+                       "standoff_billig": bow["standoff_exact"] * 0.1}
                 print(json.dumps(row), flush=True)
                 rows.append(row)
                 if a.save:

@@ -68,18 +68,6 @@ def scene(mach=2.0, radius=0.1, dx=0.025, t_end=0.4, upstream=0.3, downstream=0.
                        f"{rayleigh_pitot(mach, gamma) * p0:.4g}")
 
 
-def nose_pressure(data, radius=0.1, band=1.5):
-    """Mean pressure of fluid particles in front of the sphere within `band` spacings of its surface
-    and 25 degrees of the stagnation line."""
-    f = data["tag"] == 0
-    x = data["x"][f]
-    r = np.linalg.norm(x, axis=1)
-    spacing = (data["m"][f] / data["rho"][f]) ** (1.0 / 3.0)
-    ang = np.degrees(np.arccos(np.clip(-x[:, 0] / np.maximum(r, 1e-300), -1, 1)))
-    sel = (r - radius < band * spacing) & (r > radius) & (ang < 25.0)
-    return float(np.mean(data["p"][f][sel])) if np.any(sel) else float("nan")
-
-
 def measure(data, mach=2.0, radius=0.1, gamma=1.4, **_):
     """The bow shock of a snapshot: stand-off distance on the stagnation line against Billig's sphere
     correlation and nose pressure against Rayleigh's pitot value (warpsph.analysis.bow_shock)."""

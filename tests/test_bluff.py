@@ -11,7 +11,7 @@ import pytest
 from benchmarks.common import SCENES
 from warpsph.analysis import bow_shock
 from warpsph.bodies import Polygon, circle
-from warpsph.errors import SimulationFailure, WarpsphError
+from warpsph.errors import WarpsphError
 from warpsph.exact.shocks import billig_standoff, normal_shock_p_ratio, rayleigh_pitot
 from warpsph.run import build_scene
 from warpsph.setup import body_in_stream
