@@ -5,7 +5,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 G=docs/gallery
 mkdir -p "$G"
-run() { warpsph run "$@" --device cpu --quiet; }
+run() { warpsph run "$@" --device cpu --quiet --overwrite; }
 run scenes/shock_tube.py --out out/g_tube && warpsph render out/g_tube --field rho --out $G/shock_tube.png
 run scenes/wall_shock.py -p dim=2 -p nx=80 --out out/g_wall && warpsph render out/g_wall --field p --out $G/wall_shock.png
 run scenes/blast.py -p nx=400 --out out/g_blast && warpsph render out/g_blast --field rho --out $G/blast.png

@@ -111,3 +111,68 @@ def test_params_record_resolved_values():
 def test_info():
     rc, out, err = cli("info")
     assert rc == 0 and "warp " in out and "device cpu" in out
+
+
+STRICT = [
+    (["run", os.path.join(SCENES, "wall_shock.py"), "-p", "slip=maybe", "--dry-run"],
+     "parameter slip='maybe' must be true or false", "default True"),
+    (["run", os.path.join(SCENES, "wall_shock.py"), "-p", "nx=100.5", "--dry-run"],
+     "parameter nx=100.5 must be an integer", "default 200"),
+    (["run", os.path.join(SCENES, "wall_shock.py"), "-p", "nx=true", "--dry-run"], "parameter nx=True must be a number",
+     "default 200"),
+]
+
+
+@pytest.mark.parametrize("args,msg,msg2", STRICT)
+def test_strict_parameter_types(args, msg, msg2):
+    rc, out, err = cli(*args)
+    assert rc == 2 and msg in err and msg2 in err, err
+
+
+def test_booleans_and_whole_numbers_are_read_as_their_type():
+    from warpsph.run import build_scene
+    sc = build_scene(os.path.join(SCENES, "wall_shock.py"), {"slip": 0, "nx": 40.0})
+    assert sc.params["slip"] is False and sc.params["nx"] == 40 and isinstance(sc.params["nx"], int)
+
+
+def test_quiet_console_and_version():
+    rc, out, err = cli("--version")
+    assert rc == 0 and out.strip().startswith("warpsph ")
+    rc, out, err = cli("run", TUBE, "-p", "nx=50", "--dry-run", "--device", "cpu")
+    assert rc == 0 and "Warp CUDA" not in err and "could not find" not in err.lower(), err
+    import warp as wp
+    if not wp.is_cuda_available():
+        rc, out, err = cli("run", TUBE, "--dry-run", "--device", "cuda")
+        assert rc == 2 and "Warp CUDA" not in err and "unknown or unavailable device 'cuda'" in err, err
+
+
+def _snaps(folder):
+    return sorted(f for f in os.listdir(folder) if f.endswith(".h5"))
+
+
+def test_output_folder_of_another_run_is_refused_then_overwritten(tmp_path):
+    out = str(tmp_path / "run")
+    args = ["run", TUBE, "-p", "nx=50", "--device", "cpu", "--quiet", "--out", out]
+    assert cli(*args, "--t-end", "0.1", "--output-dt", "0.05")[0] == 0
+    assert _snaps(out) == ["shock_tube_00000.h5", "shock_tube_00001.h5", "shock_tube_00002.h5"]
+    rc, _, err = cli(*args, "--t-end", "0.05")
+    assert rc == 2 and "holds 3 snapshot(s) of another run" in err and "--overwrite" in err
+    assert len(_snaps(out)) == 3  # nothing was touched
+    assert cli(*args, "--t-end", "0.05", "--overwrite")[0] == 0
+    # the old run's later snapshot is gone: the folder holds this run only
+    assert _snaps(out) == ["shock_tube_00000.h5", "shock_tube_00001.h5"]
+    from warpsph import io
+    assert io.load(os.path.join(out, "shock_tube_00001.h5"))["attrs"]["time"] == pytest.approx(0.05)
+
+
+def test_restart_continues_in_its_own_folder_without_stale_snapshots(tmp_path):
+    out = str(tmp_path / "run")
+    base = ["run", TUBE, "-p", "nx=50", "--device", "cpu", "--quiet"]
+    assert cli(*base, "--out", out, "--t-end", "0.15", "--output-dt", "0.05")[0] == 0
+    assert len(_snaps(out)) == 4
+    # restart from snapshot 1 with an earlier end: its folder keeps 0 and 1, the continuation writes 2, and the
+    # old run's snapshot 3 is removed
+    rc, _, err = cli(*base, "--restart", os.path.join(out, "shock_tube_00001.h5"), "--t-end", "0.1",
+                     "--output-dt", "0.05")
+    assert rc == 0, err
+    assert _snaps(out) == ["shock_tube_00000.h5", "shock_tube_00001.h5", "shock_tube_00002.h5"]

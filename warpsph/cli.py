@@ -5,7 +5,9 @@ import sys
 
 
 def _parser():
+    from warpsph import __version__
     ap = argparse.ArgumentParser(prog="warpsph", description="Adaptive-resolution compressible SPH on NVIDIA Warp")
+    ap.add_argument("--version", action="version", version=f"warpsph {__version__}")
     sub = ap.add_subparsers(dest="cmd", required=True)
     r = sub.add_parser("run", help="run a scene script")
     r.add_argument("scene", help="path to a scene script defining scene(**params)")
@@ -20,7 +22,11 @@ def _parser():
     r.add_argument("--output-dt", type=float, default=None, help="time between snapshots")
     r.add_argument("--precision", choices=("float32", "float64"), default=None)
     r.add_argument("--dry-run", action="store_true", help="print the stage list and particle count, run nothing")
-    r.add_argument("--restart", default=None, metavar="FILE", help="continue from a snapshot")
+    r.add_argument("--restart", default=None, metavar="FILE",
+                   help="continue from a snapshot, in its own folder unless --out (later snapshots there are removed)")
+    r.add_argument("--overwrite", action="store_true",
+                   help="remove another run's snapshots from the output folder first (without it, such a folder is "
+                        "refused)")
     r.add_argument("--quiet", action="store_true", help="no progress lines")
     sub.add_parser("info", help="Warp version and devices")
     g = sub.add_parser("render", help="draw a snapshot (PNG) or a run's series (GIF)")
@@ -54,8 +60,7 @@ def main(argv=None):
 def _info():
     import warp as wp
     import warpsph
-    warpsph.quiet_warp()
-    wp.init()
+    warpsph.init_warp()
     print(f"warpsph {warpsph.__version__}")
     print(f"warp {wp.__version__}")
     for d in wp.get_devices():
@@ -89,7 +94,7 @@ def _run(args):
     from warpsph.run import build_scene, parse_params, run_scene
 
     import warpsph
-    warpsph.quiet_warp()
+    warpsph.init_warp()  # before the scene is built (its geometry queries start Warp)
     if args.t_end is not None and not args.t_end > 0:
         raise WarpsphError(f"--t-end must be positive, got {args.t_end}")
     if args.output_dt is not None and not args.output_dt > 0:
@@ -106,9 +111,9 @@ def _run(args):
         opts = parse_params(args.option)
         scene.options.update(**opts)
         scene.params["solver_options"] = opts  # recorded in every snapshot with the scene's parameters
-    out = args.out or os.path.join("out", scene.name)
+    out = args.out or (os.path.dirname(os.path.abspath(args.restart)) if args.restart else os.path.join("out", scene.name))
     run_scene(scene, out, device=args.device, precision=args.precision, restart=args.restart,
-              dry_run=args.dry_run, progress=not args.quiet)
+              dry_run=args.dry_run, progress=not args.quiet, overwrite=args.overwrite)
     return 0
 
 

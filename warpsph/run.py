@@ -4,6 +4,7 @@ import inspect
 import json
 import math
 import os
+import re
 import sys
 import time
 
@@ -80,16 +81,28 @@ def scene_signature(mod):
 
 
 def build_scene(path, params):
+    params = dict(params)
     mod = load_scene_module(path)
     defaults = scene_signature(mod)
     unknown = sorted(set(params) - set(defaults))
     if unknown:
         raise WarpsphError(f"unknown scene parameter(s) {', '.join(unknown)} for {os.path.basename(path)}; "
                            f"valid: {', '.join(sorted(defaults))}")
-    for k, v in params.items():
+    for k, v in list(params.items()):
         d = defaults[k]
-        if isinstance(d, (int, float)) and not isinstance(d, bool) and not isinstance(v, (int, float)):
+        if isinstance(d, bool):
+            # true/false/yes/no/on/off read as booleans already; 1 and 0 are booleans too, nothing else is
+            if isinstance(v, bool) or (isinstance(v, int) and v in (0, 1)):
+                params[k] = bool(v)
+            else:
+                raise WarpsphError(f"parameter {k}={v!r} must be true or false (or 1/0, yes/no; default {d!r})")
+            continue
+        if isinstance(d, (int, float)) and (isinstance(v, bool) or not isinstance(v, (int, float))):
             raise WarpsphError(f"parameter {k}={v!r} must be a number (default {d!r})")
+        if isinstance(d, int) and isinstance(v, float):
+            if not v.is_integer():
+                raise WarpsphError(f"parameter {k}={v!r} must be an integer (default {d!r})")
+            params[k] = int(v)
         if isinstance(d, tuple) and not isinstance(v, tuple):
             raise WarpsphError(f"parameter {k}={v!r} must be a comma list like {','.join(map(str, d))}")
         if isinstance(d, tuple) and len(v) != len(d):
@@ -113,8 +126,40 @@ def build_scene(path, params):
     return sc
 
 
+SNAPSHOT = re.compile(r"^(?P<scene>.+)_(?P<index>\d{5})\.h5$")
+
+
+def run_files(out_dir):
+    """The files of a run in out_dir: its snapshots (name -> index) and XDMF indexes."""
+    if not os.path.isdir(out_dir):
+        return {}, []
+    names = os.listdir(out_dir)
+    snaps = {n: int(m.group("index")) for n in names for m in [SNAPSHOT.match(n)] if m}
+    return snaps, [n for n in names if n.endswith(".xdmf")]
+
+
+def prepare_output(out_dir, restart_index=None, overwrite=False):
+    """Make out_dir safe to write into: a folder holding another run's snapshots is refused unless overwrite,
+    which removes that run's files first; a restart from snapshot k keeps snapshots 0..k and removes the later
+    ones (the continuation writes its own), so no stale snapshot outlives the run that wrote it."""
+    snaps, xdmf = run_files(out_dir)
+    if restart_index is None:
+        if snaps and not overwrite:
+            raise WarpsphError(f"output folder {out_dir!r} holds {len(snaps)} snapshot(s) of another run "
+                               f"(e.g. {sorted(snaps)[0]}); pass --overwrite to remove them first, or --out another folder")
+        stale = list(snaps) + xdmf
+    else:
+        stale = [n for n, k in snaps.items() if k > restart_index]
+    for n in stale:
+        try:
+            os.remove(os.path.join(out_dir, n))
+        except OSError as exc:
+            raise WarpsphError(f"could not remove the old run's file {os.path.join(out_dir, n)!r}: "
+                               f"{exc.strerror or exc}") from None
+
+
 def run_scene(scene, out_dir, device=None, precision=None, restart=None, dry_run=False, progress=True,
-              stream=sys.stderr):
+              stream=sys.stderr, overwrite=False):
     from warpsph.solver import Solver, progress_printer
 
     solver = Solver(scene, device=device, precision=precision)
@@ -138,11 +183,12 @@ def run_scene(scene, out_dir, device=None, precision=None, restart=None, dry_run
             solver.fallback = (int(a.get("fallback_step", a["step"])), float(a["time"]), "before the restart")
         solver.restore(snap, a)
         # keep the series: previous snapshots of this run that exist on disk
-        base = os.path.basename(restart)
-        try:
-            index = int(base.rsplit("_", 1)[1].split(".")[0]) + 1
-        except (IndexError, ValueError):
-            index = 1
+        m = SNAPSHOT.match(os.path.basename(restart))
+        index = int(m.group("index")) + 1 if m else 1
+        if os.path.abspath(os.path.dirname(restart)) == os.path.abspath(out_dir):
+            prepare_output(out_dir, restart_index=index - 1)
+        else:
+            prepare_output(out_dir, overwrite=overwrite)
         for k in range(index):
             pth = io.snapshot_path(out_dir, scene.name, k)
             if os.path.exists(pth):
@@ -150,6 +196,7 @@ def run_scene(scene, out_dir, device=None, precision=None, restart=None, dry_run
                 entries.append((os.path.basename(pth), float(sn["attrs"]["time"]), len(sn["m"])))
         times = [t for t in times if t > a["time"] * (1 + 1e-12)]
     else:
+        prepare_output(out_dir, overwrite=overwrite)
         solver.initialise()
         _write(solver, scene, out_dir, index, entries)
         index += 1

@@ -39,14 +39,19 @@ MAX_CHUNK = 1024  # steps between host round trips, at most (the cap doubles fro
 
 
 def resolve_device(device):
+    import warpsph
+    warpsph.init_warp()
+    if isinstance(device, str) and device.startswith("cuda") and not wp.is_cuda_available():
+        # asked without a driver, Warp prints raw CUDA errors before it raises: answer first
+        raise WarpsphError(f"unknown or unavailable device {device!r}: no CUDA device or driver on this machine; "
+                           f"available: {', '.join(str(d) for d in wp.get_devices())}")
     try:
-        wp.init()
         if device in (None, "", "auto"):
             return wp.get_device("cuda" if wp.is_cuda_available() else "cpu")
         return wp.get_device(device)
     except Exception as exc:  # Warp raises RuntimeError/ValueError for unknown devices
         names = [str(d) for d in wp.get_devices()]
-        raise WarpsphError(f"unknown or unavailable device {device!r}; available: {', '.join(names)}") from exc
+        raise WarpsphError(f"unknown or unavailable device {device!r}; available: {', '.join(names)}") from None
 
 
 class Solver:
