@@ -62,3 +62,16 @@ def test_sedov_disc_layout_is_uniform(dim, n):
 def test_sedov_disc_refuses_a_disc_the_shock_would_reach():
     with pytest.raises(WarpsphError, match="shock"):
         build_scene(os.path.join(SCENES, "sedov.py"), {"n": 60, "dim": 2, "layout": "disc", "t_end": 0.2})
+
+
+@pytest.mark.slow
+def test_woodward_colella_with_the_plain_leapfrog():
+    """The interacting blasts at nx = 400 with the plain leapfrog (no fallback to rescue it). Before the
+    reconstructed approach speed was bounded by the raw one (docs/decisions/viscous-jump-bound.md), the
+    quadratic reconstruction's overshoot drove e negative at step 15103."""
+    r = run_case("blast.py", {"nx": 400}, options={"integrator": "kdk"})
+    assert r["completed"], r["message"]
+    assert r["min_rho"] > 0 and r["min_p"] > 0
+    # the ghost walls' pair forces are not antisymmetric within the fluid: the fluid's total energy drifts by
+    # 5.2e-4 of it over this run, with the leapfrog and with TVD-RK2 alike (measured)
+    assert abs(r["e1"] - r["e0"]) < 1e-3 * r["e0"]
