@@ -176,3 +176,19 @@ def test_restart_continues_in_its_own_folder_without_stale_snapshots(tmp_path):
                      "--output-dt", "0.05")
     assert rc == 0, err
     assert _snaps(out) == ["shock_tube_00000.h5", "shock_tube_00001.h5", "shock_tube_00002.h5"]
+
+
+def test_scene_discovery_from_any_folder(tmp_path):
+    rc, out, err = cli("scenes", cwd=str(tmp_path))
+    assert rc == 0
+    for f in os.listdir(SCENES):
+        if f.endswith(".py") and not f.startswith("_"):
+            line = [ln for ln in out.splitlines() if ln.startswith(f[:-3] + " ")]
+            assert line and len(line[0].split(None, 1)[1]) > 10, (f, out)
+    rc, out, err = cli("run", "sedov", "-p", "n=40", "--dry-run", "--device", "cpu", cwd=str(tmp_path))
+    assert rc == 0 and "scene      sedov" in out, err
+    rc, out, err = cli("run", "cylinder", "--help", cwd=str(tmp_path))
+    assert rc == 0 and "parameters (-p name=value), with their defaults:" in out
+    assert any(ln.split() == ["mach", "3.0"] for ln in out.splitlines()) and "Billig" in out
+    rc, out, err = cli("run", "nosuch", cwd=str(tmp_path))
+    assert rc == 2 and "no scene named 'nosuch'" in err and "shock_tube" in err

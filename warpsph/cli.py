@@ -10,7 +10,8 @@ def _parser():
     ap.add_argument("--version", action="version", version=f"warpsph {__version__}")
     sub = ap.add_subparsers(dest="cmd", required=True)
     r = sub.add_parser("run", help="run a scene script")
-    r.add_argument("scene", help="path to a scene script defining scene(**params)")
+    r.add_argument("scene", help="a shipped scene's name (warpsph scenes lists them) or the path to a scene script "
+                                 "defining scene(**params); `warpsph run SCENE --help` lists its parameters")
     r.add_argument("-p", "--param", action="append", default=[], metavar="NAME=VALUE",
                    help="scene parameter (number, comma list of numbers, true/false or string); repeatable")
     r.add_argument("-o", "--option", action="append", default=[], metavar="NAME=VALUE",
@@ -29,6 +30,7 @@ def _parser():
                         "refused)")
     r.add_argument("--quiet", action="store_true", help="no progress lines")
     sub.add_parser("info", help="Warp version and devices")
+    sub.add_parser("scenes", help="the scenes that ship with warpsph, each with its one-line description")
     g = sub.add_parser("render", help="draw a snapshot (PNG) or a run's series (GIF)")
     g.add_argument("path", help="a snapshot .h5 file or a run folder")
     g.add_argument("--field", default="rho", help="rho, p, e, h, mach, speed, vx, vy, div_v, ds, shock, ...")
@@ -41,11 +43,20 @@ def _parser():
 
 
 def main(argv=None):
-    args = _parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
     from warpsph.errors import WarpsphError
+    if len(argv) >= 3 and argv[0] == "run" and not argv[1].startswith("-") and ("-h" in argv or "--help" in argv):
+        try:
+            return _scene_help(argv[1])
+        except WarpsphError as exc:
+            print(f"warpsph: error: {exc}", file=sys.stderr)
+            return 2
+    args = _parser().parse_args(argv)
     try:
         if args.cmd == "info":
             return _info()
+        if args.cmd == "scenes":
+            return _scenes()
         if args.cmd == "render":
             return _render(args)
         return _run(args)
@@ -65,6 +76,32 @@ def _info():
     print(f"warp {wp.__version__}")
     for d in wp.get_devices():
         print(f"device {d}: {d.name}")
+    return 0
+
+
+def _scenes():
+    from warpsph.run import scene_summary, shipped_scenes
+    ship = shipped_scenes()
+    width = max(len(n) for n in ship)
+    for name, path in ship.items():
+        print(f"{name:<{width}}  {scene_summary(path)}")
+    print("\nwarpsph run NAME [-p name=value ...] runs one; warpsph run NAME --help lists its parameters")
+    return 0
+
+
+def _scene_help(scene):
+    """A scene's description and its parameters with their defaults."""
+    from warpsph.run import load_scene_module, resolve_scene, scene_signature
+    path = resolve_scene(scene)
+    mod = load_scene_module(path)
+    print(f"warpsph run {scene} [-p name=value ...] [options: warpsph run --help]\n")
+    print((mod.__doc__ or "").strip() + "\n")
+    print("parameters (-p name=value), with their defaults:")
+    params = scene_signature(mod)
+    width = max((len(n) for n in params), default=0)
+    for name, default in params.items():
+        shown = ",".join(map(str, default)) if isinstance(default, tuple) else repr(default)
+        print(f"  {name:<{width}}  {shown}")
     return 0
 
 

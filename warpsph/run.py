@@ -12,9 +12,49 @@ from warpsph.errors import WarpsphError
 from warpsph import io
 
 
+def shipped_scenes():
+    """{name: path} of the scenes that ship with warpsph (the package warpsph.scenes, the repository's scenes/)."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    folders = [os.path.join(os.path.dirname(here), "scenes")]
+    try:
+        import warpsph.scenes as pkg
+        folders.insert(0, os.path.dirname(os.path.abspath(pkg.__file__)))
+    except ImportError:
+        pass
+    for folder in folders:
+        if os.path.isdir(folder):
+            return {f[:-3]: os.path.join(folder, f) for f in sorted(os.listdir(folder))
+                    if f.endswith(".py") and not f.startswith("_")}
+    return {}
+
+
+def scene_summary(path):
+    """The first line of a scene script's docstring, read without importing it."""
+    import ast
+    try:
+        doc = ast.get_docstring(ast.parse(open(path).read()))
+    except (OSError, SyntaxError):
+        return ""
+    return doc.strip().splitlines()[0] if doc else ""
+
+
+def resolve_scene(name):
+    """A scene script's path: a file that exists, or the name of a shipped scene (with or without .py)."""
+    if os.path.isfile(name):
+        return name
+    base = os.path.basename(name)
+    key = base[:-3] if base.endswith(".py") else base
+    ship = shipped_scenes()
+    if os.sep not in name and key in ship:
+        return ship[key]
+    if os.sep in name or name.endswith(".py"):
+        raise WarpsphError(f"scene file {name!r} not found")
+    raise WarpsphError(f"no scene named {name!r}: give a scene script's path or one of {', '.join(ship)} "
+                       f"(warpsph scenes lists them)")
+
+
 def load_scene_module(path):
-    if not os.path.isfile(path):
-        raise WarpsphError(f"scene file {path!r} not found")
+    path = resolve_scene(path)
     name = "warpsph_scene_" + os.path.splitext(os.path.basename(path))[0]
     spec = importlib.util.spec_from_file_location(name, path)
     if spec is None or spec.loader is None:
