@@ -70,7 +70,7 @@ def test_dry_run_lists_stages_and_count():
 def test_run_writes_snapshots_and_progress(tmp_path):
     rc, out, err = cli("run", BOX, "-p", "n=6", "--out", str(tmp_path), "--t-end", "0.01", "--output-dt", "0.005")
     assert rc == 0, err
-    assert sorted(os.listdir(tmp_path)) == ["box.xdmf", "box_00000.h5", "box_00001.h5", "box_00002.h5"]
+    assert sorted(os.listdir(tmp_path)) == ["box.xdmf", "box_00000.h5", "box_00001.h5", "box_00002.h5", "run.json"]
     assert "step" in err and "ETA" in err and "done:" in err
     from warpsph import io
     a = io.load(os.path.join(tmp_path, "box_00002.h5"))["attrs"]
@@ -192,3 +192,15 @@ def test_scene_discovery_from_any_folder(tmp_path):
     assert any(ln.split() == ["mach", "3.0"] for ln in out.splitlines()) and "Billig" in out
     rc, out, err = cli("run", "nosuch", cwd=str(tmp_path))
     assert rc == 2 and "no scene named 'nosuch'" in err and "shock_tube" in err
+
+
+def test_run_json_records_the_run(tmp_path):
+    import json
+    out = str(tmp_path / "run")
+    rc, _, err = cli("run", TUBE, "-p", "nx=50", "-o", "integrator=rk2", "--device", "cpu", "--quiet", "--out", out,
+                     "--t-end", "0.05")
+    assert rc == 0, err
+    rec = json.load(open(os.path.join(out, "run.json")))
+    assert rec["status"] == "completed" and rec["scene"] == "shock_tube" and rec["params"]["nx"] == 50
+    assert rec["options"]["integrator"] == "rk2" and rec["device"] == "cpu" and rec["fallbacks"] == []
+    assert rec["time"] == pytest.approx(0.05) and rec["steps"] > 0 and "-p nx=50" in rec["command"]

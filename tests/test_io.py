@@ -99,3 +99,25 @@ def test_results_do_not_depend_on_chunking(integrator):
     assert na == nb
     for k in a:
         assert np.array_equal(a[k], b[k]), k
+
+
+def test_xdmf_reads_in_meshio_and_vtk(tmp_path):
+    """The XDMF index is a time series that meshio and VTK's XdmfReader (ParaView's) read: Polyvertex cells with
+    their connectivity, and tag and id for every particle, so a viewer can hide ghosts and buffers."""
+    meshio = pytest.importorskip("meshio")
+    xdmf2 = pytest.importorskip("vtkmodules.vtkIOXdmf2")
+    s = _run(tmp_path)
+    path = os.path.join(tmp_path, "box.xdmf")
+    with meshio.xdmf.TimeSeriesReader(path) as r:
+        points, cells = r.read_points_cells()
+        assert r.num_steps == 3 and cells[0].type == "vertex" and len(cells[0].data) == len(points)
+        t, pd, _ = r.read_data(2)
+        assert t == pytest.approx(0.02)
+        assert np.array_equal(pd["id"], s.state_numpy()["id"]) and np.array_equal(pd["tag"], s.state_numpy()["tag"])
+    rd = xdmf2.vtkXdmfReader()
+    rd.SetFileName(path)
+    rd.Update()
+    grid = rd.GetOutputDataObject(0)
+    n = s.particles.n
+    assert grid.GetNumberOfPoints() == n and grid.GetNumberOfCells() == n
+    assert grid.GetPointData().GetArray("tag") is not None and grid.GetPointData().GetArray("id") is not None

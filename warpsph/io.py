@@ -51,6 +51,8 @@ def write_snapshot(path, fields, attrs):
             n = len(fields["m"])
             if attrs.get("dim", 3) == 1:
                 g.create_dataset("zero", data=np.zeros(n, dtype=np.asarray(fields["x"]).dtype))
+            # the XDMF's Polyvertex connectivity (VTK, ParaView and meshio read the cells from it)
+            g.create_dataset("vertex", data=np.arange(n, dtype=np.int32))
         os.replace(tmp, path)
     except OSError as exc:
         try:
@@ -67,7 +69,7 @@ def load(path):
     try:
         with h5py.File(path, "r") as f:
             attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
-            out = {name: f["particles"][name][()] for name in f["particles"] if name != "zero"}
+            out = {name: f["particles"][name][()] for name in f["particles"] if name not in ("zero", "vertex")}
     except OSError as exc:
         raise WarpsphError(f"{path!r} is not a readable warpsph snapshot: {exc}") from None
     if "params" in attrs:
@@ -85,7 +87,9 @@ def write_xdmf(out_dir, scene_name, entries, dim, precision="float64"):
     for fname, t, n in entries:
         lines.append(f'      <Grid Name="{fname}" GridType="Uniform">')
         lines.append(f'        <Time Value="{t!r}"/>')
-        lines.append(f'        <Topology TopologyType="Polyvertex" NumberOfElements="{n}"/>')
+        lines.append(f'        <Topology TopologyType="Polyvertex" NumberOfElements="{n}" NodesPerElement="1">'
+                     f'<DataItem Dimensions="{n}" NumberType="Int" Precision="4" Format="HDF">'
+                     f'{fname}:/particles/vertex</DataItem></Topology>')
         lines.append(f'        <Geometry GeometryType="{geo}">')
         if dim == 1:
             for ds in ("x", "zero", "zero"):
@@ -98,6 +102,11 @@ def write_xdmf(out_dir, scene_name, entries, dim, precision="float64"):
         for name in ("rho", "p", "e", "m", "h", "alpha", "div_v"):
             lines.append(f'        <Attribute Name="{name}" Center="Node"><DataItem Dimensions="{n}" '
                          f'Format="HDF" Precision="{pb}">{fname}:/particles/{name}</DataItem></Attribute>')
+        # tag (0 fluid, 1 ghost, 3 frozen buffer or outlet, 4 inlet, 5 driven) and id, so a viewer can hide
+        # what is not fluid and follow a particle
+        for name, prec in (("tag", 4), ("id", 8)):
+            lines.append(f'        <Attribute Name="{name}" Center="Node"><DataItem Dimensions="{n}" NumberType="Int" '
+                         f'Precision="{prec}" Format="HDF">{fname}:/particles/{name}</DataItem></Attribute>')
         lines.append(f'        <Attribute Name="v" Center="Node" AttributeType="Vector"><DataItem '
                      f'Dimensions="{n} {dim}" Format="HDF" Precision="{pb}">{fname}:/particles/v</DataItem>'
                      f'</Attribute>')

@@ -175,7 +175,7 @@ def run_files(out_dir):
         return {}, []
     names = os.listdir(out_dir)
     snaps = {n: int(m.group("index")) for n in names for m in [SNAPSHOT.match(n)] if m}
-    return snaps, [n for n in names if n.endswith(".xdmf")]
+    return snaps, [n for n in names if n.endswith(".xdmf") or n == "run.json"]
 
 
 def prepare_output(out_dir, restart_index=None, overwrite=False):
@@ -242,10 +242,19 @@ def run_scene(scene, out_dir, device=None, precision=None, restart=None, dry_run
         index += 1
     cb = progress_printer(stream) if progress else None
     t0 = time.time()
-    for t_out in times:
-        solver.advance_to(t_out, progress=cb)
-        _write(solver, scene, out_dir, index, entries)
-        index += 1
+    _run_record(solver, scene, out_dir, "running", 0.0, restart)
+    try:
+        for t_out in times:
+            solver.advance_to(t_out, progress=cb)
+            _write(solver, scene, out_dir, index, entries)
+            index += 1
+    except WarpsphError as exc:
+        _run_record(solver, scene, out_dir, "failed", time.time() - t0, restart, str(exc))
+        raise
+    except KeyboardInterrupt:
+        _run_record(solver, scene, out_dir, "interrupted", time.time() - t0, restart)
+        raise
+    _run_record(solver, scene, out_dir, "completed", time.time() - t0, restart)
     if cb is not None:
         cb(solver, force=True)
         stream.write(f"done: {solver.step_count} steps, {time.time() - t0:.1f} s wall, "
@@ -269,6 +278,25 @@ def run_scene(scene, out_dir, device=None, precision=None, restart=None, dry_run
         stream.write(f"warning: smoothing length did not converge for {solver.stats['h_unconverged']} "
                      f"particle-evaluations (h_iterations = {solver.opts.h_iterations})\n")
     return solver
+
+
+def _run_record(solver, scene, out_dir, status, wall, restart, message=""):
+    """OUT/run.json: what made this folder (the command line, scene parameters and solver options, version,
+    device) and how the run stands (status, time, steps, wall time, the integrator's fallbacks), rewritten
+    atomically at the start and the end of a run."""
+    from dataclasses import asdict
+
+    from warpsph import __version__
+    rec = {"status": status, "command": " ".join(sys.argv), "scene": scene.name, "params": scene.params,
+           "options": asdict(solver.opts), "version": __version__, "device": str(solver.device),
+           "precision": solver.opts.precision, "restart": restart, "time": solver.time, "t_end": scene.t_end,
+           "steps": solver.step_count, "wall_s": round(wall, 3), "particles": solver.particles.n,
+           "fallbacks": [{"failed_step": f, "redone_from": r, "reason": why} for f, r, why in solver.fallback_log],
+           "message": message}
+    path = os.path.join(out_dir, "run.json")
+    with open(path + ".part", "w") as f:
+        json.dump(rec, f, indent=1, default=str)
+    os.replace(path + ".part", path)
 
 
 def _write(solver, scene, out_dir, index, entries):
