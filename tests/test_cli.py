@@ -204,3 +204,24 @@ def test_run_json_records_the_run(tmp_path):
     assert rec["status"] == "completed" and rec["scene"] == "shock_tube" and rec["params"]["nx"] == 50
     assert rec["options"]["integrator"] == "rk2" and rec["device"] == "cpu" and rec["fallbacks"] == []
     assert rec["time"] == pytest.approx(0.05) and rec["steps"] > 0 and "-p nx=50" in rec["command"]
+
+
+def test_eta_is_honest_after_a_slow_start(monkeypatch):
+    """The ETA counts from the first chunk's end: 10 s of kernel builds before it, then 1 % of the run per second.
+    At 6 % the estimate is the true 94 s (the old whole-wall estimate said 235 s)."""
+    import io as _io
+    from types import SimpleNamespace
+
+    import warpsph.solver as S
+    clock = {"now": 0.0}
+    monkeypatch.setattr(S._time, "time", lambda: clock["now"])
+    out = _io.StringIO()
+    cb = S.progress_printer(out, every=0.0)
+    fake = SimpleNamespace(time=0.0, scene=SimpleNamespace(t_end=1.0), stats={}, step_count=0, dt_last=1e-3,
+                           particles=SimpleNamespace(n=10))
+    for now, frac in ((10.0, 0.01), (12.0, 0.03), (15.0, 0.06)):
+        clock["now"], fake.time = now, frac
+        cb(fake)
+    eta = float(out.getvalue().strip().splitlines()[-1].split("ETA ")[1].split(" s")[0])
+    true = (1.0 - 0.06) / 0.01
+    assert 0.5 * true < eta < 2.0 * true

@@ -237,6 +237,10 @@ def run_scene(scene, out_dir, device=None, precision=None, restart=None, dry_run
         times = [t for t in times if t > a["time"] * (1 + 1e-12)]
     else:
         prepare_output(out_dir, overwrite=overwrite)
+        if progress:
+            stream.write("initialising: density and h of the initial particles (the first run of a scene compiles "
+                         "its kernels, a few seconds)\n")
+            stream.flush()
         solver.initialise()
         _write(solver, scene, out_dir, index, entries)
         index += 1

@@ -803,6 +803,8 @@ class Solver:
         step = int(self.step_dev.numpy()[0])
         if step > self.step_count:
             self.dt_last = float(c[DT])
+            # the last real step's dt, for the progress line (steps past an output time have dt = 0)
+            self.dt_shown = float(c[DT_PREV]) if c[DT_PREV] > 0 else self.dt_last
         self.step_count = step
         fail = self.fail.numpy()
         ns = self.nsing.numpy()
@@ -950,17 +952,22 @@ class Solver:
 
 def progress_printer(stream=sys.stderr, every=2.0):
     """A progress callback: one line at most every `every` seconds of wall time."""
-    state = {"t0": _time.time(), "last": 0.0}
+    state = {"t0": _time.time(), "last": 0.0, "ref": None}
 
     def cb(solver, force=False):
         now = _time.time()
+        t, tend = solver.time, solver.scene.t_end
+        frac = t / tend if tend > 0 else 1.0
+        if state["ref"] is None:
+            # the rate is measured from the first chunk's end on: the kernel builds and the first chunk's
+            # set-up before it would inflate the first estimates many times over
+            state["ref"] = (now, frac)
         if not force and now - state["last"] < every:
             return
         state["last"] = now
         wall = now - state["t0"]
-        t, tend = solver.time, solver.scene.t_end
-        frac = t / tend if tend > 0 else 1.0
-        eta = wall * (1 - frac) / frac if frac > 0 else float("nan")
+        t_ref, f_ref = state["ref"]
+        eta = (now - t_ref) * (1 - frac) / (frac - f_ref) if frac > f_ref and now > t_ref else float("nan")
         st = solver.stats
         extra = ""
         if "splits" in st:
@@ -969,8 +976,9 @@ def progress_printer(stream=sys.stderr, every=2.0):
             extra += f"  in {st['inflow']} out {st['outflow']}"
         if st.get("penetrations"):
             extra += f"  WALL PENETRATIONS {st['penetrations']}"
-        stream.write(f"t = {t:.5g} / {tend:g}  step {solver.step_count}  dt {solver.dt_last:.3e}  "
-                     f"N {solver.particles.n}{extra}  wall {wall:.1f} s  ETA {eta:.1f} s\n")
+        eta_text = f"ETA {eta:.1f} s" if math.isfinite(eta) else "ETA -"
+        stream.write(f"t = {t:.5g} / {tend:g}  step {solver.step_count}  dt {getattr(solver, 'dt_shown', solver.dt_last):.3e}  "
+                     f"N {solver.particles.n}{extra}  wall {wall:.1f} s  {eta_text}\n")
         stream.flush()
 
     return cb
