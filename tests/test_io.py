@@ -121,3 +121,16 @@ def test_xdmf_reads_in_meshio_and_vtk(tmp_path):
     n = s.particles.n
     assert grid.GetNumberOfPoints() == n and grid.GetNumberOfCells() == n
     assert grid.GetPointData().GetArray("tag") is not None and grid.GetPointData().GetArray("id") is not None
+
+
+def test_stored_pressure_is_the_gradient_pass_eos(tmp_path):
+    """The README's note on stored fields: p comes from the last evaluation's EOS (the leapfrog's predicted state),
+    so it matches (gamma - 1) rho e of the stored state to the closing kick's change, not exactly."""
+    from tests.conftest import SCENES
+    sc = build_scene(os.path.join(SCENES, "wall_shock.py"), {"nx": 100, "t_end": 0.2})
+    run_scene(sc, str(tmp_path), device="cpu", progress=False)
+    d = io.load(os.path.join(tmp_path, "wall_shock_00001.h5"))
+    f = d["tag"] == 0
+    eos = (sc.gamma - 1.0) * d["rho"][f] * d["e"][f]
+    rel = np.abs(d["p"][f] - eos) / eos
+    assert rel.max() < 1e-2 and rel.max() > 0.0
