@@ -11,15 +11,12 @@ stream; diamond: a double wedge of chord 2 size and thickness size / 2, its poin
 default domain. A case records whether it completed, the fallbacks of the default integrator, the steps,
 the wall time and the smallest e and rho over the fluid at the end.
 """
-import argparse
-import json
-import os
 import sys
 import time
 
 import numpy as np
 
-from benchmarks.common import RESULTS, card, header, replace_section
+from benchmarks.common import append_case, card, load_cases, record_study, study_args
 
 
 def make_body(kind, size):
@@ -74,43 +71,31 @@ def table(cases):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    sub = ap.add_subparsers(dest="cmd", required=True)
-    r = sub.add_parser("run")
-    r.add_argument("--bodies", default="circle,square,diamond")
-    r.add_argument("--mach", default="1.5,2,3,4,6")
-    r.add_argument("--adapt", default="0,1")
-    r.add_argument("--size", type=float, default=0.4)
-    r.add_argument("--dx", type=float, default=0.04)
-    r.add_argument("--t-end", type=float, default=1.0)
-    r.add_argument("--device", default="cpu")
-    r.add_argument("--out", default=os.path.join("benchmarks", "out", "bluff"))
-    p = sub.add_parser("report")
-    p.add_argument("dir")
-    p.add_argument("--record", action="store_true")
-    a = ap.parse_args(argv)
-    import warpsph
-    warpsph.quiet_warp()
+    def args(r):
+        r.add_argument("--bodies", default="circle,square,diamond")
+        r.add_argument("--mach", default="1.5,2,3,4,6")
+        r.add_argument("--adapt", default="0,1")
+        r.add_argument("--size", type=float, default=0.4)
+        r.add_argument("--dx", type=float, default=0.04)
+        r.add_argument("--t-end", type=float, default=1.0)
+
+    a = study_args(__doc__, "bluff", args, argv)
     if a.cmd == "run":
-        os.makedirs(a.out, exist_ok=True)
         for kind in a.bodies.split(","):
             for adapt in [int(v) for v in a.adapt.split(",")]:
                 for mach in [float(v) for v in a.mach.split(",")]:
                     c = run_one(kind, mach, adapt, a.size, a.dx, a.t_end, a.device)
-                    with open(os.path.join(a.out, "cases.jsonl"), "a") as f:
-                        f.write(json.dumps(c) + "\n")
+                    append_case(a.out, c)
                     print(table([c]).splitlines()[-1], flush=True)
         return 0
-    cases = [json.loads(line) for line in open(os.path.join(a.dir, "cases.jsonl")) if line.strip()]
+    cases = load_cases(a.dir)
     text = table(cases)
     print(text)
     if a.record:
-        cmd = "python -m benchmarks.bluff run --bodies B --mach 1.5,2,3,4,6 --adapt 0,1 --dx DX"
-        cards = sorted({c["card"] for c in cases})
         sizes = sorted({(c["size"], c["dx"], c["t_end"]) for c in cases})
-        replace_section(RESULTS, "bluff", "## Impulsive starts of bodies from the public API (benchmarks/bluff.py)\n\n"
-                        f"`{cmd}`; cards: {', '.join(cards)}; (size, dx, t_end): {sizes}; "
-                        f"{header('cpu').split('; ', 1)[1]}\n\n{text}\n")
+        record_study("bluff", "Impulsive starts of bodies from the public API (benchmarks/bluff.py)",
+                     "python -m benchmarks.bluff run --bodies B --mach 1.5,2,3,4,6 --adapt 0,1 --dx DX", cases, text,
+                     f" (size, dx, t_end: {sizes})")
     return 0
 
 

@@ -14,7 +14,6 @@ particle count (mean over the samples), steps, wall time, and whether the defaul
 The question it answers: with how many particles does each mode reach a given error (the paper's claim of
 more fidelity per particle, on the flow class it was made for)?
 """
-import argparse
 import json
 import os
 import sys
@@ -22,7 +21,7 @@ import time
 
 import numpy as np
 
-from benchmarks.common import RESULTS, SCENES, card, header, replace_section
+from benchmarks.common import SCENES, append_case, card, load_cases, record_study, study_args
 from warpsph.errors import SimulationFailure
 from warpsph.run import build_scene, load_scene_module, parse_params
 
@@ -87,43 +86,32 @@ def table(cases):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    sub = ap.add_subparsers(dest="cmd", required=True)
-    r = sub.add_parser("run")
-    r.add_argument("--scene", default="cylinder", choices=("cylinder", "sphere3d"))
-    r.add_argument("--mach", default="2,3,4")
-    r.add_argument("--dx", default="0.04,0.02")
-    r.add_argument("--adapt", default="0,1")
-    r.add_argument("--t-end", type=float, default=0.0)
-    r.add_argument("--device", default="cpu")
-    r.add_argument("-p", dest="params", action="append", default=[],
-                   help="scene parameter name=value (e.g. a smaller domain: upstream, downstream, half_width)")
-    r.add_argument("--out", default=os.path.join("benchmarks", "out", "bow_shock"))
-    p = sub.add_parser("report")
-    p.add_argument("dir")
-    p.add_argument("--record", action="store_true")
-    a = ap.parse_args(argv)
-    import warpsph
-    warpsph.quiet_warp()
+    def args(r):
+        r.add_argument("--scene", default="cylinder", choices=("cylinder", "sphere3d"))
+        r.add_argument("--mach", default="2,3,4")
+        r.add_argument("--dx", default="0.04,0.02")
+        r.add_argument("--adapt", default="0,1")
+        r.add_argument("--t-end", type=float, default=0.0)
+        r.add_argument("-p", dest="params", action="append", default=[],
+                       help="scene parameter name=value (e.g. a smaller domain: upstream, downstream, half_width)")
+
+    a = study_args(__doc__, "bow_shock", args, argv)
     if a.cmd == "run":
-        os.makedirs(a.out, exist_ok=True)
-        path = os.path.join(a.out, "cases.jsonl")
         for mach in [float(v) for v in a.mach.split(",")]:
             for dx in [float(v) for v in a.dx.split(",")]:
                 for adapt in [int(v) for v in a.adapt.split(",")]:
                     c = run_one(a.scene, mach, dx, adapt, a.device, a.t_end, extra=parse_params(a.params))
-                    with open(path, "a") as f:
-                        f.write(json.dumps(c) + "\n")
+                    append_case(a.out, c)
                     print(table([c]).splitlines()[-1], flush=True)
         return 0
-    cases = [json.loads(line) for line in open(os.path.join(a.dir, "cases.jsonl")) if line.strip()]
+    cases = load_cases(a.dir)
     text = table(cases)
     print(text)
     if a.record:
-        cards = sorted({c["card"] for c in cases})
-        cmd = "python -m benchmarks.bow_shock run --scene SCENE --mach M --dx DX --adapt 0,1 --device DEVICE"
-        replace_section(RESULTS, "bow_shock", f"## Bow shocks from an impulsive start (benchmarks/bow_shock.py)\n\n"
-                        f"`{cmd}`; cards: {', '.join(cards)}; {header('cpu').split('; ', 1)[1]}\n\n{text}\n")
+        params = sorted({json.dumps(c.get("params", {}), sort_keys=True) for c in cases})
+        record_study("bow_shock", "Bow shocks from an impulsive start (benchmarks/bow_shock.py)",
+                     "python -m benchmarks.bow_shock run --scene SCENE --mach M --dx DX --adapt 0,1 --t-end T -p ...",
+                     cases, text, f" (scene parameters {', '.join(params)})")
     return 0
 
 

@@ -112,3 +112,44 @@ def replace_section(path, key, text):
 def header(device):
     return (f"card: {card(device)}; warp {wp.__version__}; warpsph {warpsph.__version__}; "
             f"recorded {time.strftime('%Y-%m-%d')}")
+
+
+# ---------------------------------------------------------------- studies: `run` appends cases, `report` tables them
+def study_args(doc, default_out, add_run_args, argv=None):
+    """The command line of a study: `run [its options] [--device D] [--out DIR]` and `report DIR [--record]`."""
+    import argparse
+
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    r = sub.add_parser("run")
+    add_run_args(r)
+    r.add_argument("--device", default="cpu")
+    r.add_argument("--out", default=os.path.join(OUT, default_out))
+    p = sub.add_parser("report")
+    p.add_argument("dir")
+    p.add_argument("--record", action="store_true")
+    a = ap.parse_args(argv)
+    warpsph.quiet_warp()
+    return a
+
+
+def append_case(folder, case):
+    """One case (a dict) as a JSON line of folder/cases.jsonl: a study runs in parts, on several machines."""
+    import json
+
+    os.makedirs(folder, exist_ok=True)
+    with open(os.path.join(folder, "cases.jsonl"), "a") as f:
+        f.write(json.dumps(case) + "\n")
+
+
+def load_cases(folder):
+    import json
+
+    return [json.loads(line) for line in open(os.path.join(folder, "cases.jsonl")) if line.strip()]
+
+
+def record_study(key, title, command, cases, text, note=""):
+    """The study's table into RESULTS.md (section `key`), with its command and the cards that ran it."""
+    cards = sorted({c["card"] for c in cases})
+    replace_section(RESULTS, key, f"## {title}\n\n`{command}`{note}; cards: {', '.join(cards)}; "
+                    f"{header('cpu').split('; ', 1)[1]}\n\n{text}\n")

@@ -10,15 +10,13 @@ A case is a scene at its defaults (`shock_tube`, `wall_shock`, `blast`, `sedov`,
 integrator and with `integrator=rk2`; a row gives the fallbacks, steps, wall time and the scene's answer (its
 error against the exact solution or its measure against theory) for both. `run` appends to DIR/cases.jsonl.
 """
-import argparse
 import json
 import os
 import sys
-import time
 
 import numpy as np
 
-from benchmarks.common import RESULTS, SCENES, card, header, replace_section, tube_errors
+from benchmarks.common import SCENES, append_case, card, load_cases, record_study, run_case, study_args, tube_errors
 
 CASES = {
     "shock_tube": ("shock_tube.py", {}),
@@ -62,29 +60,16 @@ def answer(name, mod, sc, d, t):
 
 
 def run_one(name, integrator, device):
-    import warp as wp
-
-    from warpsph.errors import SimulationFailure
-    from warpsph.run import build_scene, load_scene_module
-    from warpsph.solver import Solver
+    from warpsph.run import load_scene_module
 
     path, params = CASES[name]
-    sc = build_scene(os.path.join(SCENES, path), dict(params))
-    sc.options.update(integrator=integrator)
-    s = Solver(sc, device=device)
-    t0 = time.perf_counter()
-    ok, msg = True, ""
-    try:
-        s.advance_to(sc.t_end)
-    except SimulationFailure as exc:
-        ok, msg = False, str(exc)
-    wp.synchronize_device(s.device)
-    wall = time.perf_counter() - t0
-    d = s.particles.to_numpy()
-    ans = answer(name, load_scene_module(os.path.join(SCENES, path)), sc, d, s.time) if ok else "failed"
-    return {"case": name, "integrator": integrator, "completed": ok, "message": msg[:300], "steps": s.step_count,
-            "wall": wall, "fallbacks": len(s.fallback_log), "fallback_at": [f for f, _, _ in s.fallback_log],
-            "answer": ans, "N": int(s.particles.n), "card": card(s.device)}
+    r = run_case(path, params, device=device, options={"integrator": integrator})
+    s = r["solver"]
+    ans = answer(name, load_scene_module(os.path.join(SCENES, path)), r["scene"], r["data"], r["t"]) \
+        if r["completed"] else "failed"
+    return {"case": name, "integrator": integrator, "completed": r["completed"], "message": r["message"][:300],
+            "steps": r["steps"], "wall": r["wall"], "fallbacks": len(s.fallback_log),
+            "fallback_at": [f for f, _, _ in s.fallback_log], "answer": ans, "N": r["N"], "card": card(s.device)}
 
 
 def table(cases):
@@ -103,39 +88,27 @@ def table(cases):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    sub = ap.add_subparsers(dest="cmd", required=True)
-    r = sub.add_parser("run")
-    r.add_argument("--cases", default=",".join(CASES))
-    r.add_argument("--integrators", default="auto,rk2")
-    r.add_argument("--device", default="cpu")
-    r.add_argument("--out", default=os.path.join("benchmarks", "out", "integrator"))
-    p = sub.add_parser("report")
-    p.add_argument("dir")
-    p.add_argument("--record", action="store_true")
-    a = ap.parse_args(argv)
-    import warpsph
-    warpsph.quiet_warp()
+    def args(r):
+        r.add_argument("--cases", default=",".join(CASES))
+        r.add_argument("--integrators", default="auto,rk2")
+
+    a = study_args(__doc__, "integrator", args, argv)
     if a.cmd == "run":
-        os.makedirs(a.out, exist_ok=True)
         for name in a.cases.split(","):
             if name not in CASES:
                 raise SystemExit(f"unknown case {name!r}; cases: {', '.join(CASES)}")
             for integ in a.integrators.split(","):
                 c = run_one(name, integ, a.device)
-                with open(os.path.join(a.out, "cases.jsonl"), "a") as f:
-                    f.write(json.dumps(c) + "\n")
+                append_case(a.out, c)
                 print(json.dumps({k: c[k] for k in ("case", "integrator", "completed", "fallbacks", "steps", "wall",
                                                     "answer")}), flush=True)
         return 0
-    cases = [json.loads(line) for line in open(os.path.join(a.dir, "cases.jsonl")) if line.strip()]
+    cases = load_cases(a.dir)
     text = table(cases)
     print(text)
     if a.record:
-        cards = sorted({c["card"] for c in cases})
-        replace_section(RESULTS, "integrator", "## The default integrator on every scene (benchmarks/integrator.py)\n\n"
-                        f"`python -m benchmarks.integrator run --device DEVICE`; cards: {', '.join(cards)}; "
-                        f"{header('cpu').split('; ', 1)[1]}\n\n{text}\n")
+        record_study("integrator", "The default integrator on every scene (benchmarks/integrator.py)",
+                     "python -m benchmarks.integrator run --device DEVICE", cases, text)
     return 0
 
 
