@@ -177,6 +177,10 @@ def test_auto_integrator_redoes_a_failed_chunk_with_rk2():
     assert 25 <= injected[0] - s.fallback[0] <= 150 and s._redo[0] == 1
     assert "non-positive internal energy" in s.fallback[2]
     assert "TVD-RK2" in s.describe()
+    # every fall-back is reported: the log the closing summary prints and the snapshots' count
+    from warpsph import io
+    assert len(s.fallback_log) == 1 and s.fallback_log[0][0] == injected[0] and s.fallback_log[0][1] == s.fallback[0]
+    assert io.snapshot_attrs(s, {})["fallbacks"] == 1 and io.snapshot_attrs(s, {})["fallback_step"] == s.fallback[0]
     assert s.time == sc.t_end
     _conserved(s, t0)
 
@@ -186,7 +190,7 @@ def test_auto_integrator_goes_further_back_when_the_redo_fails():
     # starts at least fallback_steps (100) before the first failure; a third failure is raised
     first = lambda s, step, inj: (s.kdk and not inj and step > 250) or (not s.kdk and len(inj) == 1)
     sc, s, injected, t0 = _auto_box(first)
-    assert len(injected) == 2 and s._redo[0] == 2
+    assert len(injected) == 2 and s._redo[0] == 2 and len(s.fallback_log) == 2
     assert injected[0] - s.fallback[0] >= 100
     assert s.time == sc.t_end
     _conserved(s, t0)
