@@ -10,7 +10,12 @@ V_ref = ds^d.
 
 Split: a fluid particle with V = m / rho > 8 V_ref / 5 becomes 2^d daughters of mass m / 2^d at the
 centres of the 2^d sub-cells of its cell (side min(V^(1/d), h / eta)), with its velocity, e, rho and switch
-state and h / 2 (so that each daughter keeps the parent's h / spacing). Merge: a fluid particle with
+state and h / 2 (so that each daughter keeps the parent's h / spacing). No daughter is lighter than the mass
+floor m_floor = min(f_merge rho_min ds_min^d, m_min) (rho_min, m_min: the lowest density and mass of the fluid
+at the start; the solver sets it), a daughter that would be born under the merge threshold of the finest
+spacing in the thinnest gas at the start: in a rarefaction V grows because the gas expands, not because the
+resolution falls short, and behind a bluff body at Mach 6 the near-vacuum wake split its particles eight
+generations deep (m down to 4^-8 of the free stream's) before a NaN stopped the run. Merge: a fluid particle with
 V < 2 V_ref / 3 pairs with its nearest fluid neighbour if that one qualifies too and the two are
 each other's nearest (mutual pairs are disjoint, so no particle merges twice in a pass); the pair
 becomes one particle at the centre of mass with the summed mass, the mass-weighted velocity and
@@ -239,10 +244,10 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
                     ds: wp.array(dtype=dtype), walls: int, wd: wp.array(dtype=dtype),
                     x: wp.array(dtype=vec), h: wp.array(dtype=dtype), eta: dtype, crowd: dtype, split_f: dtype,
                     nbr: wp.array2d(dtype=wp.int32), count: wp.array(dtype=wp.int32), period: vec,
-                    flag: wp.array(dtype=wp.int32), ncrowd: wp.array(dtype=wp.int32)):
+                    m_floor: dtype, flag: wp.array(dtype=wp.int32), ncrowd: wp.array(dtype=wp.int32)):
         a = wp.tid()
         f = int(0)
-        if tag[a] == 0 and vol_ratio(m[a], rho[a], ds[a]) > split_f:
+        if tag[a] == 0 and vol_ratio(m[a], rho[a], ds[a]) > split_f and m[a] * dtype(inv_nd) >= m_floor:
             if not too_close_to_split(walls, wd, m, rho, a):
                 f = 1
                 if crowd > dtype(0.0):

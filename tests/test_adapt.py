@@ -285,3 +285,24 @@ def test_refine_boxes_are_validated(text, match):
         SolverOptions(adapt=True, refine_boxes=text).validate()
     with pytest.raises(Exception, match="needs lo and hi"):
         SolverOptions(adapt=True, refine_boxes="0 0 0 1 1 1").boxes(2)
+
+
+def test_splits_stop_at_the_mass_floor_in_a_rarefaction():
+    """A particle whose volume grows because its gas expands (a near-vacuum wake) does not split again and
+    again: no daughter is lighter than a particle at the merge threshold of ds_min in the thinnest gas at the
+    start (2/3 rho_min ds_min^d here). The lattice (V = 4 V_ref) splits once into daughters of rho ds_min^d;
+    then the gas rarefies 16-fold (V / V_ref = 16, above the split threshold) and nothing splits. Without the
+    floor the daughters split again, and behind a Mach 6 cylinder eight generations deep."""
+    s = Solver(_lattice_box(0.05, 0.05, ds_scale=0.5), device="cpu")
+    s.initialise()
+    s.adapt_pass()
+    assert s.stats["splits"] == 256
+    p = s.particles
+    rho = p.rho.numpy()[: p.n].copy()
+    p.set_numpy(p.n, rho=rho / 16.0)
+    s.adapt_pass()
+    assert s.stats["splits"] == 256 and p.n == 4 * 256
+    # the same rarefied daughters split when the floor is lowered (the rule, not the threshold, holds them)
+    s._m_floor = 0.0
+    s.adapt_pass()
+    assert s.stats["splits"] > 256

@@ -131,6 +131,13 @@ class Solver:
             spacing = float(np.median(vol0) ** (1.0 / dim))
             self.ds_max = opts.ds_max or spacing
             self.ds_min = opts.ds_min or 0.5 * self.ds_max
+            # the lightest daughter a split may leave (kernels/adapt.py): a particle at the merge threshold of
+            # ds_min in the thinnest gas at the start, or the lightest particle at the start if lighter
+            fl = (tag0 == 0) | (tag0 == 4)
+            rho0 = np.asarray(P.get("rho", np.ones(n)), dtype=np.float64)
+            m0 = np.asarray(P["m"], dtype=np.float64)
+            self._m_floor = 0.999 * min(merge_factor(opts.merge_factor) * float(rho0[fl].min()) * self.ds_min ** dim,
+                                        float(m0[fl].min())) if fl.any() else 0.0
             if self.ds_min > self.ds_max:
                 raise WarpsphError(f"ds_min = {self.ds_min} exceeds ds_max = {self.ds_max}")
             # the graded band is (ds_max - ds_min) / (c_r - 1) wide; a pass reaches at least the
@@ -750,7 +757,8 @@ class Solver:
             wp.launch(ka.split_flags, dim=n, inputs=[p.tag, p.m, p.rho, p.ds, 1 if p.walls else 0, p.wd, p.x, p.h,
                                                      self.dtype(o.eta), self.dtype(o.split_crowd),
                                                      self.dtype(split_factor(self.dim, o.split_factor, o.merge_factor)),
-                                                     nb.nbr, nb.count, self.period, flag, self._ncrowd],
+                                                     nb.nbr, nb.count, self.period, self.dtype(self._m_floor), flag,
+                                                     self._ncrowd],
                       device=dev)
             scan, ns = self._flag_scan(flag)
             if ns:
