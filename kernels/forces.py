@@ -5,14 +5,15 @@ Per pair, with G_a = -C_a x_ab W_a and G_b = -C_b x_ab W_b:
   de_a/dt =  sum_b m_b (P_a+Q_a)/rho_a^2 v_ab . G_a
            - alpha_u sum_b m_b v_sig,u e^_ab |G_ab| / rho_ab     (conductivity)
 The viscous pressure Q uses velocities reconstructed from both sides to the pair midpoint
-(first and second order terms, reconstruction 0/1/2), scaled by the van Leer-type limiter
+(first and second order terms, reconstruction 0/1/2; the second-order term is capped at the length of the
+first-order one: the limiter sees only the first derivatives, and an ill-conditioned quadratic fit once put
+a term 100 times the jump into a wake), scaled by the van Leer-type limiter
 phi = max(0, min(1, 4A/(1+A)^2)), A = (x_ab . dv_a x_ab)/(x_ab . dv_b x_ab), set to zero when A
 is undefined (0/0) and damped for close pairs by exp(-((eta_ab - eta_crit)/eta_fold)^2)
 (e has a limiter of its own slope ratio, and its reconstructed jump is kept between 0 and the raw
 jump, so the conductivity never runs against the gradient):
   mu_a = min(0, v^_ab . eta_a / (eta_a^2 + eps^2)), eta_a = x_ab / h_a, on approaching pairs
-  (v_ab . x_ab < 0) only, so that the viscous heating is never negative, with v^_ab . x_ab kept between
-  v_ab . x_ab and 0 (the reconstruction lowers the dissipation; it never raises it past the raw pair's),
+  (v_ab . x_ab < 0) only, so that the viscous heating is never negative,
   Q_a = rho_a mu_a (-alpha_a c_a + beta mu_a).
 The same limiter and reconstruction give e^_ab for the conductivity; v_sig,u = sqrt(|P_a-P_b|/rho_ab),
 G_ab = (G_a + G_b)/2. Both sums are antisymmetric in (a, b): momentum and total energy are
@@ -220,7 +221,13 @@ def force_kernels(dim, dtype, kernel, order, fast_math=False):
                     else:
                         for i in range(3):
                             corr[i] = wp.dot(ddv[a, i] - ddv[b, i], qh)
-                    vh = vh + (dtype(0.5) * phi) * corr
+                    # the quadratic term may not outgrow the linear one (docs/decisions/quadratic-term-bound.md)
+                    cq = (dtype(0.5) * phi) * corr
+                    ll = phi * wp.length((ga + gb) * half)
+                    lq = wp.length(cq)
+                    if lq > ll:
+                        cq = cq * (ll / lq)
+                    vh = vh + cq
                 phie = slope_ratio_phi(wp.dot(gea, dx), wp.dot(geb, dx)) * fd
                 eh2 = eh - phie * wp.dot(gea + geb, half)
                 if wp.static(order > 1):
@@ -234,10 +241,7 @@ def force_kernels(dim, dtype, kernel, order, fast_math=False):
             mua = dtype(0.0)
             mub = dtype(0.0)
             if vdx < dtype(0.0):
-                # the reconstructed approach speed is kept between 0 and the raw one: the reconstruction
-                # may take dissipation away, never add more than the unreconstructed pair has (an
-                # ill-conditioned quadratic fit in a sparse wake once gave 100 times the raw jump)
-                vhdx = wp.clamp(wp.dot(vh, dx), vdx, dtype(0.0))
+                vhdx = wp.dot(vh, dx)
                 mua = wp.min(dtype(0.0), vhdx * ia / (r2 * ia2 + eps2))
                 mub = wp.min(dtype(0.0), vhdx * ib / (r2 * ib * ib + eps2))
             Qa = ra * mua * (-ala * ca + beta * mua)

@@ -121,7 +121,10 @@ def forces(name, dim, x, v, e, m, rho, h, p, cs, alpha, C, dv, de, ddv, dde, per
                 # v_a + dv_a (-half) + 1/2 half.H_a.half  minus  v_b + dv_b half + 1/2 half.H_b.half
                 vh = vab - phi * (dv[a] + dv[b]) @ half
                 if order > 1:
-                    vh = vh + 0.5 * phi * np.array([half @ (ddv[a, k] - ddv[b, k]) @ half for k in range(dim)])
+                    # the quadratic term is capped at the length of the linear one
+                    cq = 0.5 * phi * np.array([half @ (ddv[a, k] - ddv[b, k]) @ half for k in range(dim)])
+                    ll, lq = np.linalg.norm(phi * (dv[a] + dv[b]) @ half), np.linalg.norm(cq)
+                    vh = vh + (cq * (ll / lq) if lq > ll else cq)
                 # e: its own slope ratio, and the jump kept between 0 and the raw jump
                 de_den = de[b] @ dx
                 phie = 0.0
@@ -138,9 +141,8 @@ def forces(name, dim, x, v, e, m, rho, h, p, cs, alpha, C, dv, de, ddv, dde, per
             eta2a, eta2b = r[a, b] ** 2 / h[a] ** 2, r[a, b] ** 2 / h[b] ** 2
             mua = mub = 0.0
             if vab @ dx < 0:  # viscosity on approaching pairs only
-                vhdx = min(max(vh @ dx, vab @ dx), 0.0)  # the reconstruction never raises the approach speed
-                mua = min(0.0, (vhdx / h[a]) / (eta2a + eps ** 2))
-                mub = min(0.0, (vhdx / h[b]) / (eta2b + eps ** 2))
+                mua = min(0.0, (vh @ (dx / h[a])) / (eta2a + eps ** 2))
+                mub = min(0.0, (vh @ (dx / h[b])) / (eta2b + eps ** 2))
             Qa = rho[a] * mua * (-alpha[a] * cs[a] + beta * mua)
             Qb = rho[b] * mub * (-alpha[b] * cs[b] + beta * mub)
             Pa = (p[a] + Qa) / rho[a] ** 2

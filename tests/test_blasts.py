@@ -67,8 +67,8 @@ def test_sedov_disc_refuses_a_disc_the_shock_would_reach():
 @pytest.mark.slow
 def test_woodward_colella_with_the_plain_leapfrog():
     """The interacting blasts at nx = 400 with the plain leapfrog (no fallback to rescue it). Before the
-    reconstructed approach speed was bounded by the raw one (docs/decisions/viscous-jump-bound.md), the
-    quadratic reconstruction's overshoot drove e negative at step 15103."""
+    reconstruction's quadratic term was capped at its linear one (docs/decisions/quadratic-term-bound.md), its
+    overshoot drove e negative at step 15103."""
     r = run_case("blast.py", {"nx": 400}, options={"integrator": "kdk"})
     assert r["completed"], r["message"]
     assert r["min_rho"] > 0 and r["min_p"] > 0
