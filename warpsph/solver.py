@@ -617,9 +617,10 @@ class Solver:
             self.last_adapt = sp["last_adapt"]
         self._redo = (level, first, sp["step"])
         self.fallback = (self.step_count, self.time, reason)
-        self.fallback_log.append((int(fail_step), int(self.step_count), reason.split(";")[0].split(": ", 1)[-1]))
+        why = reason.split(";")[0].split(": ", 1)[-1]
+        self.fallback_log.append((int(fail_step), int(self.step_count), why))
         what = "the leapfrog" if level == 1 else "the TVD-RK2 redo"
-        print(f"warpsph: {what} failed at step {fail_step} ({reason.split(';')[0].split(': ', 1)[-1]}); "
+        print(f"warpsph: {what} failed at step {fail_step} ({why}); "
               f"redoing from step {self.step_count}, t = {self.time:.6g}, with TVD-RK2", file=sys.stderr, flush=True)
         return True
 
