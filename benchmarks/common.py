@@ -129,7 +129,7 @@ def study_args(doc, default_out, add_run_args, argv=None):
     p.add_argument("dir")
     p.add_argument("--record", action="store_true")
     a = ap.parse_args(argv)
-    warpsph.quiet_warp()
+    warpsph.init_warp()
     return a
 
 
