@@ -12,18 +12,15 @@ def quiet_warp():
 _NO_DRIVER = "Could not find or load the NVIDIA CUDA driver"
 
 
-def init_warp(keep_driver_warning=False):
-    """wp.init() with Warp's banner off and, unless keep_driver_warning, its native "no CUDA driver" warning
-    held back (a CPU run needs no driver); any other line Warp prints while starting is passed on."""
+def init_warp():
+    """wp.init() with Warp's banner off and its native "no CUDA driver" warning held back (a CPU run needs no
+    driver); any other line Warp prints while starting is passed on."""
     import os
     import sys
     import tempfile
 
     import warp as wp
     quiet_warp()
-    if keep_driver_warning:
-        wp.init()
-        return
     sys.stderr.flush()
     saved = os.dup(2)
     with tempfile.TemporaryFile(mode="w+b") as tmp:
