@@ -105,7 +105,8 @@ def test_boolean_solver_options_from_text():
 def test_params_record_resolved_values():
     from warpsph.run import build_scene
     sc = build_scene(TUBE, {"nx": 50})
-    assert sc.params["eta"] == 1.1 and sc.params["smooth"] == 2.0 and sc.params["nx"] == 50
+    assert sc.params["eta"] == 1.1 and sc.params["smooth"] == 0.0 and sc.params["nx"] == 50
+    assert sc.params["t_start"] == sc.t_start > 0
 
 
 def test_info():

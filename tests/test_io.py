@@ -134,3 +134,31 @@ def test_stored_pressure_is_the_gradient_pass_eos(tmp_path):
     eos = (sc.gamma - 1.0) * d["rho"][f] * d["e"][f]
     rel = np.abs(d["p"][f] - eos) / eos
     assert rel.max() < 1e-2 and rel.max() > 0.0
+
+
+def test_a_late_start_writes_its_own_times(tmp_path):
+    """A scene starting at t_start > 0 (the shock tube's default): the first snapshot holds t_start, the
+    others t_start + k output_dt and t_end, and a restart from one goes on to the same end state."""
+    from tests.conftest import SCENES
+    tube = os.path.join(SCENES, "shock_tube.py")
+    prm = {"nx": 400, "t_end": 0.2, "output_dt": 0.08}
+    sc = build_scene(tube, prm)
+    ts = sc.t_start
+    assert 0 < ts < 0.02
+    run_scene(sc, str(tmp_path / "a"), device="cpu", progress=False)
+    times = [io.load(str(tmp_path / "a" / f"shock_tube_0000{k}.h5"))["attrs"]["time"] for k in range(4)]
+    assert times == pytest.approx([ts, ts + 0.08, ts + 0.16, 0.2], rel=1e-12)
+    assert not os.path.exists(tmp_path / "a" / "shock_tube_00004.h5")
+    first = io.load(str(tmp_path / "a" / "shock_tube_00003.h5"))
+    run_scene(build_scene(tube, prm), str(tmp_path / "a"), device="cpu", progress=False,
+              restart=str(tmp_path / "a" / "shock_tube_00001.h5"))
+    b = io.load(str(tmp_path / "a" / "shock_tube_00003.h5"))
+    assert b["attrs"]["time"] == pytest.approx(0.2, rel=1e-12)
+    # the same state to round-off (particle order may differ after a restart: issue 23 makes it bit for bit)
+    oa, ob = np.argsort(first["id"]), np.argsort(b["id"])
+    for k in ("x", "v", "e", "rho", "h"):
+        assert np.allclose(first[k][oa], b[k][ob], rtol=1e-10, atol=1e-12), k
+    with pytest.raises(WarpsphError, match="t_start"):
+        sc2 = build_scene(tube, prm)
+        sc2.t_start = 0.2
+        sc2.validate()

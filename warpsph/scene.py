@@ -187,6 +187,8 @@ class Scene:
     gamma: float = 1.4
     t_end: float = 1.0
     output_dt: float = None
+    # the time the particles' state belongs to (a scene may start from an exact solution at t > 0)
+    t_start: float = 0.0
     options: SolverOptions = field(default_factory=SolverOptions)
     params: dict = field(default_factory=dict)
     exact: object = None          # optional callable(x_np, t) -> dict(rho=, u=, p=) for analysis
@@ -208,8 +210,8 @@ class Scene:
     def output_times(self):
         if self.output_dt is None or self.output_dt <= 0:
             return [self.t_end]
-        n = int(math.floor(self.t_end / self.output_dt + 1e-9))
-        times = [self.output_dt * (k + 1) for k in range(n)]
+        n = int(math.floor((self.t_end - self.t_start) / self.output_dt + 1e-9))
+        times = [self.t_start + self.output_dt * (k + 1) for k in range(n)]
         if not times or times[-1] < self.t_end * (1 - 1e-12):
             times.append(self.t_end)
         return times
@@ -225,6 +227,8 @@ class Scene:
             raise WarpsphError(f"gamma must be > 1 for an ideal gas, got gamma = {self.gamma!r}")
         if not self.t_end > 0:
             raise WarpsphError(f"t_end must be positive, got {self.t_end!r}")
+        if not (math.isfinite(self.t_start) and 0.0 <= self.t_start < self.t_end):
+            raise WarpsphError(f"t_start = {self.t_start!r} must be >= 0 and below t_end = {self.t_end!r}")
         if len(self.domain) != self.dim or len(self.periodic) != self.dim:
             raise WarpsphError(f"domain and periodic need {self.dim} entries (dim = {self.dim})")
         for k, (lo, hi) in enumerate(self.domain):

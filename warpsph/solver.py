@@ -208,8 +208,9 @@ class Solver:
         c[DT_FLOOR] = opts.dt_floor
         c[DT_MAX] = opts.dt_max if math.isfinite(opts.dt_max) else 1e300
         c[T_TARGET] = 1e300  # no target yet: nothing is a no-op step
+        c[T] = scene.t_start
         self.clock.assign(c)
-        self.time = 0.0
+        self.time = float(scene.t_start)
         self.step_count = 0
         self.last_reorder = -10 ** 9
         self.dt_last = 0.0

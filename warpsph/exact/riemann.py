@@ -21,6 +21,33 @@ class RiemannSolution:
     gamma: float
     vacuum: bool = False
 
+    def largest_density_jump(self):
+        """Largest density ratio (>= 1) across a discontinuity of the solution: a shock (a wave whose star
+        pressure exceeds the state ahead of it) or the contact. 1 for waves that are all rarefactions
+        and a contact without a density jump; infinite when the solution holds a vacuum."""
+        if self.vacuum:
+            return math.inf
+        jumps = [max(self.rho_star_left, self.rho_star_right) / min(self.rho_star_left, self.rho_star_right)]
+        if self.p_star > self.left[2]:
+            jumps.append(self.rho_star_left / self.left[0])
+        if self.p_star > self.right[2]:
+            jumps.append(self.rho_star_right / self.right[0])
+        return max(jumps)
+
+    def jump_speeds(self):
+        """Speeds of the solution's discontinuities: the shocks and the contact (empty with a vacuum)."""
+        if self.vacuum:
+            return []
+        g = self.gamma
+        g1, g2 = (g - 1.0) / (2.0 * g), (g + 1.0) / (2.0 * g)
+        (rl, ul, pl), (rr, ur, pr) = self.left, self.right
+        speeds = [self.u_star]
+        if self.p_star > pl:
+            speeds.append(ul - math.sqrt(g * pl / rl) * math.sqrt(g2 * self.p_star / pl + g1))
+        if self.p_star > pr:
+            speeds.append(ur + math.sqrt(g * pr / rr) * math.sqrt(g2 * self.p_star / pr + g1))
+        return sorted(speeds)
+
     def sample(self, x, t, x0=0.5):
         """rho, u, p at positions x (array) and time t > 0 for a discontinuity at x0."""
         x = np.asarray(x, dtype=np.float64)
