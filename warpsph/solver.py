@@ -35,7 +35,11 @@ FAIL_TEXT = {FAIL_RHO: "non-positive density", FAIL_E: "non-positive internal en
              FAIL_NAN: "NaN or infinite value", FAIL_DT: "time step below the floor"}
 GROW = 1.1  # particle arrays are sized (and regrown) to this factor over the live count
 LIST_FIT = 1.25  # neighbour lists hold this factor over the largest count seen (overflow: rollback, regrow)
-MAX_CHUNK = 1024  # steps between host round trips, at most (the cap doubles from 8 while chunks are fast)
+MAX_CHUNK = 1024  # steps between host round trips, at most (the cap doubles from 8 up to CHUNK_WORK / N)
+# particle-steps in one chunk, about a second of work: the chunk length is a function of the run's own state,
+# never of the wall clock, so that a run and its restart split into the same chunks (the open-boundary,
+# driven-layer, reorder and adaptivity passes between chunks then fall on the same steps: bit for bit)
+CHUNK_WORK = {"cpu": 2.0e5, "cuda": 2.0e7}
 
 
 def resolve_device(device):
@@ -540,7 +544,6 @@ class Solver:
                 self._safe_point()
             self._checkpoint()
             while True:
-                w0 = _time.perf_counter()
                 for _ in range(chunk):
                     self._step()
                 try:
@@ -554,9 +557,9 @@ class Solver:
                         raise
                     break
                 if synced:
-                    # about one host round trip per second of work: longer chunks while they are quick
-                    if _time.perf_counter() - w0 < 0.5 and chunk >= self._chunk_cap:
-                        self._chunk_cap = min(MAX_CHUNK, 2 * self._chunk_cap)
+                    # about one host round trip per second of work: the cap doubles up to CHUNK_WORK / N
+                    if chunk >= self._chunk_cap:
+                        self._chunk_cap = max(self._chunk_cap, min(self._chunk_limit(), 2 * self._chunk_cap))
                     if self.open is not None:
                         self._open_pass()
                     if self.driven is not None and self.driven.refill is not None:
@@ -566,6 +569,10 @@ class Solver:
                     break
                 # a neighbour list overflowed inside the chunk: lists were grown; redo the chunk
                 self._rollback()
+
+    def _chunk_limit(self):
+        work = CHUNK_WORK["cuda" if self.device.is_cuda else "cpu"]
+        return int(max(8, min(MAX_CHUNK, work / max(1, self.particles.n))))
 
     def use_rk2(self):
         """Advance with TVD-RK2 from now on (integrator "auto" after a failure; a restart of such a run)."""
@@ -926,6 +933,14 @@ class Solver:
         self.clock.assign(c)
         self.step_dev.assign(np.array([step], dtype=np.int64))
         self.time, self.step_count, self.dt_last, self.last_reorder = time, step, dt_last, last_reorder
+        # the schedule of the passes between chunks, and the next new particle's id (outflow may have
+        # removed the largest ids): a restart continues bit for bit
+        if "chunk_cap" in clock:
+            self._chunk_cap = int(clock["chunk_cap"])
+        if self.adapt and "last_adapt" in clock:
+            self.last_adapt = int(clock["last_adapt"])
+        if hasattr(self, "next_id") and int(clock.get("next_id", -1)) >= self.next_id:
+            self.next_id = int(clock["next_id"])
         self.dt_min.assign(np.array([dt_next]))
         self.nb.update(p.x, p.h, p.n)
         self._check_lists()
@@ -934,7 +949,9 @@ class Solver:
     def clock_state(self):
         c = self.clock.numpy()
         return {"time": float(c[T]), "step": self.step_count, "dt": self.dt_last, "dt_prev": float(c[DT_PREV]),
-                "last_reorder": self.last_reorder, "dt_next": float(self.dt_min.numpy()[0])}
+                "last_reorder": self.last_reorder, "dt_next": float(self.dt_min.numpy()[0]),
+                "chunk_cap": self._chunk_cap, "last_adapt": int(getattr(self, "last_adapt", 0)),
+                "next_id": int(getattr(self, "next_id", -1))}
 
     def derivatives_numpy(self):
         """MI1 correction matrices and the fitted Hessians of v and e as full matrices (host copies):
