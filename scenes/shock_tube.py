@@ -261,6 +261,7 @@ def scene(left=(1.0, 0.0, 1.0), right=(0.125, 0.0, 0.1), x0=0.5, gamma=1.4, nx=4
     opts = SolverOptions(kernel=kernel, eta=float(eta), reconstruction=int(reconstruction))
     return Scene(name="shock_tube", dim=dim, domain=tuple(domain), periodic=tuple(periodic), gamma=float(gamma),
                  t_end=float(t_end), t_start=t_start, output_dt=float(output_dt) if output_dt else None,
+                 view=((0.0, 1.0),) + tuple(domain[1:]),
                  particles={"x": x, "v": v, "m": mass, "rho": rho, "e": e, "p": p, "tag": tag},
                  options=opts, exact=exact, pressure_from_initial_density=True,
                  params={"eta": eta, "smooth": smooth, "masses": masses, "t_start": t_start},

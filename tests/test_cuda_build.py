@@ -33,3 +33,12 @@ def test_permute_builds_for_sm90(precision, tmp_path):
         k = permute_kernel(getattr(P, name).dtype)
         wp.compile_aot_module(k.module, device=None, arch=90, module_dir=str(tmp_path))
     assert any(f.endswith(".cubin") for f in os.listdir(tmp_path))
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_interpolation_builds_for_sm90(dim, tmp_path):
+    """The renderer's interpolation kernel (warpsph render --device cuda)."""
+    from warpsph.kernels.interp import interp_kernels
+    k = interp_kernels(dim, wp.float64, "cubic")
+    wp.compile_aot_module(k.module, device=None, arch=90, module_dir=str(tmp_path))
+    assert any(f.endswith(".cubin") or f.endswith(".ptx") for f in os.listdir(tmp_path))

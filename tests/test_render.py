@@ -1,4 +1,4 @@
-"""Rendering: `warpsph render` draws 1D profiles and 2D fields headless, and a GIF of a series."""
+"""Rendering: `warpsph render` draws 1D profiles and kernel-interpolated 2D fields headless, and a GIF of a series."""
 import os
 
 import numpy as np
@@ -7,7 +7,7 @@ import pytest
 from tests.conftest import SCENES
 from warpsph.cli import main
 
-pv = pytest.importorskip("pyvista")
+pytest.importorskip("matplotlib")
 
 
 def _png_ok(path, min_colours=8):
@@ -38,10 +38,61 @@ def test_render_1d_profile_and_bad_field(tmp_path, capsys):
     assert main(["run", os.path.join(SCENES, "shock_tube.py"), "-p", "nx=50", "--out", out, "--device", "cpu",
                  "--quiet"]) == 0
     png = str(tmp_path / "rho.png")
+    capsys.readouterr()
     assert main(["render", out, "--out", png]) == 0
     _png_ok(png)
-    capsys.readouterr()
+    # the run's scene is rebuilt from run.json: its exact solution and region of interest are drawn
+    assert "could not rebuild" not in capsys.readouterr().err
+    from warpsph.render import run_scene_of
+    sc = run_scene_of(os.path.join(out, "shock_tube_00001.h5"))
+    assert sc is not None and sc.view[0] == (0.0, 1.0) and sc.exact is not None
     assert main(["render", out, "--field", "nonsense"]) == 2
     err = capsys.readouterr().err
     assert "unknown field 'nonsense'" in err and "rho" in err
     assert main(["render", str(tmp_path / "missing")]) == 2
+
+
+def test_interpolated_picture_has_no_holes_and_bad_options_are_named(tmp_path, capsys):
+    from warpsph import io
+    from warpsph.interp import interpolate
+    out = str(tmp_path / "run")
+    assert main(["run", os.path.join(SCENES, "wall_shock.py"), "-p", "dim=2", "-p", "nx=40", "--t-end", "0.1",
+                 "--out", out, "--device", "cpu", "--quiet"]) == 0
+    snap = os.path.join(out, "wall_shock_00001.h5")
+    d = io.load(snap)
+    f = d["tag"] == 0
+    x = d["x"][f]
+    lo, hi = x.min(axis=0), x.max(axis=0)
+    # every pixel inside the fluid's extent gets a value: no hole between particles of any size
+    px = np.stack(np.meshgrid(np.linspace(lo[0], hi[0], 200), np.linspace(lo[1], hi[1], 20), indexing="ij"),
+                  -1).reshape(-1, 2)
+    v, cover = interpolate(x, d["h"][f], d["m"][f] / d["rho"][f], d["rho"][f], px)
+    assert np.all(np.isfinite(v)) and v.min() >= d["rho"][f].min() - 1e-12 and v.max() <= d["rho"][f].max() + 1e-12
+    for field in ("schlieren", "entropy", "div_v"):
+        png = str(tmp_path / f"{field}.png")
+        assert main(["render", snap, "--field", field, "--out", png]) == 0
+        _png_ok(png)
+    assert main(["render", snap, "--window", "0.2,0.6,0,0.1", "--cmap", "magma", "--pixels", "300",
+                 "--out", str(tmp_path / "zoom.png")]) == 0
+    _png_ok(str(tmp_path / "zoom.png"))
+    capsys.readouterr()
+    for args, words in ((["--cmap", "nocmap"], "unknown colour map 'nocmap'"),
+                        (["--window", "5,6,5,6"], "misses the particles"),
+                        (["--window", "1,2,3"], "must be four numbers"),
+                        (["--slice", "z=0"], "needs a 3D snapshot"),
+                        (["--field", "vz"], "does not exist in a 2D snapshot"),
+                        (["--field", "vy", "--log"], "--log needs a positive colour range")):
+        assert main(["render", snap, "--out", str(tmp_path / "bad.png")] + args) == 2, args
+        assert words in capsys.readouterr().err, args
+
+
+def test_render_3d_slice_is_interpolated(tmp_path, capsys):
+    out = str(tmp_path / "sph")
+    assert main(["run", "sphere3d", "-p", "dx=0.05", "--t-end", "0.01", "--out", out, "--device", "cpu",
+                 "--quiet"]) == 0
+    png = str(tmp_path / "slice.png")
+    assert main(["render", out, "--field", "p", "--slice", "z=0", "--out", png]) == 0
+    _png_ok(png)
+    capsys.readouterr()
+    assert main(["render", out, "--slice", "z=9"]) == 2
+    assert "outside the particles' extent along z" in capsys.readouterr().err

@@ -39,6 +39,15 @@ def _parser():
     g.add_argument("--gif", default=None, metavar="GIF", help="write a GIF of every snapshot instead")
     g.add_argument("--clim", default=None, metavar="LO,HI", help="colour range")
     g.add_argument("--all-tags", action="store_true", help="draw ghosts and buffers too")
+    g.add_argument("--cmap", default="viridis", help="a matplotlib colour map (default viridis; schlieren: gray)")
+    g.add_argument("--log", action="store_true", help="logarithmic colour scale")
+    g.add_argument("--window", default=None, metavar="X0,X1,Y0,Y1", help="zoom to this rectangle")
+    g.add_argument("--pixels", type=int, default=None, metavar="NX",
+                   help="pixels across (default: about 2 per smallest particle spacing, 200 to 2000)")
+    g.add_argument("--slice", default=None, metavar="AXIS=VALUE", help="3D: the plane to cut (default: z at the middle)")
+    g.add_argument("--interp", default="shepard", choices=("shepard", "linear", "plain"),
+                   help="kernel interpolation onto the pixels (default shepard: normalised, never overshoots)")
+    g.add_argument("--device", default="cpu", help="where the interpolation kernel runs (cpu, cuda)")
     return ap
 
 
@@ -106,8 +115,10 @@ def _scene_help(scene):
 
 
 def _render(args):
+    import warpsph
     from warpsph import render
     from warpsph.errors import WarpsphError
+    warpsph.init_warp()
     clim = None
     if args.clim:
         try:
@@ -116,13 +127,25 @@ def _render(args):
             raise WarpsphError(f"--clim {args.clim!r} must be two numbers LO,HI") from None
         clim = (lo, hi)
     try:
-        import pyvista  # noqa: F401
+        import matplotlib  # noqa: F401
     except ImportError:
-        raise WarpsphError("rendering needs PyVista: pip install -e '.[render]'") from None
+        raise WarpsphError("rendering needs matplotlib: pip install -e '.[render]'") from None
+    window = None
+    if args.window:
+        try:
+            window = tuple(float(v) for v in args.window.split(","))
+        except ValueError:
+            window = ()
+        if len(window) != 4:
+            raise WarpsphError(f"--window {args.window!r} must be four numbers X0,X1,Y0,Y1")
+    if args.pixels is not None and args.pixels < 2:
+        raise WarpsphError(f"--pixels {args.pixels} must be at least 2")
+    kw = dict(cmap=args.cmap, window=window, pixels=args.pixels, log=args.log, slice=args.slice, interp=args.interp,
+              device=args.device)
     if args.gif:
-        print(render.render_series(args.path, args.field, args.gif, args.all_tags, clim))
+        print(render.render_series(args.path, args.field, args.gif, args.all_tags, clim, **kw))
     else:
-        print(render.render(render.pick(args.path, args.time), args.field, args.out, args.all_tags, clim))
+        print(render.render(render.pick(args.path, args.time), args.field, args.out, args.all_tags, clim, **kw))
     return 0
 
 

@@ -1,23 +1,34 @@
-"""Pictures of snapshots: PyVista off-screen for 2D/3D fields, matplotlib for 1D profiles.
+"""Pictures of snapshots: kernel-interpolated fields on a pixel grid (on the device), drawn with matplotlib.
 
-  warpsph render OUT [--field rho] [--time T] [--out PNG] [--gif GIF] [--all-tags] [--clim LO,HI]
+  warpsph render OUT [--field rho] [--time T] [--out PNG] [--gif GIF] [--clim LO,HI] [--cmap NAME] [--log]
+                     [--window X0,X1,Y0,Y1] [--pixels NX] [--slice z=0.5] [--interp shepard|linear|plain]
 
 OUT is a snapshot file or a run folder (then the snapshot nearest to --time, by default the last).
-2D snapshots are drawn as coloured points seen from above, 3D ones as the particles of a slab one
-smoothing length thick about the mid-plane z (a slice); 1D as a profile line, with the exact
-solution over it when the scene provides one. Works without a display (PyVista renders
-off-screen). Fields: any stored scalar (rho, p, e, h, m, alpha, cs, div_v, shock, ds), vx, vy,
-vz, speed, mach (|v| / cs), and tag.
+2D fields, and 3D slices through an axis-aligned plane, are interpolated with the SPH kernel onto pixels
+(warpsph.interp: A(X) = sum_b V_b A_b W(X - x_b, h_b) / sum_b V_b W, each particle with its own h), so an
+adaptive run, whose particles differ in size, is drawn as the continuum it stands for, without holes.
+Pixels that no fluid particle's support reaches (bodies, voids) are light grey; the bodies of the run's
+scene are drawn over them with their outline when the run folder's run.json names a scene that can be
+rebuilt. matplotlib's imshow draws the picture: axes with coordinates, aspect ratio 1, a colour bar outside
+the field, the title above it (PyVista's screenshots have neither axes nor a free layout).
+1D snapshots are drawn as a profile of the fluid, over the scene's region of interest, with the scene's
+exact solution over it when it has one.
+Fields: any stored scalar (rho, p, e, h, m, alpha, cs, div_v, shock, ds), vx, vy, vz (the components the
+snapshot has), speed, mach (|v| / cs), entropy (p / rho^gamma) and schlieren (exp(-k |grad rho| / max |grad rho|)
+on the pixel grid, k = 10).
 """
 import glob
+import json
 import os
+import sys
 
 import numpy as np
 
 from warpsph import io
 from warpsph.errors import WarpsphError
 
-DERIVED = ("vx", "vy", "vz", "speed", "mach")
+DERIVED = ("vx", "vy", "vz", "speed", "mach", "entropy", "schlieren")
+SCHLIEREN_K = 10.0
 
 
 def field_values(d, field):
@@ -30,8 +41,15 @@ def field_values(d, field):
         return np.linalg.norm(d["v"], axis=1)
     if field == "mach":
         return np.linalg.norm(d["v"], axis=1) / np.maximum(d["cs"], 1e-300)
+    if field == "entropy":
+        g = float(d["attrs"]["gamma"]) if "attrs" in d else 1.4
+        return np.asarray(d["p"], dtype=np.float64) / np.asarray(d["rho"], dtype=np.float64) ** g
+    if field == "schlieren":
+        return np.asarray(d["rho"], dtype=np.float64)
     if field not in d or field == "attrs" or np.ndim(d[field]) != 1:
-        names = sorted(k for k in d if k != "attrs" and np.ndim(d[k]) == 1) + list(DERIVED)
+        dim = d["v"].shape[1]
+        names = sorted(k for k in d if k != "attrs" and np.ndim(d[k]) == 1) + \
+            [f for f in DERIVED if not (f in ("vy", "vz") and "xyz".index(f[1]) >= dim)]
         raise WarpsphError(f"unknown field {field!r}; fields in this snapshot: {', '.join(names)}")
     return np.asarray(d[field], dtype=np.float64)
 
@@ -61,64 +79,185 @@ def _select(d, all_tags):
     return {k: (v[keep] if isinstance(v, np.ndarray) and len(v) == len(keep) else v) for k, v in d.items()}
 
 
+def run_scene_of(snapshot):
+    """The scene a snapshot's run was made from, rebuilt from the run folder's run.json (its bodies, exact
+    solution and region of interest), or None (with a note on stderr) where that cannot be done."""
+    from warpsph.run import build_scene, resolve_scene
+    rec = os.path.join(os.path.dirname(os.path.abspath(snapshot)), "run.json")
+    if not os.path.exists(rec):
+        return None
+    try:
+        r = json.load(open(rec))
+        words = r.get("command", "").split()
+        path = None
+        if "run" in words and words.index("run") + 1 < len(words):
+            cand = words[words.index("run") + 1]
+            if cand.endswith(".py") and os.path.isfile(cand):
+                path = cand
+        path = path or resolve_scene(r["scene"])
+        params = {k: v for k, v in r.get("params", {}).items()}
+        import inspect
+        from warpsph.run import load_scene_module
+        sig = inspect.signature(load_scene_module(path).scene).parameters
+        return build_scene(path, {k: v for k, v in params.items() if k in sig})
+    except Exception as exc:  # a picture without bodies or exact solution is still a picture
+        print(f"note: could not rebuild the run's scene from {rec} ({exc}); drawing without its bodies and "
+              f"exact solution", file=sys.stderr)
+        return None
+
+
+def _parse_slice(text, dim, lo, hi):
+    try:
+        axis, val = text.split("=")
+        k = "xyz".index(axis.strip())
+        val = float(val)
+    except ValueError:
+        raise WarpsphError(f"--slice {text!r} must be AXIS=VALUE with AXIS one of x, y, z (e.g. z=0.5)") from None
+    if k >= dim:
+        raise WarpsphError(f"--slice {text!r}: a {dim}D snapshot has no axis {axis}")
+    if not (lo[k] <= val <= hi[k]):
+        raise WarpsphError(f"--slice {text!r} lies outside the particles' extent along {axis}, "
+                           f"[{lo[k]:.4g}, {hi[k]:.4g}]")
+    return k, val
+
+
 def render(snapshot, field="rho", out=None, all_tags=False, clim=None, cmap="viridis", window=None,
-           title=None, exact=None):
-    """Render one snapshot to a PNG; returns the PNG path."""
-    d = io.load(snapshot)
-    attrs = d["attrs"]
-    dim = int(attrs.get("dim", d["x"].shape[1]))
-    d = _select(d, all_tags)
-    if len(d["m"]) == 0:
-        raise WarpsphError(f"{snapshot!r} holds no fluid particles (use --all-tags to draw every particle)")
-    vals = field_values(d, field)
-    out = out or os.path.splitext(snapshot)[0] + f"_{field}.png"
-    title = title or f"{attrs.get('scene', '')}  {field}  t = {float(attrs['time']):.4g}  N = {len(vals)}"
-    if dim == 1:
-        return _profile(d["x"][:, 0], vals, field, out, title, exact, float(attrs["time"]))
-    import pyvista as pv
-    x = d["x"]
-    if dim == 3:
-        zc = 0.5 * (x[:, 2].min() + x[:, 2].max())
-        slab = np.abs(x[:, 2] - zc) < np.median(d["h"])
-        x, vals = x[slab], vals[slab]
-        title += f"  (slice z = {zc:.3g})"
-    pts = np.zeros((len(x), 3))
-    pts[:, :2] = x[:, :2]
-    ex_, ey_ = max(np.ptp(pts[:, 0]), 1e-12), max(np.ptp(pts[:, 1]), 1e-12)
-    if window is None:
-        # the picture's aspect follows the data's, plus room for the title and the colour bar
-        w = 1200
-        window = (w, int(min(1000, max(260, (w - 200) * ey_ / ex_ + 120))))
-    cloud = pv.PolyData(pts)
-    cloud[field] = vals
-    p = pv.Plotter(off_screen=True, window_size=window)
-    p.set_background("white")
-    # points about one particle spacing wide on screen
-    pix = min((window[0] - 200) / ex_, (window[1] - 120) / ey_)
-    size = float(np.clip(0.9 * pix * np.median(d["h"]) / 1.2, 1.0, 40.0))
-    p.add_mesh(cloud, scalars=field, cmap=cmap, clim=clim, point_size=size, render_points_as_spheres=False,
-               scalar_bar_args={"title": field, "color": "black", "vertical": True, "position_x": 0.88,
-                                "position_y": 0.1, "height": 0.75, "width": 0.05})
-    p.add_text(title, font_size=10, color="black")
-    p.view_xy()
-    p.camera.tight(padding=0.05)
-    p.camera.zoom(0.86)  # room for the colour bar on the right
-    p.screenshot(out)
-    p.close()
-    return out
-
-
-def _profile(x, vals, field, out, title, exact, t):
+           title=None, exact=None, pixels=None, log=False, slice=None, interp="shepard", device="cpu",
+           scene="auto"):
+    """Render one snapshot to a PNG; returns the PNG path. window: (x0, x1, y0, y1) in the picture's plane."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib import colormaps, colors
+
+    if cmap not in colormaps:
+        raise WarpsphError(f"unknown colour map {cmap!r}; matplotlib knows e.g. viridis, magma, inferno, plasma, "
+                           f"cividis, gray, coolwarm, RdBu_r, jet")
+    d = io.load(snapshot)
+    attrs = d["attrs"]
+    dim = int(attrs.get("dim", d["x"].shape[1]))
+    sel = _select(d, all_tags)
+    if len(sel["m"]) == 0:
+        raise WarpsphError(f"{snapshot!r} holds no fluid particles (use --all-tags to draw every particle)")
+    vals = field_values(sel, field)
+    out = out or os.path.splitext(snapshot)[0] + f"_{field}.png"
+    sc = run_scene_of(snapshot) if scene == "auto" else scene
+    t = float(attrs["time"])
+    title = title or f"{attrs.get('scene', '')}: {field}, t = {t:.4g}, N = {len(vals)}"
+    if dim == 1:
+        if exact is None and sc is not None:
+            exact = sc.exact
+        view = getattr(sc, "view", None) if sc is not None else None
+        return _profile(sel["x"][:, 0], vals, field, out, title, exact, t, view)
+    x = np.asarray(sel["x"], dtype=np.float64)
+    lo, hi = x.min(axis=0), x.max(axis=0)
+    axes = [0, 1]
+    plane = None
+    if dim == 3:
+        k, val = _parse_slice(slice or f"z={0.5 * (lo[2] + hi[2])}", dim, lo, hi)
+        axes = [a for a in range(3) if a != k]
+        plane = (k, val)
+        title += f", slice {'xyz'[k]} = {val:.4g}"
+    elif slice:
+        raise WarpsphError(f"--slice {slice!r} needs a 3D snapshot; this one is {dim}D")
+    a0, a1 = axes
+    if window is None:
+        window = (lo[a0], hi[a0], lo[a1], hi[a1])
+    x0, x1, y0, y1 = (float(v) for v in window)
+    if not (x1 > x0 and y1 > y0):
+        raise WarpsphError(f"--window {window!r} must be X0,X1,Y0,Y1 with X1 > X0 and Y1 > Y0")
+    if x1 < lo[a0] or x0 > hi[a0] or y1 < lo[a1] or y0 > hi[a1]:
+        raise WarpsphError(f"--window {x0:g},{x1:g},{y0:g},{y1:g} misses the particles, which span "
+                           f"[{lo[a0]:.4g}, {hi[a0]:.4g}] x [{lo[a1]:.4g}, {hi[a1]:.4g}]")
+    spacing = (np.asarray(sel["m"]) / np.asarray(sel["rho"])) ** (1.0 / dim)
+    if pixels:
+        nx = int(pixels)
+    else:
+        # about two pixels per smallest spacing, 200 to 2000 across
+        nx = int(np.clip(2.0 * (x1 - x0) / max(float(spacing.min()), 1e-12), 200, 2000))
+    ny = max(2, int(round(nx * (y1 - y0) / (x1 - x0))))
+    ny = min(ny, 4000)
+    px = x0 + (np.arange(nx) + 0.5) * (x1 - x0) / nx
+    py = y0 + (np.arange(ny) + 0.5) * (y1 - y0) / ny
+    P, Q = np.meshgrid(px, py, indexing="ij")
+    pts = np.zeros((nx * ny, dim))
+    pts[:, a0], pts[:, a1] = P.ravel(), Q.ravel()
+    if plane is not None:
+        pts[:, plane[0]] = plane[1]
+    from warpsph.interp import interpolate
+    img, cover = interpolate(x, sel["h"], np.asarray(sel["m"]) / np.asarray(sel["rho"]), vals, pts, mode=interp,
+                             device=device)
+    img = img.reshape(nx, ny)
+    if field == "schlieren":
+        gx, gy = np.gradient(img, px, py)
+        g = np.hypot(gx, gy)
+        gmax = np.nanmax(g) if np.any(np.isfinite(g)) else 1.0
+        img = np.exp(-SCHLIEREN_K * g / max(gmax, 1e-300))
+        cmap = "gray" if cmap == "viridis" else cmap
+    cm = colormaps[cmap].with_extremes(bad="0.82")
+    finite = img[np.isfinite(img)]
+    if clim is None and finite.size:
+        clim = (float(finite.min()), float(finite.max()))
+    if log:
+        if clim is not None and clim[0] <= 0:
+            raise WarpsphError(f"--log needs a positive colour range; {field} reaches {clim[0]:.4g} "
+                               f"(give --clim LO,HI with LO > 0)")
+        norm = colors.LogNorm(*clim) if clim else colors.LogNorm()
+    else:
+        norm = colors.Normalize(*clim) if clim else None
+    aspect = (y1 - y0) / (x1 - x0)
+    wide = aspect < 0.35
+    fw = 9.0
+    fh = float(np.clip(fw * aspect * (0.95 if wide else 0.82) + (1.6 if wide else 1.0), 2.6, 10.0))
+    fig, ax = plt.subplots(figsize=(fw, fh))
+    im = ax.imshow(img.T, origin="lower", extent=(x0, x1, y0, y1), cmap=cm, norm=norm, interpolation="nearest")
+    ax.set_aspect(1.0)
+    ax.set_xlabel("xyz"[a0])
+    ax.set_ylabel("xyz"[a1])
+    ax.set_title(title, fontsize=10)
+    _draw_bodies(ax, sc, plane, dim)
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y0, y1)
+    label = {"schlieren": "schlieren exp(-k |grad rho| / max)", "entropy": "entropy p / rho^gamma"}.get(field, field)
+    if wide:
+        fig.colorbar(im, ax=ax, orientation="horizontal", fraction=0.12, pad=0.25 if aspect < 0.15 else 0.18,
+                     label=label)
+    else:
+        fig.colorbar(im, ax=ax, fraction=0.046 * max(min(aspect, 1.5), 0.5), pad=0.03, label=label)
+    fig.savefig(out, dpi=130, bbox_inches="tight")
+    plt.close(fig)
+    return out
+
+
+def _draw_bodies(ax, sc, plane, dim):
+    """The scene's 2D bodies, filled grey with their outline (3D bodies: their cut by the slice plane is the
+    grey area that no fluid covers)."""
+    walls = getattr(sc, "walls", None) if sc is not None else None
+    if walls is None or dim != 2:
+        return
+    from matplotlib.patches import Polygon as Patch
+    for b in walls.bodies:
+        verts = getattr(b, "vertices", None)
+        if verts is None:
+            continue
+        ax.add_patch(Patch(np.asarray(verts)[:, :2], closed=True, facecolor="0.6", edgecolor="black", lw=0.8,
+                           zorder=3))
+
+
+def _profile(x, vals, field, out, title, exact, t, view=None):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    if view is not None:
+        keep = (x >= view[0][0]) & (x <= view[0][1])
+        x, vals = x[keep], vals[keep]
     o = np.argsort(x)
     fig, ax = plt.subplots(figsize=(7, 4))
     ax.plot(x[o], vals[o], ".", ms=3, label="warpsph")
-    if exact is not None and field in ("rho", "p", "vx"):
+    key = {"rho": "rho", "p": "p", "vx": "u"}.get(field)
+    if exact is not None and key is not None:
         xs = np.linspace(x.min(), x.max(), 2000)
         ex = exact(xs, t)
-        key = {"rho": "rho", "p": "p", "vx": "u"}[field]
         if key in ex:
             ax.plot(xs, ex[key], "k-", lw=1, label="exact")
     ax.set_xlabel("x")
@@ -131,9 +270,10 @@ def _profile(x, vals, field, out, title, exact, t):
     return out
 
 
-def render_series(path, field="rho", gif=None, all_tags=False, clim=None, fps=8):
+def render_series(path, field="rho", gif=None, all_tags=False, clim=None, fps=8, **kw):
     """A GIF of every snapshot of a run folder (colour range fixed over the series)."""
     files = snapshots(path)
+    kw.setdefault("scene", run_scene_of(files[-1]))
     if clim is None:
         lo, hi = np.inf, -np.inf
         for f in files:
@@ -146,7 +286,7 @@ def render_series(path, field="rho", gif=None, all_tags=False, clim=None, fps=8)
     import tempfile
     with tempfile.TemporaryDirectory() as tmp:
         for k, f in enumerate(files):
-            frames.append(render(f, field, os.path.join(tmp, f"frame{k:05d}.png"), all_tags, clim))
+            frames.append(render(f, field, os.path.join(tmp, f"frame{k:05d}.png"), all_tags, clim, **kw))
         _write_gif(frames, gif, fps)
     return gif
 

@@ -143,6 +143,8 @@ def build_scene(path, params):
             if not v.is_integer():
                 raise WarpsphError(f"parameter {k}={v!r} must be an integer (default {d!r})")
             params[k] = int(v)
+        if isinstance(d, tuple) and isinstance(v, list):
+            v = params[k] = tuple(v)  # a list from Python or a run record's JSON
         if isinstance(d, tuple) and not isinstance(v, tuple):
             raise WarpsphError(f"parameter {k}={v!r} must be a comma list like {','.join(map(str, d))}")
         if isinstance(d, tuple) and len(v) != len(d):
@@ -199,8 +201,10 @@ def prepare_output(out_dir, restart_index=None, overwrite=False):
 
 
 def run_scene(scene, out_dir, device=None, precision=None, restart=None, dry_run=False, progress=True,
-              stream=sys.stderr, overwrite=False):
+              stream=None, overwrite=False):
     from warpsph.solver import Solver, progress_printer
+
+    stream = sys.stderr if stream is None else stream  # looked up per call: the stream of the moment
 
     solver = Solver(scene, device=device, precision=precision)
     if dry_run:

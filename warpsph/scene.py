@@ -189,6 +189,9 @@ class Scene:
     output_dt: float = None
     # the time the particles' state belongs to (a scene may start from an exact solution at t > 0)
     t_start: float = 0.0
+    # the region pictures show by default, ((lo, hi), ...) per axis (None: all the fluid), e.g. a shock
+    # tube's [0, 1] without the lattice that extends it
+    view: tuple = None
     options: SolverOptions = field(default_factory=SolverOptions)
     params: dict = field(default_factory=dict)
     exact: object = None          # optional callable(x_np, t) -> dict(rho=, u=, p=) for analysis

@@ -977,8 +977,9 @@ class Solver:
                 "energy": float((m * (e + 0.5 * (v * v).sum(axis=1))).sum())}
 
 
-def progress_printer(stream=sys.stderr, every=2.0):
+def progress_printer(stream=None, every=2.0):
     """A progress callback: one line at most every `every` seconds of wall time."""
+    stream = sys.stderr if stream is None else stream
     state = {"t0": _time.time(), "last": 0.0, "ref": None}
 
     def cb(solver, force=False):
