@@ -14,3 +14,4 @@ run scenes/noh.py -p n=80 --out out/g_noh && warpsph render out/g_noh --field rh
 run scenes/compression_corner.py -p dx=0.02 --out out/g_corner && warpsph render out/g_corner --field p --out $G/compression_corner.png
 run scenes/biconvex_airfoil.py -p dx=0.02 --t-end 1.6 --out out/g_airfoil && warpsph render out/g_airfoil --field mach --out $G/biconvex_airfoil.png
 run scenes/sphere3d.py -p dx=0.04 -p adapt=false --t-end 0.3 --out out/g_sphere && warpsph render out/g_sphere --field p --out $G/sphere3d.png
+run scenes/cylinder.py -p dx=0.04 --t-end 1.5 --out out/g_cylinder && warpsph render out/g_cylinder --field schlieren --out $G/cylinder_schlieren.png

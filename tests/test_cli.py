@@ -3,6 +3,7 @@ import os
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from tests.conftest import ROOT, SCENES, TEST_SCENES
@@ -72,6 +73,14 @@ def test_run_writes_snapshots_and_progress(tmp_path):
     assert rc == 0, err
     assert sorted(os.listdir(tmp_path)) == ["box.xdmf", "box_00000.h5", "box_00001.h5", "box_00002.h5", "run.json"]
     assert "step" in err and "ETA" in err and "done:" in err
+    # the closing summary: this run's steps, the particle-steps per second, and the periodic box's totals
+    # conserved to round-off
+    import re
+    done = [ln for ln in err.splitlines() if ln.startswith("done:")][0]
+    assert re.search(r"done: \d+ steps, [0-9.]+ s wall, [0-9.e+]+ particle-steps/s, 3 snapshots", done), done
+    cons = [ln for ln in err.splitlines() if ln.startswith("conservation:")][0]
+    got = dict(re.findall(r"(mass|momentum|energy) ([0-9.e+-]+)", cons))
+    assert set(got) == {"mass", "momentum", "energy"} and all(float(v) < 1e-12 for v in got.values()), cons
     from warpsph import io
     a = io.load(os.path.join(tmp_path, "box_00002.h5"))["attrs"]
     assert a["params"]["output_dt"] == 0.005 and a["params"]["t_end"] == 0.01 and a["params"]["n"] == 6
@@ -226,3 +235,26 @@ def test_eta_is_honest_after_a_slow_start(monkeypatch):
     eta = float(out.getvalue().strip().splitlines()[-1].split("ETA ")[1].split(" s")[0])
     true = (1.0 - 0.06) / 0.01
     assert 0.5 * true < eta < 2.0 * true
+
+
+def test_restart_takes_the_snapshots_parameters_and_refuses_others_without_override(tmp_path):
+    from warpsph import io
+    out = str(tmp_path / "run")
+    base = ["run", TUBE, "--device", "cpu", "--quiet"]
+    assert cli(*base, "-p", "nx=60", "-o", "cfl=0.25", "--out", out, "--t-end", "0.1", "--output-dt", "0.05")[0] == 0
+    full = io.load(os.path.join(out, "shock_tube_00002.h5"))
+    snap = os.path.join(out, "shock_tube_00001.h5")
+    # no -p, no -o: the snapshot's nx = 60 and cfl = 0.25 are used, and the continuation is bit for bit
+    rc, _, err = cli(*base, "--restart", snap)
+    assert rc == 0, err
+    again = io.load(os.path.join(out, "shock_tube_00002.h5"))
+    assert again["attrs"]["params"]["nx"] == 60 and np.array_equal(full["x"], again["x"])
+    # another value is refused, naming it, unless --override
+    for extra, words in ((["-p", "nx=80"], "nx: 60 in the snapshot, 80 now"),
+                         (["-o", "cfl=0.3"], "option cfl: 0.25 in the snapshot, 0.3 now")):
+        rc, _, err = cli(*base, "--restart", snap, *extra)
+        assert rc == 2 and words in err and "--override" in err, err
+    rc, _, err = cli(*base, "--restart", snap, "-o", "cfl=0.3", "--override")
+    assert rc == 0, err
+    a = io.load(os.path.join(out, "shock_tube_00002.h5"))["attrs"]
+    assert a["params"]["overrides"] == {f"step {io.load(snap)['attrs']['step']}: option cfl": [0.25, 0.3]}

@@ -96,3 +96,18 @@ def test_render_3d_slice_is_interpolated(tmp_path, capsys):
     capsys.readouterr()
     assert main(["render", out, "--slice", "z=9"]) == 2
     assert "outside the particles' extent along z" in capsys.readouterr().err
+
+
+def test_mesh_section_is_the_bodys_cut():
+    """A sphere's mesh cut through its centre and off it: one closed loop, of the circle's area."""
+    from warpsph.bodies import sphere
+    from warpsph.render import mesh_section
+    s = sphere(center=(0.1, -0.2, 0.3), radius=0.5, subdivisions=4)
+    for z, r in ((0.3, 0.5), (0.6, np.sqrt(0.5 ** 2 - 0.3 ** 2))):
+        loops = mesh_section(s.vertices, s.faces, 2, z)
+        assert len(loops) == 1
+        x, y = loops[0][:, 0], loops[0][:, 1]
+        area = 0.5 * abs(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+        assert area == pytest.approx(np.pi * r * r, rel=0.02), (z, area)
+        assert np.allclose(np.hypot(x - 0.1, y + 0.2), r, rtol=0.02)
+    assert mesh_section(s.vertices, s.faces, 2, 2.0) == []

@@ -25,6 +25,9 @@ def _parser():
     r.add_argument("--dry-run", action="store_true", help="print the stage list and particle count, run nothing")
     r.add_argument("--restart", default=None, metavar="FILE",
                    help="continue from a snapshot, in its own folder unless --out (later snapshots there are removed)")
+    r.add_argument("--override", action="store_true",
+                   help="with --restart: continue with scene parameters or solver options other than the snapshot's "
+                        "(the snapshots record the change)")
     r.add_argument("--overwrite", action="store_true",
                    help="remove another run's snapshots from the output folder first (without it, such a folder is "
                         "refused)")
@@ -160,6 +163,23 @@ def _run(args):
     if args.output_dt is not None and not args.output_dt > 0:
         raise WarpsphError(f"--output-dt must be positive, got {args.output_dt}")
     params = parse_params(args.param)
+    opts = parse_params(args.option) if args.option else {}
+    if args.restart:
+        # a restart rebuilds the scene with the snapshot's parameters and solver options; -p and -o change
+        # them only with --override
+        from warpsph.run import restart_params
+        params, snap_opts = restart_params(args.scene, args.restart, params)
+        opts = {**snap_opts, **opts}
+    else:
+        # a scene that takes t_end or output_dt is built with them (it may size itself by t_end, as the
+        # shock tube's lattice does), so that a restart, which rebuilds it from the recorded parameters, builds
+        # the same scene
+        import inspect
+        from warpsph.run import load_scene_module, resolve_scene
+        sig = inspect.signature(load_scene_module(resolve_scene(args.scene)).scene).parameters
+        for name, val in (("t_end", args.t_end), ("output_dt", args.output_dt)):
+            if val is not None and name in sig:
+                params[name] = val
     scene = build_scene(args.scene, params)
     if args.t_end is not None:
         scene.t_end = args.t_end
@@ -167,13 +187,12 @@ def _run(args):
     if args.output_dt is not None:
         scene.output_dt = args.output_dt
         scene.params["output_dt"] = args.output_dt
-    if args.option:
-        opts = parse_params(args.option)
+    if opts:
         scene.options.update(**opts)
         scene.params["solver_options"] = opts  # recorded in every snapshot with the scene's parameters
     out = args.out or (os.path.dirname(os.path.abspath(args.restart)) if args.restart else os.path.join("out", scene.name))
     run_scene(scene, out, device=args.device, precision=args.precision, restart=args.restart,
-              dry_run=args.dry_run, progress=not args.quiet, overwrite=args.overwrite)
+              dry_run=args.dry_run, progress=not args.quiet, overwrite=args.overwrite, override=args.override)
     return 0
 
 

@@ -156,6 +156,8 @@ def render(snapshot, field="rho", out=None, all_tags=False, clim=None, cmap="vir
     if dim == 3:
         k, val = _parse_slice(slice or f"z={0.5 * (lo[2] + hi[2])}", dim, lo, hi)
         axes = [a for a in range(3) if a != k]
+        if abs(val) < 1e-9 * max(float(hi[k] - lo[k]), 1e-300):
+            val = 0.0  # the middle of a symmetric domain, not -8e-11
         plane = (k, val)
         title += f", slice {'xyz'[k]} = {val:.4g}"
     elif slice:
@@ -230,18 +232,65 @@ def render(snapshot, field="rho", out=None, all_tags=False, clim=None, cmap="vir
 
 
 def _draw_bodies(ax, sc, plane, dim):
-    """The scene's 2D bodies, filled grey with their outline (3D bodies: their cut by the slice plane is the
-    grey area that no fluid covers)."""
+    """The scene's bodies, filled grey with their outline: 2D polygons, or a 3D mesh's cut by the slice plane."""
     walls = getattr(sc, "walls", None) if sc is not None else None
-    if walls is None or dim != 2:
+    if walls is None:
         return
     from matplotlib.patches import Polygon as Patch
     for b in walls.bodies:
         verts = getattr(b, "vertices", None)
         if verts is None:
             continue
-        ax.add_patch(Patch(np.asarray(verts)[:, :2], closed=True, facecolor="0.6", edgecolor="black", lw=0.8,
-                           zorder=3))
+        if dim == 2:
+            loops = [np.asarray(verts)[:, :2]]
+        elif plane is not None and hasattr(b, "faces"):
+            loops = mesh_section(np.asarray(verts), np.asarray(b.faces), *plane)
+        else:
+            continue
+        for loop in loops:
+            ax.add_patch(Patch(loop, closed=True, facecolor="0.6", edgecolor="black", lw=0.8, zorder=3))
+
+
+def mesh_section(vertices, faces, axis, value):
+    """The closed loops (in the plane's two other coordinates) where the plane x[axis] = value cuts a closed
+    triangle mesh."""
+    keep = [a for a in range(3) if a != axis]
+    tri = vertices[faces]
+    sd = tri[:, :, axis] - value
+    segs = []
+    for t, d in zip(tri, sd):
+        pts = []
+        for i, j in ((0, 1), (1, 2), (2, 0)):
+            if (d[i] < 0) != (d[j] < 0):
+                w = d[i] / (d[i] - d[j])
+                pts.append(t[i] + w * (t[j] - t[i]))
+        if len(pts) == 2:
+            segs.append((pts[0][keep], pts[1][keep]))
+    if not segs:
+        return []
+    scale = max(float(np.ptp(vertices)), 1e-300)
+    key = (lambda q: (round(q[0] / scale, 9), round(q[1] / scale, 9)))
+    ends = {}
+    for k, (a, b) in enumerate(segs):
+        ends.setdefault(key(a), []).append(k)
+        ends.setdefault(key(b), []).append(k)
+    used, loops = set(), []
+    for start in range(len(segs)):
+        if start in used:
+            continue
+        used.add(start)
+        loop = [segs[start][0], segs[start][1]]
+        while True:
+            nxt = [k for k in ends.get(key(loop[-1]), []) if k not in used]
+            if not nxt:
+                break
+            k = nxt[0]
+            used.add(k)
+            a, b = segs[k]
+            loop.append(b if key(a) == key(loop[-1]) else a)
+        if len(loop) > 3:
+            loops.append(np.asarray(loop))
+    return loops
 
 
 def _profile(x, vals, field, out, title, exact, t, view=None):

@@ -8,6 +8,8 @@ import re
 import sys
 import time
 
+import numpy as np
+
 from warpsph.errors import WarpsphError
 from warpsph import io
 
@@ -200,8 +202,71 @@ def prepare_output(out_dir, restart_index=None, overwrite=False):
                                f"{exc.strerror or exc}") from None
 
 
+# what a restart may change without --override: how far it runs and how often it writes
+RESTART_FREE = ("t_end", "output_dt")
+
+
+def _canon(v):
+    return json.loads(json.dumps(v, default=lambda o: o.tolist() if hasattr(o, "tolist") else str(o)))
+
+
+def restart_params(scene_path, snapshot, given):
+    """The parameters a restart builds its scene with: the snapshot's, with the ones given on top (a
+    given value that differs is refused later, by run_scene, unless override), and the solver options the
+    snapshot's run was given."""
+    a = io.load(snapshot)["attrs"]
+    sig = inspect.signature(load_scene_module(resolve_scene(scene_path)).scene).parameters
+    base = {k: v for k, v in a.get("params", {}).items() if k in sig}
+    base.update(given)
+    return base, dict(a.get("params", {}).get("solver_options") or {})
+
+
+def restart_differences(old, new):
+    """{name: (snapshot's value, this run's value)} for the parameters and solver options that differ."""
+    old, new = _canon(old or {}), _canon(new or {})
+    out = {}
+    for k in sorted(set(old) | set(new)):
+        if k in RESTART_FREE or k == "overrides":
+            continue
+        if k == "solver_options":
+            o, n = old.get(k) or {}, new.get(k) or {}
+            for q in sorted(set(o) | set(n)):
+                if o.get(q) != n.get(q):
+                    out[f"option {q}"] = (o.get(q), n.get(q))
+        elif old.get(k) != new.get(k):
+            out[k] = (old.get(k), new.get(k))
+    return out
+
+
+def conservation_line(scene, before, after):
+    """The fluid's mass, momentum and energy change over the run, relative, or why a total is not conserved."""
+    def rel(a, b, scale):
+        return abs(b - a) / max(abs(scale), 1e-300)
+    fluxes = [w for w, on in (("open boundaries", scene.open is not None), ("driven layers", scene.driven is not None))
+              if on]
+    if fluxes:
+        return (f"conservation: not a closed system ({', '.join(fluxes)}: the totals change by the flux through "
+                f"them); mass {before['mass']:.6g} -> {after['mass']:.6g}")
+    dm = rel(before["mass"], after["mass"], before["mass"])
+    de = rel(before["energy"], after["energy"], before["energy"])
+    parts = [f"mass {dm:.1e}", f"energy {de:.1e}"]
+    buffered = bool(np.any(np.asarray(scene.particles.get("tag", [0])) == 3))
+    if buffered:
+        parts = parts[:1]
+        note = " (momentum and energy not counted: the frozen buffers at the ends stand for the rest of an " \
+               "infinite domain, whose pressure does work on the fluid)"
+    elif scene.walls is None:
+        scale = max(float(np.linalg.norm(before["momentum"])), 1e-300, before["mass"] *
+                    max(np.sqrt(max(before["energy"], 0.0) / max(before["mass"], 1e-300)), 1e-300))
+        parts.insert(1, f"momentum {float(np.linalg.norm(after['momentum'] - before['momentum'])) / scale:.1e}")
+        note = ""
+    else:
+        note = " (walls exchange momentum with the fluid: not counted)"
+    return "conservation: relative change of the fluid's totals: " + ", ".join(parts) + note
+
+
 def run_scene(scene, out_dir, device=None, precision=None, restart=None, dry_run=False, progress=True,
-              stream=None, overwrite=False):
+              stream=None, overwrite=False, override=False):
     from warpsph.solver import Solver, progress_printer
 
     stream = sys.stderr if stream is None else stream  # looked up per call: the stream of the moment
@@ -221,6 +286,15 @@ def run_scene(scene, out_dir, device=None, precision=None, restart=None, dry_run
             raise WarpsphError(f"restart file {restart!r} belongs to scene {a.get('scene')!r}, not {scene.name!r}")
         if int(a.get("dim", -1)) != scene.dim:
             raise WarpsphError(f"restart file {restart!r} has dim {a.get('dim')}, the scene has {scene.dim}")
+        diff = restart_differences(a.get("params"), scene.params)
+        if diff:
+            text = "; ".join(f"{k}: {o!r} in the snapshot, {n!r} now" for k, (o, n) in diff.items())
+            if not override:
+                raise WarpsphError(f"restart from {restart!r} with other parameters than the snapshot's ({text}); "
+                                   f"pass --override to continue with the new ones")
+            prev = dict(_canon(a.get("params", {})).get("overrides", {}))
+            prev.update({f"step {int(a['step'])}: {k}": [o, n] for k, (o, n) in diff.items()})
+            scene.params["overrides"] = prev  # recorded in every later snapshot and in run.json
         if a.get("integrator") == "rk2" and solver.kdk:
             # an "auto" run that had left the leapfrog goes on with TVD-RK2
             solver.use_rk2()
@@ -249,6 +323,7 @@ def run_scene(scene, out_dir, device=None, precision=None, restart=None, dry_run
         _write(solver, scene, out_dir, index, entries)
         index += 1
     cb = progress_printer(stream) if progress else None
+    tot0, ps0, steps0 = solver.totals(), solver.stats.get("particle_steps", 0), solver.step_count
     t0 = time.time()
     _run_record(solver, scene, out_dir, "running", 0.0, restart)
     try:
@@ -263,10 +338,13 @@ def run_scene(scene, out_dir, device=None, precision=None, restart=None, dry_run
         _run_record(solver, scene, out_dir, "interrupted", time.time() - t0, restart)
         raise
     _run_record(solver, scene, out_dir, "completed", time.time() - t0, restart)
+    wall = time.time() - t0
     if cb is not None:
         cb(solver, force=True)
-        stream.write(f"done: {solver.step_count} steps, {time.time() - t0:.1f} s wall, "
-                     f"{len(entries)} snapshots in {out_dir}\n")
+    rate = (solver.stats.get("particle_steps", 0) - ps0) / max(wall, 1e-9)
+    stream.write(f"done: {solver.step_count - steps0} steps, {wall:.1f} s wall, {rate:.3g} particle-steps/s, "
+                 f"{len(entries)} snapshots in {out_dir}\n")
+    stream.write(conservation_line(scene, tot0, solver.totals()) + "\n")
     st = solver.stats
     if solver.fallback is not None:
         what = "; ".join(f"step {f} ({why}), redone from step {r}" for f, r, why in solver.fallback_log) or \

@@ -557,6 +557,7 @@ class Solver:
                         raise
                     break
                 if synced:
+                    self.stats["particle_steps"] = self.stats.get("particle_steps", 0) + chunk * self.particles.n
                     # about one host round trip per second of work: the cap doubles up to CHUNK_WORK / N
                     if chunk >= self._chunk_cap:
                         self._chunk_cap = max(self._chunk_cap, min(self._chunk_limit(), 2 * self._chunk_cap))
