@@ -162,3 +162,27 @@ def test_a_late_start_writes_its_own_times(tmp_path):
         sc2 = build_scene(tube, prm)
         sc2.t_start = 0.2
         sc2.validate()
+
+
+def test_xdmf_of_a_1d_run_reads_in_vtk_without_a_warning(tmp_path):
+    """1D: the velocity is one scalar component, vx; VTK's XdmfReader reads the series and says nothing."""
+    xdmf2 = pytest.importorskip("vtkmodules.vtkIOXdmf2")
+    from vtkmodules.vtkCommonCore import vtkOutputWindow, vtkStringOutputWindow
+    from tests.conftest import SCENES
+    s = run_scene(build_scene(os.path.join(SCENES, "shock_tube.py"), {"nx": 50}), str(tmp_path), device="cpu",
+                  progress=False)
+    w = vtkStringOutputWindow()
+    vtkOutputWindow.SetInstance(w)
+    try:
+        rd = xdmf2.vtkXdmfReader()
+        rd.SetFileName(os.path.join(tmp_path, "shock_tube.xdmf"))
+        rd.Update()
+    finally:
+        vtkOutputWindow.SetInstance(None)
+    g = rd.GetOutputDataObject(0)
+    assert g.GetNumberOfPoints() == s.particles.n
+    vx = g.GetPointData().GetArray("vx")
+    assert vx is not None and vx.GetNumberOfComponents() == 1
+    first = io.load(os.path.join(tmp_path, "shock_tube_00000.h5"))  # the reader's first time step
+    assert np.allclose([vx.GetValue(i) for i in range(g.GetNumberOfPoints())], first["v"][:, 0])
+    assert w.GetOutput().strip() == "", w.GetOutput()

@@ -107,9 +107,15 @@ def write_xdmf(out_dir, scene_name, entries, dim, precision="float64"):
         for name, prec in (("tag", 4), ("id", 8)):
             lines.append(f'        <Attribute Name="{name}" Center="Node"><DataItem Dimensions="{n}" NumberType="Int" '
                          f'Precision="{prec}" Format="HDF">{fname}:/particles/{name}</DataItem></Attribute>')
-        lines.append(f'        <Attribute Name="v" Center="Node" AttributeType="Vector"><DataItem '
-                     f'Dimensions="{n} {dim}" Format="HDF" Precision="{pb}">{fname}:/particles/v</DataItem>'
-                     f'</Attribute>')
+        if dim == 1:
+            # one component is a scalar to VTK (a 1-component Vector makes its XdmfReader warn)
+            lines.append(f'        <Attribute Name="vx" Center="Node" AttributeType="Scalar"><DataItem '
+                         f'Dimensions="{n} 1" Format="HDF" Precision="{pb}">{fname}:/particles/v</DataItem>'
+                         f'</Attribute>')
+        else:
+            lines.append(f'        <Attribute Name="v" Center="Node" AttributeType="Vector"><DataItem '
+                         f'Dimensions="{n} {dim}" Format="HDF" Precision="{pb}">{fname}:/particles/v</DataItem>'
+                         f'</Attribute>')
         lines.append("      </Grid>")
     lines += ["    </Grid>", "  </Domain>", "</Xdmf>", ""]
     path = os.path.join(out_dir, f"{scene_name}.xdmf")
