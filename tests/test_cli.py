@@ -258,3 +258,11 @@ def test_restart_takes_the_snapshots_parameters_and_refuses_others_without_overr
     assert rc == 0, err
     a = io.load(os.path.join(out, "shock_tube_00002.h5"))["attrs"]
     assert a["params"]["overrides"] == {f"step {io.load(snap)['attrs']['step']}: option cfl": [0.25, 0.3]}
+
+
+def test_an_allocation_that_fails_is_a_clean_error(tmp_path):
+    # neighbour lists a billion wide: hundreds of GB that no machine running the tests has
+    rc, _, err = cli("run", TUBE, "-p", "nx=50", "-o", "kmax=1000000000", "--device", "cpu", "--quiet",
+                     "--out", str(tmp_path / "oom"))
+    assert rc == 2 and "warpsph: error: out of memory setting the solver up: Failed to allocate" in err, err
+    assert "Traceback" not in err and "--precision float32" in err

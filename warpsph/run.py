@@ -238,6 +238,17 @@ def restart_differences(old, new):
     return out
 
 
+def _out_of_memory(exc, scene, when):
+    """An allocation that failed (Warp's "Failed to allocate", numpy's MemoryError) as a clean error; any
+    other RuntimeError goes on as it is."""
+    msg = str(exc)
+    if not (isinstance(exc, MemoryError) or msg.startswith("Failed to allocate")):
+        raise exc
+    n = len(scene.particles["m"])
+    raise WarpsphError(f"out of memory {when}: {msg or 'MemoryError'} ({n} particles at the start); use fewer "
+                       f"particles, --precision float32, or a device with more memory") from None
+
+
 def conservation_line(scene, before, after):
     """The fluid's mass, momentum and energy change over the run, relative, or why a total is not conserved."""
     def rel(a, b, scale):
@@ -271,7 +282,10 @@ def run_scene(scene, out_dir, device=None, precision=None, restart=None, dry_run
 
     stream = sys.stderr if stream is None else stream  # looked up per call: the stream of the moment
 
-    solver = Solver(scene, device=device, precision=precision)
+    try:
+        solver = Solver(scene, device=device, precision=precision)
+    except (RuntimeError, MemoryError) as exc:
+        _out_of_memory(exc, scene, "setting the solver up")
     if dry_run:
         print(solver.describe())
         return solver
@@ -334,6 +348,10 @@ def run_scene(scene, out_dir, device=None, precision=None, restart=None, dry_run
     except WarpsphError as exc:
         _run_record(solver, scene, out_dir, "failed", time.time() - t0, restart, str(exc))
         raise
+    except (RuntimeError, MemoryError) as exc:
+        _run_record(solver, scene, out_dir, "failed", time.time() - t0, restart, str(exc))
+        _out_of_memory(exc, scene, f"at step {solver.step_count}, t = {solver.time:.6g} (the snapshots written "
+                                   f"before are complete)")
     except KeyboardInterrupt:
         _run_record(solver, scene, out_dir, "interrupted", time.time() - t0, restart)
         raise
