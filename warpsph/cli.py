@@ -174,9 +174,8 @@ def _run(args):
         # a scene that takes t_end or output_dt is built with them (it may size itself by t_end, as the
         # shock tube's lattice does), so that a restart, which rebuilds it from the recorded parameters, builds
         # the same scene
-        import inspect
-        from warpsph.run import load_scene_module, resolve_scene
-        sig = inspect.signature(load_scene_module(resolve_scene(args.scene)).scene).parameters
+        from warpsph.run import load_scene_module, resolve_scene, scene_signature
+        sig = scene_signature(load_scene_module(resolve_scene(args.scene)))
         for name, val in (("t_end", args.t_end), ("output_dt", args.output_dt)):
             if val is not None and name in sig:
                 params[name] = val

@@ -82,7 +82,7 @@ def _select(d, all_tags):
 def run_scene_of(snapshot):
     """The scene a snapshot's run was made from, rebuilt from the run folder's run.json (its bodies, exact
     solution and region of interest), or None (with a note on stderr) where that cannot be done."""
-    from warpsph.run import build_scene, resolve_scene
+    from warpsph.run import build_scene, load_scene_module, resolve_scene, scene_signature
     rec = os.path.join(os.path.dirname(os.path.abspath(snapshot)), "run.json")
     if not os.path.exists(rec):
         return None
@@ -95,11 +95,8 @@ def run_scene_of(snapshot):
             if cand.endswith(".py") and os.path.isfile(cand):
                 path = cand
         path = path or resolve_scene(r["scene"])
-        params = {k: v for k, v in r.get("params", {}).items()}
-        import inspect
-        from warpsph.run import load_scene_module
-        sig = inspect.signature(load_scene_module(path).scene).parameters
-        return build_scene(path, {k: v for k, v in params.items() if k in sig})
+        sig = scene_signature(load_scene_module(path))
+        return build_scene(path, {k: v for k, v in r.get("params", {}).items() if k in sig})
     except Exception as exc:  # a picture without bodies or exact solution is still a picture
         print(f"note: could not rebuild the run's scene from {rec} ({exc}); drawing without its bodies and "
               f"exact solution", file=sys.stderr)
@@ -187,7 +184,7 @@ def render(snapshot, field="rho", out=None, all_tags=False, clim=None, cmap="vir
     if plane is not None:
         pts[:, plane[0]] = plane[1]
     from warpsph.interp import interpolate
-    img, cover = interpolate(x, sel["h"], np.asarray(sel["m"]) / np.asarray(sel["rho"]), vals, pts, mode=interp,
+    img, _ = interpolate(x, sel["h"], np.asarray(sel["m"]) / np.asarray(sel["rho"]), vals, pts, mode=interp,
                              device=device)
     img = img.reshape(nx, ny)
     if field == "schlieren":

@@ -12,6 +12,7 @@ import numpy as np
 
 from warpsph.errors import WarpsphError
 from warpsph import io
+from warpsph.particles import TAG_BUFFER
 
 
 def shipped_scenes():
@@ -215,7 +216,7 @@ def restart_params(scene_path, snapshot, given):
     given value that differs is refused later, by run_scene, unless override), and the solver options the
     snapshot's run was given."""
     a = io.load(snapshot)["attrs"]
-    sig = inspect.signature(load_scene_module(resolve_scene(scene_path)).scene).parameters
+    sig = scene_signature(load_scene_module(resolve_scene(scene_path)))
     base = {k: v for k, v in a.get("params", {}).items() if k in sig}
     base.update(given)
     return base, dict(a.get("params", {}).get("solver_options") or {})
@@ -261,14 +262,15 @@ def conservation_line(scene, before, after):
     dm = rel(before["mass"], after["mass"], before["mass"])
     de = rel(before["energy"], after["energy"], before["energy"])
     parts = [f"mass {dm:.1e}", f"energy {de:.1e}"]
-    buffered = bool(np.any(np.asarray(scene.particles.get("tag", [0])) == 3))
+    buffered = bool(np.any(np.asarray(scene.particles.get("tag", [0])) == TAG_BUFFER))
     if buffered:
         parts = parts[:1]
         note = " (momentum and energy not counted: the frozen buffers at the ends stand for the rest of an " \
                "infinite domain, whose pressure does work on the fluid)"
     elif scene.walls is None:
-        scale = max(float(np.linalg.norm(before["momentum"])), 1e-300, before["mass"] *
-                    max(np.sqrt(max(before["energy"], 0.0) / max(before["mass"], 1e-300)), 1e-300))
+        # |P0|, or sqrt(M E) (the momentum of the whole mass at the energy's speed) where the fluid is at rest
+        scale = max(float(np.linalg.norm(before["momentum"])), math.sqrt(max(before["mass"] * before["energy"], 0.0)),
+                    1e-300)
         parts.insert(1, f"momentum {float(np.linalg.norm(after['momentum'] - before['momentum'])) / scale:.1e}")
         note = ""
     else:
@@ -355,8 +357,8 @@ def run_scene(scene, out_dir, device=None, precision=None, restart=None, dry_run
     except KeyboardInterrupt:
         _run_record(solver, scene, out_dir, "interrupted", time.time() - t0, restart)
         raise
-    _run_record(solver, scene, out_dir, "completed", time.time() - t0, restart)
     wall = time.time() - t0
+    _run_record(solver, scene, out_dir, "completed", wall, restart)
     if cb is not None:
         cb(solver, force=True)
     rate = (solver.stats.get("particle_steps", 0) - ps0) / max(wall, 1e-9)

@@ -39,13 +39,12 @@ class RiemannSolution:
         if self.vacuum:
             return []
         g = self.gamma
-        g1, g2 = (g - 1.0) / (2.0 * g), (g + 1.0) / (2.0 * g)
         (rl, ul, pl), (rr, ur, pr) = self.left, self.right
         speeds = [self.u_star]
         if self.p_star > pl:
-            speeds.append(ul - math.sqrt(g * pl / rl) * math.sqrt(g2 * self.p_star / pl + g1))
+            speeds.append(_shock_speed(rl, ul, pl, self.p_star, g, -1.0))
         if self.p_star > pr:
-            speeds.append(ur + math.sqrt(g * pr / rr) * math.sqrt(g2 * self.p_star / pr + g1))
+            speeds.append(_shock_speed(rr, ur, pr, self.p_star, g, +1.0))
         return sorted(speeds)
 
     def sample(self, x, t, x0=0.5):
@@ -54,6 +53,11 @@ class RiemannSolution:
         s = (x - x0) / t if t > 0 else np.where(x < x0, -np.inf, np.inf)
         out = np.array([_sample(self, si) for si in np.ravel(s)]).reshape(x.shape + (3,))
         return out[..., 0], out[..., 1], out[..., 2]
+
+
+def _shock_speed(rho, u, pk, ps, g, side):
+    """Speed of the shock into the state (rho, u, pk) that raises it to ps; side -1 left wave, +1 right."""
+    return u + side * math.sqrt(g * pk / rho) * math.sqrt((g + 1.0) / (2.0 * g) * ps / pk + (g - 1.0) / (2.0 * g))
 
 
 def _prefun(p, rho, pk, ck, g):
@@ -114,7 +118,7 @@ def _sample(sol, s):
     rl, ul, pl = sol.left
     rr, ur, pr = sol.right
     cl, cr = math.sqrt(g * pl / rl), math.sqrt(g * pr / rr)
-    g1, g2 = (g - 1.0) / (2.0 * g), (g + 1.0) / (2.0 * g)
+    g1 = (g - 1.0) / (2.0 * g)
     if sol.vacuum:
         shl, stl = ul - cl, ul + 2.0 * cl / (g - 1.0)
         shr, str_ = ur + cr, ur - 2.0 * cr / (g - 1.0)
@@ -136,7 +140,7 @@ def _sample(sol, s):
     ps, us = sol.p_star, sol.u_star
     if s <= us:  # left of the contact
         if ps > pl:
-            sl = ul - cl * math.sqrt(g2 * ps / pl + g1)
+            sl = _shock_speed(rl, ul, pl, ps, g, -1.0)
             return (rl, ul, pl) if s <= sl else (sol.rho_star_left, us, ps)
         shl = ul - cl
         csl = cl * (ps / pl) ** g1
@@ -149,7 +153,7 @@ def _sample(sol, s):
         c = 2.0 / (g + 1.0) * (cl + 0.5 * (g - 1.0) * (ul - s))
         return rl * (c / cl) ** (2.0 / (g - 1.0)), u, pl * (c / cl) ** (2.0 * g / (g - 1.0))
     if ps > pr:
-        sr = ur + cr * math.sqrt(g2 * ps / pr + g1)
+        sr = _shock_speed(rr, ur, pr, ps, g, +1.0)
         return (rr, ur, pr) if s >= sr else (sol.rho_star_right, us, ps)
     shr = ur + cr
     csr = cr * (ps / pr) ** g1
