@@ -186,3 +186,28 @@ def test_xdmf_of_a_1d_run_reads_in_vtk_without_a_warning(tmp_path):
     first = io.load(os.path.join(tmp_path, "shock_tube_00000.h5"))  # the reader's first time step
     assert np.allclose([vx.GetValue(i) for i in range(g.GetNumberOfPoints())], first["v"][:, 0])
     assert w.GetOutput().strip() == "", w.GetOutput()
+
+
+def test_an_allocation_failure_mid_run_keeps_the_snapshots_and_marks_the_run_failed(tmp_path, monkeypatch):
+    """The README: a failure mid-run is a clean error, the snapshots before it stay complete, run.json says
+    failed. The second output interval's advance is made to fail as Warp's allocator does."""
+    import json
+    from warpsph.solver import Solver
+    real = Solver.advance_to
+    calls = []
+
+    def advance(self, t, progress=None):
+        calls.append(t)
+        if len(calls) == 2:
+            raise RuntimeError("Failed to allocate 123 bytes on device 'cpu'")
+        return real(self, t, progress)
+
+    monkeypatch.setattr(Solver, "advance_to", advance)
+    with pytest.raises(WarpsphError, match=r"out of memory at step \d+, t = .*the snapshots written before are "
+                                           r"complete.*Failed to allocate 123 bytes"):
+        _run(tmp_path, t_end=0.02, output_dt=0.01)
+    assert sorted(f for f in os.listdir(tmp_path) if f.endswith(".h5")) == ["box_00000.h5", "box_00001.h5"]
+    assert not [f for f in os.listdir(tmp_path) if f.endswith(".part")]
+    assert io.load(os.path.join(tmp_path, "box_00001.h5"))["attrs"]["time"] == pytest.approx(0.01)
+    rec = json.load(open(os.path.join(tmp_path, "run.json")))
+    assert rec["status"] == "failed" and "Failed to allocate 123 bytes" in rec["message"]
