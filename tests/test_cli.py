@@ -260,9 +260,77 @@ def test_restart_takes_the_snapshots_parameters_and_refuses_others_without_overr
     assert a["params"]["overrides"] == {f"step {io.load(snap)['attrs']['step']}: option cfl": [0.25, 0.3]}
 
 
-def test_an_allocation_that_fails_is_a_clean_error(tmp_path):
-    # neighbour lists a billion wide: hundreds of GB that no machine running the tests has
+def test_an_allocation_that_fails_is_a_clean_error(tmp_path, monkeypatch, capsys):
+    # neighbour lists a billion wide: hundreds of GB that no machine running the tests has; the size
+    # estimate's own build on the particles (a small scene: all of them) fails first
     rc, _, err = cli("run", TUBE, "-p", "nx=50", "-o", "kmax=1000000000", "--device", "cpu", "--quiet",
                      "--out", str(tmp_path / "oom"))
-    assert rc == 2 and "warpsph: error: out of memory setting the solver up: Failed to allocate" in err, err
+    assert rc == 2 and "warpsph: error: out of memory estimating the run's size: Failed to allocate" in err, err
     assert "Traceback" not in err and "--precision float32" in err
+    # an estimate that passes and an allocation that fails anyway: the same clean error from the solver's set-up
+    import warpsph.estimate
+    from warpsph.cli import main
+    monkeypatch.setattr(warpsph.estimate, "estimate", lambda scene, dev, prec=None: {"device_bytes": 0, "host_bytes": 0,
+                                                                                      "n": 1})
+    assert main(["run", TUBE, "-p", "nx=50", "-o", "kmax=1000000000", "--device", "cpu", "--quiet",
+                 "--out", str(tmp_path / "oom2")]) == 2
+    assert "out of memory setting the solver up: Failed to allocate" in capsys.readouterr().err
+
+
+def test_estimate_counts_the_solver_arrays():
+    """The size estimate (built on small subsets of the particles, fitted to the capacity) against the arrays
+    the solver allocates for the whole scene: never below, at most 5 % above (the neighbour table)."""
+    from warpsph.estimate import device_bytes, estimate
+    from warpsph.run import build_scene, resolve_scene
+    from warpsph.solver import Solver, resolve_device
+
+    dev = resolve_device("cpu")
+    for name, params in (("shock_tube", {}), ("sedov", {}), ("cylinder", {"adapt": True, "dx": 0.04}),
+                         ("sphere3d", {"dx": 0.025})):
+        est = estimate(build_scene(resolve_scene(name), params), dev)
+        actual = device_bytes(Solver(build_scene(resolve_scene(name), params), device="cpu"))
+        assert actual <= est["device_bytes"] <= 1.05 * actual, (name, est["device_bytes"], actual)
+        assert est["host_bytes"] > 0 and est["step_s"] > 0 and est["steps"] > 0
+        if est["n"] > 2048:
+            assert est["solver"].particles.n <= 1024  # the estimate itself allocates little
+
+
+def test_dry_run_prints_memory_and_time():
+    rc, out, err = cli("run", "sedov", "--dry-run", "--device", "cpu")
+    assert rc == 0, err
+    assert "particles  7854" in out
+    import re
+    mem = re.search(r"memory     device ([0-9.]+) MB \((\d+) B a particle, capacity (\d+)\), host ([0-9.]+) MB; "
+                    r"free on cpu: ", out)
+    assert mem and 300 < int(mem.group(2)) < 1500, out
+    assert re.search(r"time       about [0-9.]+ ms a step \(2\.2e\+05 particle-steps/s recorded for 2D float64", out)
+    assert re.search(r"steps      about \d+ at the starting time step", out)
+
+
+def test_a_run_larger_than_free_memory_is_refused_before_allocating(tmp_path, monkeypatch, capsys):
+    import warpsph.estimate
+    import warpsph.solver
+    from warpsph.cli import main
+    monkeypatch.setattr(warpsph.estimate, "free_memory", lambda device: 4000)
+
+    def no_solver(*a, **k):
+        raise AssertionError("the solver was built")
+    monkeypatch.setattr(warpsph.solver.Solver, "__init__", no_solver)
+    monkeypatch.setattr(warpsph.estimate, "_build", lambda scene, prec: (10 ** 6, 1100, _Stub()))
+    out = tmp_path / "big"
+    assert main(["run", TUBE, "-p", "nx=50", "--device", "cpu", "--quiet", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "warpsph: error: the run needs about" in err and "4 kB is free" in err, err
+    assert not out.exists()
+
+
+class _Stub:
+    """Stands in for the estimate's small solver (test_a_run_larger_than_free_memory_is_refused_before_allocating)."""
+    kdk = False
+
+    class particles:
+        n = 1
+
+    @staticmethod
+    def state_numpy():
+        return {"x": np.zeros(1)}

@@ -291,10 +291,12 @@ class Solver:
                 "; a failed chunk is redone with TVD-RK2" if self.opts.integrator == "auto" else "")
         return "TVD-RK2 (two evaluations per step)"
 
-    def describe(self):
+    def describe(self, particles=None, device=None):
+        """The run in a few lines; `particles` and `device` stand in for this solver's own where it was built on
+        a subset of the scene (warpsph.estimate)."""
         s = self.scene
-        lines = [f"scene      {s.name}", f"dim        {s.dim}", f"particles  {self.particles.n}",
-                 f"device     {self.device}", f"precision  {self.opts.precision}",
+        lines = [f"scene      {s.name}", f"dim        {s.dim}", f"particles  {particles or self.particles.n}",
+                 f"device     {device or self.device}", f"precision  {self.opts.precision}",
                  f"kernel     {self.opts.kernel} (eta = {self.opts.eta})",
                  f"gamma      {s.gamma}", f"t_end      {s.t_end}",
                  f"integrator {self._integrator_text()}",
