@@ -31,6 +31,15 @@ def test_render_2d_field_and_gif(tmp_path, capsys):
     assert main(["render", out, "--gif", gif]) == 0
     from PIL import Image
     assert Image.open(gif).n_frames == 3
+    # a series' colour range: the particles' range of a field over all snapshots, but the picture's own
+    # (exp(-k), 1] for a schlieren, which is drawn from the image's gradient, not from rho
+    from warpsph import io
+    from warpsph.render import SCHLIEREN_K, series_clim, snapshots
+    files = snapshots(out)
+    rho = np.concatenate([io.load(f)["rho"][io.load(f)["tag"] == 0] for f in files])
+    assert series_clim(files, "rho") == (float(rho.min()), float(rho.max()))
+    assert series_clim(files, "schlieren") == (float(np.exp(-SCHLIEREN_K)), 1.0)
+    assert main(["render", out, "--field", "schlieren", "--gif", str(tmp_path / "s.gif")]) == 0
 
 
 def test_render_1d_profile_and_bad_field(tmp_path, capsys):

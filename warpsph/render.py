@@ -321,12 +321,7 @@ def render_series(path, field="rho", gif=None, all_tags=False, clim=None, fps=8,
     files = snapshots(path)
     kw.setdefault("scene", run_scene_of(files[-1]))
     if clim is None:
-        lo, hi = np.inf, -np.inf
-        for f in files:
-            v = field_values(_select(io.load(f), all_tags), field)
-            if len(v):
-                lo, hi = min(lo, float(v.min())), max(hi, float(v.max()))
-        clim = (lo, hi)
+        clim = series_clim(files, field, all_tags)
     gif = gif or os.path.join(path if os.path.isdir(path) else os.path.dirname(path), f"{field}.gif")
     frames = []
     import tempfile
@@ -335,6 +330,20 @@ def render_series(path, field="rho", gif=None, all_tags=False, clim=None, fps=8,
             frames.append(render(f, field, os.path.join(tmp, f"frame{k:05d}.png"), all_tags, clim, **kw))
         _write_gif(frames, gif, fps)
     return gif
+
+
+def series_clim(files, field, all_tags=False):
+    """The colour range of a series: the field's range over every snapshot's particles; for a 2D or 3D
+    schlieren, which is drawn from the picture's own gradient, the picture's range (exp(-k), 1]."""
+    lo, hi = np.inf, -np.inf
+    for f in files:
+        d = io.load(f)
+        if field == "schlieren" and d["x"].shape[1] > 1:
+            return (float(np.exp(-SCHLIEREN_K)), 1.0)
+        v = field_values(_select(d, all_tags), field)
+        if len(v):
+            lo, hi = min(lo, float(v.min())), max(hi, float(v.max()))
+    return (lo, hi)
 
 
 def _write_gif(frames, gif, fps):
