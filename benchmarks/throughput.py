@@ -20,6 +20,7 @@ import numpy as np
 import warp as wp
 
 from benchmarks.common import RESULTS, header, replace_section
+from warpsph.estimate import device_bytes
 from warpsph.scene import Scene, SolverOptions
 from warpsph.solver import Solver
 
@@ -54,19 +55,6 @@ def copy_bandwidth(device, nbytes=1 << 30):
         wp.copy(b, a)
     wp.synchronize_device(device)
     return 2.0 * nbytes * reps / (time.perf_counter() - t0)
-
-
-def device_bytes(s):
-    total = 0
-    seen = set()
-    for obj in (s.particles, s, s.nb):
-        for v in vars(obj).values():
-            # lists too: the device checkpoint every chunk of a real run starts from (Solver._checkpoint)
-            for arr in (v if isinstance(v, (list, tuple)) else [v]):
-                if isinstance(arr, wp.array) and id(arr) not in seen:
-                    seen.add(id(arr))
-                    total += arr.capacity
-    return total
 
 
 def floor_bytes(s):
