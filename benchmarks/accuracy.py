@@ -5,9 +5,9 @@
 
 Sod (nx 100..800), Toro's tests 1-5 (nx 200, 400) and Sedov 2D (50^2, 100^2 particles): prints N,
 steps, wall time and L1 errors; writes benchmarks/out/accuracy_<device>_<precision>.png (error
-against wall time) and, with --record, the table into benchmarks/RESULTS.md. --compare reads the recorded tables back and
+against wall time) and, with --record, the table into benchmarks/results/accuracy.md. --compare reads the recorded tables back and
 draws Sod and Sedov error against wall time for every device and precision in one picture,
-benchmarks/accuracy_compare.png.
+benchmarks/out/figures/accuracy_compare.png.
 """
 import argparse
 import math
@@ -16,7 +16,7 @@ import sys
 
 import numpy as np
 
-from benchmarks.common import OUT, RESULTS, blast_metrics, header, replace_section, run_case, tube_errors
+from benchmarks.common import OUT, figure_path, results_file, blast_metrics, header, replace_section, run_case, tube_errors
 from warpsph.exact.riemann import TORO_TESTS
 from warpsph.exact.sedov import sedov
 
@@ -26,7 +26,7 @@ def main(argv=None):
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--precision", default="float64")
     ap.add_argument("--quick", action="store_true", help="smaller sweeps")
-    ap.add_argument("--record", action="store_true", help="write the table into benchmarks/RESULTS.md")
+    ap.add_argument("--record", action="store_true", help="write the table into benchmarks/results/accuracy.md")
     ap.add_argument("--compare", action="store_true", help="plot the recorded tables of every device and precision")
     ap.add_argument("--integrator", default="rk2", choices=("rk2", "kdk"), help="time integrator (solver option)")
     a = ap.parse_args(argv)
@@ -71,9 +71,9 @@ def main(argv=None):
     _plot(plot, png, a)
     print("plot:", png)
     if a.record:
-        replace_section(RESULTS, f"accuracy:{a.device.split(':')[0]}:{a.precision}{suffix}",
+        replace_section(results_file("accuracy"), f"accuracy:{a.device.split(':')[0]}:{a.precision}{suffix}",
                         _table(rows, sedov_rows, rates, a))
-        print("recorded in", RESULTS)
+        print("recorded in", results_file("accuracy"))
     return 0
 
 
@@ -124,9 +124,9 @@ def _plot(plot, png, a):
 
 
 def _recorded():
-    """{(device, precision): {"card", "Sod": [(wall, L1 rho)], "Sedov": [...]}} from RESULTS.md."""
+    """{(device, precision): {"card", "Sod": [(wall, L1 rho)], "Sedov": [...]}} from benchmarks/results/accuracy.md."""
     import re
-    body = open(RESULTS).read()
+    body = open(results_file("accuracy")).read()
     out = {}
     for dev, prec, text in re.findall(r"<!-- accuracy:(\w+):(\w+(?:_kdk)?) -->\n(.*?)<!-- /accuracy", body, re.S):
         card = re.search(r"card: ([^;]+);", text)
@@ -147,7 +147,7 @@ def _compare():
     import matplotlib.pyplot as plt
     rec = _recorded()
     if not rec:
-        print("no recorded accuracy tables in", RESULTS)
+        print("no recorded accuracy tables in", results_file("accuracy"))
         return 1
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
     for (dev, prec), r in sorted(rec.items()):
@@ -164,7 +164,7 @@ def _compare():
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7)
     fig.tight_layout()
-    png = os.path.join(os.path.dirname(RESULTS), "accuracy_compare.png")
+    png = figure_path("accuracy_compare.png")
     fig.savefig(png, dpi=110)
     print("plot:", png)
     return 0

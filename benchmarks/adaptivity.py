@@ -26,7 +26,7 @@ import sys
 
 import numpy as np
 
-from benchmarks.common import RESULTS, header, replace_section, run_case, tube_errors, tube_sample
+from benchmarks.common import results_file, header, replace_section, run_case, tube_errors, tube_sample
 
 
 def main(argv=None):
@@ -72,7 +72,7 @@ def main(argv=None):
         rows.append(row)
     if a.record:
         key = f"adaptivity:{a.device.split(':')[0]}" + ("" if a.dim == 1 else f":{a.dim}d")
-        replace_section(RESULTS, key, "\n".join(lines))
+        replace_section(results_file("adaptivity"), key, "\n".join(lines))
     return 0
 
 
@@ -118,7 +118,7 @@ def convergence(nxs, device, record, option=()):
             print(row, flush=True)
             lines.append(row)
     if record:
-        replace_section(RESULTS, f"adaptivity:{device.split(':')[0]}:convergence" + "".join(f":{kv}" for kv in option),
+        replace_section(results_file("adaptivity"), f"adaptivity:{device.split(':')[0]}:convergence" + "".join(f":{kv}" for kv in option),
                         "\n".join(lines))
     return 0
 

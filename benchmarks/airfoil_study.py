@@ -12,7 +12,7 @@ A case is `u<dx>` (uniform) or `a<dx>` (adaptive, ds_min = dx / 2), optionally `
 refine) and `...d<distance>` (the refined band's depth around the airfoil, 0.1 by default); `-p name=value` sets a scene
 parameter and `-o name=value` a solver option for every case (a case's file is named by the case alone, so each
 variant needs a --out of its own). `run` writes DIR/<case>.npz and DIR/header.txt (no matplotlib needed); `report` prints the table,
-draws error against particle count into DIR, and with --record puts both into benchmarks/RESULTS.md (the plot beside
+draws error against particle count into DIR, and with --record puts both into benchmarks/results/airfoil_study.md (the plot into
 it).
 """
 import argparse
@@ -23,7 +23,7 @@ import time
 
 import numpy as np
 
-from benchmarks.common import RESULTS, ROOT, SCENES, header, replace_section
+from benchmarks.common import SCENES, figure_line, figure_path, header, replace_section, results_file
 
 CASE = re.compile(r"^([ua])([0-9.]+)(?:r([0-9.]+))?(?:d([0-9.]+))?$")
 
@@ -147,10 +147,10 @@ def report(a):
                      f"{100 * ax:.2f} % | {100 * sm.mean():.2f} +- {100 * sm.std():.2f} % | "
                      f"{100 * sx.mean():.2f} +- {100 * sx.std():.2f} % |")
     print("\n".join(lines))
-    # the recorded figure sits beside RESULTS.md; a report without --record draws into DIR, so that trying out a
+    # the recorded figure goes to benchmarks/out/figures; a report without --record draws into DIR, so that trying out a
     # study never overwrites the recorded one
     suffix = f"_{a.tag}" if a.tag else ""
-    png = os.path.join(ROOT, "benchmarks" if a.record else a.dir, f"airfoil_study_{dev}{suffix}.png")
+    png = figure_path(f"airfoil_study_{dev}{suffix}.png") if a.record else os.path.join(a.dir, f"airfoil_study_{dev}{suffix}.png")
     try:
         import matplotlib
         matplotlib.use("Agg")
@@ -175,9 +175,9 @@ def report(a):
         fig.tight_layout(rect=(0, 0.22, 1, 1))
         fig.savefig(png, dpi=110)
         plt.close(fig)
-        lines += ["", f"![airfoil Cp error against N]({os.path.basename(png)})"]
+        lines += ["", figure_line(png)]
     if a.record:
-        replace_section(RESULTS, f"airfoil_study:{dev}" + (f":{a.tag}" if a.tag else ""), "\n".join(lines))
+        replace_section(results_file("airfoil_study"), f"airfoil_study:{dev}" + (f":{a.tag}" if a.tag else ""), "\n".join(lines))
     return 0
 
 

@@ -5,7 +5,7 @@ adaptivity), written as a table and a plot.
                               [--save DIR]          (final particles of each case, one .npz each)
   python -m benchmarks.bodies --replot DIR [--record] (table and plot from saved cases, e.g. a GPU run)
 
-The plot goes beside RESULTS.md only with --record; otherwise into the --replot or --save folder, or
+The plot goes to benchmarks/out/figures only with --record; otherwise into the --replot or --save folder, or
 benchmarks/out.
 """
 import argparse
@@ -14,7 +14,7 @@ import sys
 
 import numpy as np
 
-from benchmarks.common import OUT, RESULTS, ROOT, SCENES, header, replace_section, run_case
+from benchmarks.common import FIGURES, OUT, SCENES, figure_line, header, replace_section, results_file, run_case
 from warpsph.run import load_scene_module
 
 
@@ -77,9 +77,9 @@ def main(argv=None):
                    f"{100 * m['mean_error']:.1f} % | {100 * m['max_error']:.1f} % | {info['meta_penetrations']} |")
         print(row, flush=True)
         lines.append(row)
-    # the recorded figure sits beside RESULTS.md; without --record it goes to the saved or replotted
+    # the recorded figure goes to benchmarks/out/figures; without --record it goes to the saved or replotted
     # folder (or benchmarks/out), so that a trial run never overwrites the recorded one
-    fig_dir = os.path.join(ROOT, "benchmarks") if a.record else (a.replot or a.save or OUT)
+    fig_dir = FIGURES if a.record else (a.replot or a.save or OUT)
     os.makedirs(fig_dir, exist_ok=True)
     png = os.path.join(fig_dir, f"airfoil_cp_{a.device.split(':')[0]}.png")
     try:
@@ -106,10 +106,10 @@ def main(argv=None):
         fig.tight_layout()
         fig.savefig(png, dpi=110)
         plt.close(fig)
-        lines += ["", f"![airfoil Cp]({os.path.basename(png)})"]
+        lines += ["", figure_line(png)]
         print("plot:", png)
     if a.record:
-        replace_section(RESULTS, f"bodies:{a.device.split(':')[0]}", "\n".join(lines))
+        replace_section(results_file("bodies"), f"bodies:{a.device.split(':')[0]}", "\n".join(lines))
     return 0
 
 

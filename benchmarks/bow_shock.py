@@ -10,7 +10,7 @@ several machines). Each case runs the scene with its defaults from the impulsive
 unless --t-end) and measures the bow shock (warpsph.analysis.bow_shock) on the last quarter of the run, at
 8 times; the stand-off and the nose pressure are the means over those times. A case records its fluid
 particle count (mean over the samples), steps, wall time, and whether the default integrator fell back.
-`report` prints the table (one row per case) and, with --record, writes it into benchmarks/RESULTS.md.
+`report` prints the table (one row per case) and, with --record, writes it into benchmarks/results/bow_shock.md.
 The question it answers: with how many particles does each mode reach a given error (the paper's claim of
 more fidelity per particle, on the flow class it was made for)?
 """

@@ -15,7 +15,23 @@ from warpsph.solver import Solver
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SCENES = os.path.join(ROOT, "scenes")
 OUT = os.path.join(ROOT, "benchmarks", "out")
-RESULTS = os.path.join(ROOT, "benchmarks", "RESULTS.md")
+RESULTS_DIR = os.path.join(ROOT, "benchmarks", "results")
+FIGURES = os.path.join(OUT, "figures")  # pictures a --record draws (ignored by git; the README's are in docs/gallery)
+
+
+def results_file(name):
+    """benchmarks/results/NAME.md: the record of one benchmark, its current tables only (rewritten by --record)."""
+    return os.path.join(RESULTS_DIR, f"{name}.md")
+
+
+def figure_path(name):
+    """Where a recorded picture goes (benchmarks/out/figures, not committed), and the line a record gives it."""
+    os.makedirs(FIGURES, exist_ok=True)
+    return os.path.join(FIGURES, name)
+
+
+def figure_line(png):
+    return f"Picture: `benchmarks/out/figures/{os.path.basename(png)}` (drawn by `--record`, not committed)."
 
 
 def card(device):
@@ -98,7 +114,8 @@ def run_case(scene_file, params, device="cpu", precision=None, options=None, t_e
 
 def replace_section(path, key, text):
     """Put `text` between <!-- key --> and <!-- /key --> in path (appending the markers if absent)."""
-    body = open(path).read() if os.path.exists(path) else "# Benchmark results\n"
+    name = os.path.splitext(os.path.basename(path))[0]
+    body = open(path).read() if os.path.exists(path) else f"# {name}: recorded results\n"
     start, end = f"<!-- {key} -->", f"<!-- /{key} -->"
     block = f"{start}\n{text.rstrip()}\n{end}"
     if start in body and end in body:
@@ -149,7 +166,8 @@ def load_cases(folder):
 
 
 def record_study(key, title, command, cases, text, note=""):
-    """The study's table into RESULTS.md (section `key`), with its command and the cards that ran it."""
+    """The study's table into benchmarks/results/KEY.md (section `key`), with its command and the cards that ran
+    it."""
     cards = sorted({c["card"] for c in cases})
-    replace_section(RESULTS, key, f"## {title}\n\n`{command}`{note}; cards: {', '.join(cards)}; "
+    replace_section(results_file(key), key, f"## {title}\n\n`{command}`{note}; cards: {', '.join(cards)}; "
                     f"{header('cpu').split('; ', 1)[1]}\n\n{text}\n")

@@ -10,7 +10,7 @@ adaptivity at the shock, ds_min = dx / 2) or `s<dx>` (solution adaptivity only).
 option for every case (its file is named by the case alone, so a variant needs a --out of its own). `run`
 writes DIR/<case>.npz (the final particles and the figures) and DIR/header.txt, with no matplotlib needed;
 `report` prints the table of every case in the folders given and draws the divergence into the first, or with
---record beside RESULTS.md and the table into it.
+--record into benchmarks/out/figures and the table into benchmarks/results/corner.md.
 """
 import argparse
 import os
@@ -19,7 +19,7 @@ import sys
 
 import numpy as np
 
-from benchmarks.common import RESULTS, ROOT, SCENES, header, replace_section, run_case
+from benchmarks.common import SCENES, figure_line, figure_path, header, replace_section, results_file, run_case
 
 CASE = re.compile(r"^([uas])([0-9.]+)$")
 KINDS = {"u": "uniform", "a": "adaptive (wall and shock)", "s": "adaptive (shock only)"}
@@ -53,7 +53,7 @@ def run(a):
                "splits": int(st.get("splits", 0)), "merges": int(st.get("merges", 0)),
                "penetrations": int(st.get("penetrations", 0)),
                "merge": merge_factor(sc.options.merge_factor) if kind != "u" else 0.0,
-               "rev": 2,  # 2: the ghosts' h starts at eta ds_min with adaptivity (RESULTS.md, "Ghosts out of reach")
+               "rev": 2,  # 2: the ghosts' h starts at eta ds_min with adaptivity (docs/decisions/ghost-spacing.md)
                **{k: float(v) for k, v in res.items()}}
         f = d["tag"] == 0
         np.savez_compressed(os.path.join(a.out, f"{text}.npz"), **out,
@@ -113,7 +113,7 @@ def report(a):
                      f"({r['shock_width'] / r['dx']:.2f} dx) | {r['shock_width_far']:.4f} "
                      f"({r['shock_width_far'] / r['dx']:.2f} dx) | {r['penetrations']} |")
     print("\n".join(lines))
-    png = os.path.join(ROOT, "benchmarks" if a.record else a.dir[0], f"corner_div_v_{dev}.png")
+    png = figure_path(f"corner_div_v_{dev}.png") if a.record else os.path.join(a.dir[0], f"corner_div_v_{dev}.png")
     try:
         import matplotlib
         matplotlib.use("Agg")
@@ -139,10 +139,10 @@ def report(a):
         fig.tight_layout()
         fig.savefig(png, dpi=72)
         plt.close(fig)
-        lines += ["", f"![corner div v]({os.path.basename(png)})"]
+        lines += ["", figure_line(png)]
         print("plot:", png)
     if a.record:
-        replace_section(RESULTS, f"corner:{dev}", "\n".join(lines))
+        replace_section(results_file("corner"), f"corner:{dev}", "\n".join(lines))
     return 0
 
 

@@ -4,7 +4,7 @@ against a finite-volume reference (benchmarks/fv2d.py), density pictures.
 Run (meant for CUDA; writes one .npz of the final particles per case into OUT):
   python -m benchmarks.double_mach run --device cuda --out DIR [--ny 100,140] [--uniform-ny 100,140]
                                       [--shock-ny 100]   (adaptive runs with ds_min = dx/2 at shocks)
-Report (here; reads DIR and renders dmr_*.png into DIR; with --record into benchmarks/, beside RESULTS.md):
+Report (here; reads DIR and renders dmr_*.png into DIR; with --record into benchmarks/out/figures):
   python -m benchmarks.double_mach report DIR [--fv-ny 240] [--record]
 """
 import argparse
@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 
-from benchmarks.common import RESULTS, ROOT, header, replace_section, run_case
+from benchmarks.common import ROOT, figure_path, header, replace_section, results_file, run_case
 from warpsph.run import load_scene_module
 
 MOD = os.path.join(ROOT, "scenes", "double_mach.py")
@@ -94,7 +94,7 @@ def report(a):
         d = dict(np.load(os.path.join(a.dir, row["case"] + ".npz")))
         m = mod.measure(d, t=0.2, ny=row["ny"]) if row["completed"] else None
         png = f"dmr_{row['case']}.png"
-        picture(os.path.join(ROOT, "benchmarks" if a.record else a.dir, png), d, f"{row['case']}: density at t = {row['t']:.3f}",
+        picture(figure_path(png) if a.record else os.path.join(a.dir, png), d, f"{row['case']}: density at t = {row['t']:.3f}",
                 bins=(int(3.2 * row["ny"]), row["ny"]))
         st = row["stats"]
         sm = f"{st.get('splits', 0)} / {st.get('merges', 0)}" if row["adapt"] else "-"
@@ -111,7 +111,7 @@ def report(a):
     print(text)
     if a.record:
         dev = "cuda" if "cuda" in meta["header"] else "cpu"
-        replace_section(RESULTS, f"double_mach:{dev}", text)
+        replace_section(results_file("double_mach"), f"double_mach:{dev}", text)
     return 0
 
 

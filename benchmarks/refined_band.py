@@ -19,7 +19,7 @@ import sys
 
 import numpy as np
 
-from benchmarks.common import RESULTS, header, replace_section, run_case
+from benchmarks.common import results_file, header, replace_section, run_case
 from warpsph.run import parse_params
 
 LAYERS = (("wall layers", 0.0, None), ("band", None, 0.08), ("band top", 0.08, 0.12), ("above", 0.12, 0.2),
@@ -83,7 +83,7 @@ def main(argv=None):
             lines.append(row)
     if a.record:
         key = f"refined_band:{a.device.split(':')[0]}" + "".join(f":{kv}" for kv in a.option)
-        replace_section(RESULTS, key, "\n".join(lines))
+        replace_section(results_file("refined_band"), key, "\n".join(lines))
     return 0
 
 

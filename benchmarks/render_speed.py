@@ -22,7 +22,7 @@ def main(argv=None):
     a = ap.parse_args(argv)
     import warpsph
     warpsph.init_warp()
-    from benchmarks.common import RESULTS, card, header, replace_section
+    from benchmarks.common import card, results_file, header, replace_section
     from warpsph.interp import interpolate
     rng = np.random.default_rng(0)
     dx = 1.0 / a.n
@@ -44,7 +44,7 @@ def main(argv=None):
     line = (f"| {len(x)} | {a.pixels} x {a.pixels} | {a.device} | {best:.2f} | {err:.1e} |")
     print(f"N = {len(x)}, {a.pixels}^2 pixels, {a.device}: {best:.2f} s (best of 3), max error inside {err:.1e}")
     if a.record:
-        replace_section(RESULTS, f"render_speed:{a.device.split(':')[0]}",
+        replace_section(results_file("render_speed"), f"render_speed:{a.device.split(':')[0]}",
                         f"### Renderer interpolation speed ({a.device})\n\n`python -m benchmarks.render_speed --device "
                         f"{a.device}`; {header(a.device)}\n\n| particles | pixels | device | wall [s], whole call | "
                         f"max error of a smooth field, interior |\n|---|---|---|---|---|\n{line}\n")

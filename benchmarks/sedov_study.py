@@ -15,7 +15,7 @@ import sys
 
 import numpy as np
 
-from benchmarks.common import RESULTS, blast_metrics, header, radial_profile, replace_section, run_case
+from benchmarks.common import results_file, blast_metrics, header, radial_profile, replace_section, run_case
 from warpsph.exact.sedov import sedov
 
 VARIANTS = [{}, {"kernel": "wendland2"}, {"kernel": "wendland4"}, {"eta": 1.1}, {"eta": 1.3},
@@ -33,7 +33,7 @@ def main(argv=None):
     ap.add_argument("--record", action="store_true")
     ap.add_argument("--variants", default=None, metavar="JSON",
                     help='a JSON list of option changes instead of the built-in list, e.g. \'[{}, {"integrator": "kdk"}]\'')
-    ap.add_argument("--section", default="sedov_study", help="RESULTS.md section name for --record")
+    ap.add_argument("--section", default="sedov_study", help="section name in benchmarks/results/sedov_study.md for --record")
     a = ap.parse_args(argv)
     import warpsph
     warpsph.quiet_warp()
@@ -73,7 +73,7 @@ def main(argv=None):
         print(row, flush=True)
         lines.append(row)
     if a.record:
-        replace_section(RESULTS, f"{a.section}:{a.device.split(':')[0]}", "\n".join(lines))
+        replace_section(results_file("sedov_study"), f"{a.section}:{a.device.split(':')[0]}", "\n".join(lines))
     return 0
 
 

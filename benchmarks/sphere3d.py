@@ -2,7 +2,7 @@
 
   python -m benchmarks.sphere3d [--device cuda] [--dx 0.025] [--adapt 1,0] [--t-end 0.4] [--save DIR] [--record]
   python -m benchmarks.sphere3d --replot DIR [--record]     (table from saved cases, e.g. a GPU run; the
-                                                            picture goes into DIR, or beside RESULTS.md with --record)
+                                                            picture goes into DIR, or into benchmarks/out/figures with --record)
 
 For each case: particle count at the start and the end, steps, wall time, split and merge counts,
 the nose pressure against the Rayleigh pitot value and the bow shock's stand-off distance on the
@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 
-from benchmarks.common import RESULTS, SCENES, header, replace_section
+from benchmarks.common import SCENES, figure_line, figure_path, results_file, header, replace_section
 from warpsph.run import build_scene, load_scene_module
 
 
@@ -109,10 +109,10 @@ def main(argv=None):
     if a.replot:
         png = _picture(a.replot, rows, dev, a.record)
         if png:
-            lines += ["", f"![sphere mid-plane]({os.path.basename(png)})"]
+            lines += ["", figure_line(png)]
     print("\n".join(lines))
     if a.record:
-        replace_section(RESULTS, f"sphere3d:{dev}", "\n".join(lines))
+        replace_section(results_file("sphere3d"), f"sphere3d:{dev}", "\n".join(lines))
     return 0
 
 
@@ -142,8 +142,8 @@ def _picture(folder, rows, dev, record=False):
                      fontsize=9)
         fig.colorbar(sc, ax=ax, label="p", shrink=0.8)
     fig.tight_layout()
-    # beside RESULTS.md only when recording; a trial replot draws into its own folder
-    png = os.path.join(os.path.dirname(os.path.abspath(__file__)) if record else folder, f"sphere3d_midplane_{dev}.png")
+    # into benchmarks/out/figures only when recording; a trial replot draws into its own folder
+    png = figure_path(f"sphere3d_midplane_{dev}.png") if record else os.path.join(folder, f"sphere3d_midplane_{dev}.png")
     fig.savefig(png, dpi=100)
     plt.close(fig)
     return png

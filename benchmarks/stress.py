@@ -12,7 +12,7 @@ import sys
 
 import numpy as np
 
-from benchmarks.common import RESULTS, blast_metrics, header, replace_section, run_case, tube_errors
+from benchmarks.common import results_file, blast_metrics, header, replace_section, run_case, tube_errors
 from warpsph.exact.noh import noh_shock_radius
 from warpsph.exact.riemann import TORO_TESTS
 
@@ -94,7 +94,7 @@ def main(argv=None):
         lines.append(f"| {name} | {r['N']} | {r['steps']} | {r['wall']:.1f} | {'yes' if ok else 'NO'} | "
                      f"{r['min_rho']:.3e} | {r['min_p']:.3e} | {ee:.2e} | {l1} |")
     if a.record:
-        replace_section(RESULTS, f"stress:{a.device.split(':')[0]}:{a.precision}{suffix}", "\n".join(lines))
+        replace_section(results_file("stress"), f"stress:{a.device.split(':')[0]}:{a.precision}{suffix}", "\n".join(lines))
     return 0 if all_ok else 1
 
 

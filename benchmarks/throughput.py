@@ -19,7 +19,7 @@ import time
 import numpy as np
 import warp as wp
 
-from benchmarks.common import RESULTS, header, replace_section
+from benchmarks.common import header, results_file, replace_section
 from warpsph.estimate import device_bytes
 from warpsph.scene import Scene, SolverOptions
 from warpsph.solver import Solver
@@ -187,7 +187,7 @@ def main(argv=None):
                              f"{'yes' if r['graph'] else 'no'} | {r['bytes_pp']:.0f} | {r['floor_pp']:.0f} | "
                              f"{frac:.3f} | {st} |")
     if a.record:
-        replace_section(RESULTS, f"throughput:{a.device.split(':')[0]}", "\n".join(lines))
+        replace_section(results_file("throughput"), f"throughput:{a.device.split(':')[0]}", "\n".join(lines))
     print("\n".join(lines))
     return 0
 

@@ -10,7 +10,7 @@ import time
 
 import numpy as np
 
-from benchmarks.common import RESULTS, SCENES, header, replace_section, run_case
+from benchmarks.common import SCENES, results_file, header, replace_section, run_case
 from warpsph.run import load_scene_module
 
 
@@ -83,7 +83,7 @@ def main(argv=None):
         lines.append(row)
     text = "\n".join(lines)
     if a.record:
-        replace_section(RESULTS, f"walls:{a.device.split(':')[0]}:{a.precision}", text)
+        replace_section(results_file("walls"), f"walls:{a.device.split(':')[0]}:{a.precision}", text)
     return 0
 
 

@@ -19,7 +19,7 @@ neighbours, h_a = max(h_a, max_b (h_b - s |x_ab|)), one neighbour ring per pass,
 particle mass (a split front, a refined band's edge) h from the number density halves within a kernel width; the
 fine side's kernels then sample the coarse particles too sparsely, and the interface pulls on the fine side with
 a net force of 5 % of p (1D 2:1 jump at rest). With s = 0.1 the coarse h reaches some ten fine spacings into the
-fine side, and that force falls below 0.1 % of p (benchmarks/RESULTS.md, "Refined band").
+fine side, and that force falls below 0.1 % of p (docs/decisions/h-envelope.md).
 """
 import functools
 from types import SimpleNamespace

@@ -12,14 +12,14 @@ strip about the chord line enter refined (the inlet emits rows of spacing ds_min
 warpsph.bodies.refined_band_top) and keeps it refined up to the leading edge (a refine box), so the flow that
 meets the leading edge has not just crossed a split front; and the solver's `h_envelope` is set to `h_envelope`
 (0.1), which takes the refined band's edge force away. With both, the adaptive Cp error is below the uniform
-run's at the same particle count; with either alone it was above (benchmarks/RESULTS.md). `measure(data, ...)` gives the surface Cp against the theory. The ghosts lie in layers parallel to
+run's at the same particle count; with either alone it was above (docs/decisions/h-envelope.md). `measure(data, ...)` gives the surface Cp against the theory. The ghosts lie in layers parallel to
 the surface (`ghost_layout = "fitted"`, spacing ds / ghost_refine, ds the fluid spacing at the wall:
 dx, or dx / refine with `adapt`); `"lattice"` cuts them from a
 lattice instead, whose partial rows along the nearly flat crest put a wiggle of about 15 % of the
-largest |Cp| into the surface pressure (benchmarks/RESULTS.md). `"sides"` (experimental) gives each face
+largest |Cp| into the surface pressure (docs/decisions/fitted-ghosts.md). `"sides"` (experimental) gives each face
 layers of its own that run through the thin leading and trailing edges and past the other face, each
 side seeing only its own (solver options wall_sides, sides_fluid, sides_cos = 0 are set with it):
-the first fluid layer's entropy is then right, but its pressure comes out too high (RESULTS.md).
+the first fluid layer's entropy is then right, but its pressure comes out too high (docs/decisions/sided-ghosts.md).
 """
 import math
 
@@ -54,7 +54,7 @@ def scene(mach=2.0, thickness=0.1, alpha=0.0, gamma=1.4, dx=0.02, t_end=2.0, hal
     if adapt:
         # with the h envelope the refined band's edge no longer pulls on its fine side (kernels/density.py); with
         # the refined inlet strip (below) no split front lies just ahead of the leading edge. Together they bring
-        # the adaptive Cp below the uniform run's at the same particle count (benchmarks/RESULTS.md); either
+        # the adaptive Cp below the uniform run's at the same particle count (docs/decisions/h-envelope.md); either
         # alone made it worse
         opts.update(adapt=True, ds_max=dx, ds_min=dx / refine, body_distance=float(body_distance),
                     h_envelope=float(h_envelope))
@@ -89,7 +89,7 @@ def scene(mach=2.0, thickness=0.1, alpha=0.0, gamma=1.4, dx=0.02, t_end=2.0, hal
     F, spf = pts[fluid], spc[fluid]
     # ghost_refine is relative to the fluid spacing at the wall: ds_min = dx / refine with adaptivity. Ghosts at
     # dx / 2 there (as fine as the wall's fluid, not finer) left the adaptive Cp 20-37 % low behind the
-    # leading edge; at ds_min / 2 the largest error went 26 % -> 14 % (benchmarks/RESULTS.md)
+    # leading edge; at ds_min / 2 the largest error went 26 % -> 14 % (benchmarks/results/airfoil_study.md)
     dg = (dx / refine if adapt else dx) / int(ghost_refine)
     if ghost_layout == "fitted":
         # layers parallel to the surface (warpsph.bodies.fitted_ghosts): no lattice staircase along the arcs

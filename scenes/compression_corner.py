@@ -12,7 +12,7 @@ The ghost particles lie in layers parallel to the floor and the ramp, closed by 
 coarser ghosts then under-sample the wall (at dx = 0.02 the ramp pressure is 3 % high with refine 1).
 `"lattice"` cuts them from a lattice instead, which leaves a staircase under the ramp: at dx = 0.02
 shock angle +0.53 deg and ramp pressure -1.1 %, against +0.27 deg and +0.1 % with the layers
-(benchmarks/RESULTS.md). The ghosts count in the number density by their volume (solver option
+(benchmarks/results/corner.md). The ghosts count in the number density by their volume (solver option
 ghost_volume_count, as in the airfoil).
 With `adapt`, the resolution is ds_min = dx / `refine` within `body_distance` of the floor and the
 ramp (local adaptivity) and at the shock (solution adaptivity, `adapt_shock`), growing by c_r per
@@ -22,7 +22,7 @@ threshold follows (2.2 V_ref). With local adaptivity the band along the floor en
 (`refined_inlet`, default on, integer `refine`): the inlet emits rows of spacing ds_min up to the band's top
 (warpsph.bodies.refined_band_top: 0.16 at dx = 0.04, 0.12 at dx = 0.02), so no particle splits on its way in.
 Split at the inlet instead, the split front kicked the wall layers apart and the floor's pressure fell 5-12 %
-downstream of it (benchmarks/RESULTS.md, "Refined band").
+downstream of it (docs/decisions/refined-inlet.md).
 `measure(data, ...)` returns the shock angle, the ramp plateau pressure and the shock's thickness
 near the corner and farther out of a snapshot.
 """
@@ -69,7 +69,7 @@ def scene(mach=2.5, angle=15.0, gamma=1.4, dx=0.02, t_end=1.5, corner=0.5, ramp_
         # solution adaptivity at the shock
         # merges below V / V_ref = 0.5, not 2/3: the shock compresses the gas 1.87 times, to 0.54 V_ref, and with
         # 2/3 the whole shocked layer merged again just behind the shock (dx = 0.02, runs with the ghosts' old h:
-        # ramp pressure -0.73 % and shock angle +0.38 deg against -0.02 % and -0.02 deg; benchmarks/RESULTS.md)
+        # ramp pressure -0.73 % and shock angle +0.38 deg against -0.02 % and -0.02 deg; benchmarks/results/corner.md)
         opts.update(adapt=True, ds_max=dx, ds_min=dx / refine, adapt_shock=bool(adapt_shock),
                     merge_factor=float(merge_factor))
         if float(body_distance) > 0:
@@ -101,7 +101,7 @@ def scene(mach=2.5, angle=15.0, gamma=1.4, dx=0.02, t_end=1.5, corner=0.5, ramp_
     if adapt and float(body_distance) > 0 and refined_inlet:
         # the band along the floor enters already refined: the inlet emits rows of spacing ds_min there, so
         # no particle splits at the inlet (a split front on the wall kicked the wall layers apart, and the
-        # band's pressure then fell 5-12 % along the floor: benchmarks/RESULTS.md, "Refined band")
+        # band's pressure then fell 5-12 % along the floor: docs/decisions/refined-inlet.md)
         if abs(refine - round(refine)) > 1e-9:
             raise WarpsphError(f"compression_corner: refined_inlet needs an integer refine, got {refine} "
                                "(or pass refined_inlet=false)")

@@ -85,8 +85,7 @@ def test_h_envelope_removes_the_pull_of_a_mass_interface():
     """Across a 2:1 jump in particle mass at uniform density, h from the number density halves within a kernel
     width, and the fine side's kernels sample the coarse particles too sparsely: the summation density dips 6 %
     and the interface pulls the fine side with a net force of 5 % of p. At a refined band's edge along a wall that
-    pattern leaves the band's top 4.5 % low and the gas above 4 % high at dx = 0.02 (benchmarks/RESULTS.md,
-    "Refined band"). The envelope of slope 0.1 takes the force below 0.5 % of p and the density's dip below 3 %."""
+    pattern leaves the band's top 4.5 % low and the gas above 4 % high at dx = 0.02 (docs/decisions/h-envelope.md). The envelope of slope 0.1 takes the force below 0.5 % of p and the density's dip below 3 %."""
     f0, lo0, hi0 = _mass_interface(0.0)
     f1, lo1, hi1 = _mass_interface(0.1)
     assert abs(f0) > 0.03, f0

@@ -128,7 +128,7 @@ def test_double_mach_volume_adaptivity_merges_shocked_gas():
 def test_biconvex_airfoil_ghosts_are_half_the_wall_fluid_spacing():
     """The ghost layers are ghost_refine times finer than the fluid at the wall: dx / 2 uniform, and
     ds_min / 2 = dx / 4 with adaptivity (at dx / 2 the adaptive Cp ran 20-37 % low behind the leading
-    edge, benchmarks/RESULTS.md)."""
+    edge, docs/decisions/fitted-ghosts.md)."""
     dx = 0.04
     for adapt, want in ((False, dx / 2), (True, dx / 4)):
         sc = build_scene(os.path.join(SCENES, "biconvex_airfoil.py"), {"dx": dx, "adapt": adapt})
@@ -146,7 +146,7 @@ def test_biconvex_airfoil_particles_mirror_about_the_chord_line():
     """At zero incidence the start is symmetric about y = 0 at every dx: fluid, ghosts and the inlet's
     rows. With rows cut from [-Y, Y] by round(2 Y / dx) the chord line fell anywhere between two rows
     (dx = 0.016: 0.15 of a spacing above one), and the surface Cp of the symmetric airfoil differed
-    between its two sides by up to 22 % of the largest |Cp| (benchmarks/RESULTS.md)."""
+    between its two sides by up to 22 % of the largest |Cp| (docs/decisions/fitted-ghosts.md)."""
     for dx in (0.016, 0.025, 0.03):
         sc = build_scene(os.path.join(SCENES, "biconvex_airfoil.py"), {"dx": dx})
         x = np.asarray(sc.particles["x"])

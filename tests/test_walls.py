@@ -261,7 +261,7 @@ def test_refined_ghost_lattice_does_not_shrink_the_first_layer_h(gvol):
     each in the number density, four ghosts take the place of one fluid particle and the first fluid
     layer's h shrinks to 0.76 of the interior's; counted by their volume (ghost_volume_count), it stays
     within 10 %. (Its summation density is 10 % high either way, fed back through the ghosts' EOS
-    density: a known bias, benchmarks/RESULTS.md.)"""
+    density: a known bias, docs/decisions/fitted-ghosts.md.)"""
     dx, eta = 0.05, 1.2
     floor = Polygon([(-1.0, -0.5), (2.0, -0.5), (2.0, 0.0), (-1.0, 0.0)], "floor")
     walls = Walls([floor], 2)

@@ -11,7 +11,7 @@ start: an adaptive run or one with inflow grows its arrays when it creates parti
 Host memory: the snapshot copy of the state each output makes, and for the default integrator "auto" the host
 copies of earlier states it keeps to redo a failure from (up to 6).
 
-Time: the step's cost at the start, from the particle-step rates recorded in benchmarks/RESULTS.md for this
+Time: the step's cost at the start, from the particle-step rates recorded in benchmarks/results/throughput.md for this
 device class (`RATES`; on CUDA a step also costs at least a launch latency), and the number of steps at the
 starting time step (cfl h / 2 c, the largest signal speed at rest); the flow changes the time step, so this is
 an order of magnitude, not a bound.
@@ -24,7 +24,7 @@ import numpy as np
 
 from warpsph.errors import WarpsphError
 
-# particle-steps per second, default integrator, by (device kind, dim, precision); benchmarks/RESULTS.md
+# particle-steps per second, default integrator, by (device kind, dim, precision); benchmarks/results/throughput.md
 # (CPU: one Warp thread, 10k particles, warp 1.20.1; CUDA: an H100, 4M particles, CUDA graph)
 RATES = {("cpu", 1, "float64"): 2.0e5, ("cpu", 1, "float32"): 2.0e5,
          ("cpu", 2, "float64"): 2.2e5, ("cpu", 2, "float32"): 2.2e5,
