@@ -196,3 +196,49 @@ def test_auto_integrator_goes_further_back_when_the_redo_fails():
     _conserved(s, t0)
     with pytest.raises(SimulationFailure):
         _auto_box(lambda s, step, inj: (s.kdk and not inj and step > 250) or (not s.kdk and len(inj) in (1, 2)))
+
+
+
+def test_restart_inside_a_redo_goes_on_with_rk2_and_raises_a_second_failure(tmp_path, monkeypatch):
+    """The README's one exception to bit-for-bit restarts: a snapshot written while "auto" redoes a failure with
+    TVD-RK2 restarts with TVD-RK2, as the straight run goes on, but without the host states the straight run
+    keeps, so a second failure of the redo (which the straight run redoes from further back:
+    test_auto_integrator_goes_further_back_when_the_redo_fails) is raised."""
+    from warpsph import io
+    from warpsph.errors import WarpsphError
+    from warpsph.run import run_scene
+
+    params = {"n": 10, "dim": 2, "amplitude": 0.3, "t_end": 4.0}
+    sc = build_scene(os.path.join(TEST_SCENES, "box.py"), params)
+    sc.options.update(integrator="auto", fallback_steps=100)
+    s = Solver(sc, device="cpu")
+    s.initialise()
+    sync, first = s._sync, []
+
+    def fail_once(progress):
+        step = int(s.step_dev.numpy()[0])
+        if s.kdk and not first and step > 250:
+            first.append(step)
+            s.fail.assign(np.array([1, step, -1, 2], dtype=np.int32))
+        return sync(progress)
+    s._sync = fail_once
+    while s.kdk or s.step_count <= first[0]:
+        s.advance_to(s.time + 0.05)
+    assert s._safe and s._redo[0] == 1  # inside the redo window, with the kept host states
+    snap = str(tmp_path / "box_00001.h5")
+    io.write_snapshot(snap, s.state_numpy(), io.snapshot_attrs(s, sc.params))
+
+    seen = []
+    plain = Solver._sync
+
+    def fail_again(self, progress):
+        if not seen:
+            seen.append((self.kdk, len(self._safe)))
+            self.fail.assign(np.array([1, int(self.step_dev.numpy()[0]), -1, 2], dtype=np.int32))
+        return plain(self, progress)
+    monkeypatch.setattr(Solver, "_sync", fail_again)
+    sc2 = build_scene(os.path.join(TEST_SCENES, "box.py"), params)
+    sc2.options.update(integrator="auto", fallback_steps=100)
+    with pytest.raises((SimulationFailure, WarpsphError), match="non-positive internal energy"):
+        run_scene(sc2, str(tmp_path), device="cpu", restart=snap, progress=False)
+    assert seen == [(False, 0)]  # TVD-RK2 from the start, no host state to go back to
