@@ -186,7 +186,7 @@ def wall_kernels(dim, dtype, kernel):
     @wp.kernel(module=mod)
     def update(x: wp.array(dtype=vec), tag: wp.array(dtype=wp.int32), nbr: wp.array2d(dtype=wp.int32),
                count: wp.array(dtype=wp.int32), period: vec, gm1: dtype, noslip: int,
-               hlim: wp.array(dtype=dtype), skin: dtype,
+               hlim: wp.array(dtype=dtype), skin: dtype, hmax: dtype,
                seg: wp.array(dtype=wp.vec4d), nseg: int, mesh: wp.uint64, clock: wp.array(dtype=wp.float64),
                v: wp.array(dtype=vec), e: wp.array(dtype=dtype), m: wp.array(dtype=dtype),
                rho: wp.array(dtype=dtype), h: wp.array(dtype=dtype), vol: wp.array(dtype=dtype),
@@ -231,8 +231,10 @@ def wall_kernels(dim, dtype, kernel):
                 e[a] = eg
                 rho[a] = rg
                 m[a] = rg * vol[a]
-                # stay inside the radius the neighbour lists were built for
-                h[a] = wp.min(sh * inv, hlim[a] * skin)
+                # stay inside the radius the neighbour lists were built for, and within the ghost layer's
+                # reach (hmax: a support no wider than the layer is deep), so that a ghost under a near-vacuum
+                # wake, whose fluid h grows without bound, does not reach through the body to its other side
+                h[a] = wp.min(wp.min(sh * inv, hlim[a] * skin), hmax)
         elif t == 0:
             if has_ghost(a, tag, nbr, count) == 0:
                 wd[a] = dtype(FAR)
@@ -261,84 +263,4 @@ def wall_kernels(dim, dtype, kernel):
             x[a] = xa + (target - r[0]) * nv
             wp.atomic_add(nproj, 0, 1)
 
-    @wp.func
-    def crosses(xa: vec, xb: vec, seg: wp.array(dtype=wp.vec4d), nseg: int):
-        """Whether the segment xa-xb crosses a wall edge (2D; strict orientation tests)."""
-        hit = int(0)
-        if wp.static(dim == 2):
-            px = wp.float64(xa[0])
-            py = wp.float64(xa[1])
-            qx = wp.float64(xb[0])
-            qy = wp.float64(xb[1])
-            for k in range(nseg):
-                s = seg[k]
-                d1 = (s[2] - s[0]) * (py - s[1]) - (s[3] - s[1]) * (px - s[0])
-                d2 = (s[2] - s[0]) * (qy - s[1]) - (s[3] - s[1]) * (qx - s[0])
-                d3 = (qx - px) * (s[1] - py) - (qy - py) * (s[0] - px)
-                d4 = (qx - px) * (s[3] - py) - (qy - py) * (s[2] - px)
-                if d1 * d2 < wp.float64(0.0) and d3 * d4 < wp.float64(0.0):
-                    hit = 1
-                    break
-        return hit
-
-    @wp.kernel(module=mod)
-    def sides_prepare(x: wp.array(dtype=vec), tag: wp.array(dtype=wp.int32), h: wp.array(dtype=dtype),
-                      nbr: wp.array2d(dtype=wp.int32), count: wp.array(dtype=wp.int32),
-                      seg: wp.array(dtype=wp.vec4d), nseg: int, mesh: wp.uint64,
-                      wn: wp.array(dtype=vec), wd: wp.array(dtype=dtype)):
-        """Before `sides`: fluid with a ghost in its fresh list but no wall distance yet (the wall update
-        sets one only for fluid that kept a ghost after the last filtering) gets one now. Otherwise a
-        particle whose ghosts were all filtered away would see them again every other step."""
-        a = wp.tid()
-        if tag[a] != 0 or wd[a] < dtype(HALF_FAR):
-            return
-        if has_ghost(a, tag, nbr, count) != 0:
-            store_wall(a, x[a], h[a], seg, nseg, mesh, wn, wd)
-
-    @wp.kernel(module=mod)
-    def sides(tag: wp.array(dtype=wp.int32), wd: wp.array(dtype=dtype), wn: wp.array(dtype=vec),
-              cut: dtype, x: wp.array(dtype=vec), period: vec, seg: wp.array(dtype=wp.vec4d), nseg: int,
-              fluid_pairs: int, nbr: wp.array2d(dtype=wp.int32), count: wp.array(dtype=wp.int32)):
-        """Fluid next to a wall and ghosts stop seeing each other where their wall normals differ by
-        more than acos(cut): the ghosts of the far side of a thin edge (the airfoil is thinner than a
-        kernel support over its first tenth of chord). There the fluid of one side saw the other
-        side's ghosts, whose velocities are mirrored about the other face, and took them for an
-        expansion. With fluid_pairs != 0 (2D, ghost layers of their own for each face that run through
-        and past a thin body: `warpsph.bodies.sided_ghosts`) fluid pairs next to the wall with normals
-        that far apart and whose segment crosses a wall edge are dropped too: each side then sees its
-        own face's ghosts where the other side's fluid was, and sees such a ghost that lies outside
-        the bodies only through the body. Both ends drop a pair, so the lists stay symmetric and the
-        fluid's sums conservative."""
-        a = wp.tid()
-        ta = tag[a]
-        if not (ta == 1 or (ta == 0 and wd[a] < dtype(HALF_FAR))):
-            return
-        na = wn[a]
-        xa = x[a]
-        j = int(0)
-        for k in range(count[a]):
-            b = nbr[k, a]
-            tb = tag[b]
-            drop = int(0)
-            if (ta == 0 and tb == 1) or (ta == 1 and tb == 0 and wd[b] < dtype(HALF_FAR)):
-                if wp.dot(na, wn[b]) < cut:
-                    drop = 1
-                elif fluid_pairs != 0:
-                    # a ghost of a sided layer that lies outside the bodies (wd, its depth, < 0: past the
-                    # other face of a thin body) stands in for the fluid beyond the body: seen only
-                    # through the body, where that fluid is hidden
-                    g = b
-                    if ta == 1:
-                        g = a
-                    if wd[g] < dtype(0.0):
-                        drop = 1 - crosses(xa, xa - sep(xa, x[b], period), seg, nseg)
-            elif fluid_pairs != 0 and ta == 0 and tb == 0 and wd[b] < dtype(HALF_FAR):
-                if wp.dot(na, wn[b]) < cut:
-                    drop = crosses(xa, xa - sep(xa, x[b], period), seg, nseg)
-            if drop == 0:
-                nbr[j, a] = b
-                j += 1
-        count[a] = j
-
-    return SimpleNamespace(classify=classify, update=update, query=query, project=project, sides=sides,
-                           sides_prepare=sides_prepare)
+    return SimpleNamespace(classify=classify, update=update, query=query, project=project)

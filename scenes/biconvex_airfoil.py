@@ -16,17 +16,15 @@ run's at the same particle count; with either alone it was above (docs/decisions
 the surface (`ghost_layout = "fitted"`, spacing ds / ghost_refine, ds the fluid spacing at the wall:
 dx, or dx / refine with `adapt`); `"lattice"` cuts them from a
 lattice instead, whose partial rows along the nearly flat crest put a wiggle of about 15 % of the
-largest |Cp| into the surface pressure (docs/decisions/fitted-ghosts.md). `"sides"` (experimental) gives each face
-layers of its own that run through the thin leading and trailing edges and past the other face, each
-side seeing only its own (solver options wall_sides, sides_fluid, sides_cos = 0 are set with it):
-the first fluid layer's entropy is then right, but its pressure comes out too high (docs/decisions/sided-ghosts.md).
+largest |Cp| into the surface pressure (docs/decisions/fitted-ghosts.md). Per-face ghost layers through the thin
+edges were tried and not adopted (docs/decisions/sided-ghosts.md).
 """
 import math
 
 import numpy as np
 
 from warpsph.bodies import (Walls, banded_lattice, biconvex, fitted_ghosts, fluid_fields, ghost_depth, ghost_fields,
-                            inlet_layer, join_particles, lattice, refined_band_top, sided_ghosts)
+                            inlet_layer, join_particles, lattice, refined_band_top)
 from warpsph.boundaries import Inlet, OpenBoundaries, open_lengths
 from warpsph.errors import WarpsphError
 from warpsph.exact.shocks import biconvex_cp
@@ -46,11 +44,9 @@ def scene(mach=2.0, thickness=0.1, alpha=0.0, gamma=1.4, dx=0.02, t_end=2.0, hal
     refine = float(refine)
     if not 1.0 < refine <= 4.0:
         raise WarpsphError(f"biconvex_airfoil: refine = {refine} (ds_max / ds_min) must lie in (1, 4]")
-    if ghost_layout not in ("fitted", "lattice", "sides"):
-        raise WarpsphError(f"biconvex_airfoil: ghost_layout = {ghost_layout!r} must be 'fitted', 'sides' or 'lattice'")
-    # ghosts counted by volume in the number density (a ghost layer finer than the fluid's does not shrink
-    # the first fluid layer's h): Cp 13.3 % -> 10.2 % (mean) uniform at dx = 0.02 with the lattice ghosts
-    opts = SolverOptions(kernel=kernel, eta=float(eta), precision=precision, ghost_volume_count=True)
+    if ghost_layout not in ("fitted", "lattice"):
+        raise WarpsphError(f"biconvex_airfoil: ghost_layout = {ghost_layout!r} must be 'fitted' or 'lattice'")
+    opts = SolverOptions(kernel=kernel, eta=float(eta), precision=precision)
     if adapt:
         # with the h envelope the refined band's edge no longer pulls on its fine side (kernels/density.py); with
         # the refined inlet strip (below) no split front lies just ahead of the leading edge. Together they bring
@@ -94,10 +90,6 @@ def scene(mach=2.0, thickness=0.1, alpha=0.0, gamma=1.4, dx=0.02, t_end=2.0, hal
     if ghost_layout == "fitted":
         # layers parallel to the surface (warpsph.bodies.fitted_ghosts): no lattice staircase along the arcs
         G, gd, gn = fitted_ghosts(walls, dg, depth)
-    elif ghost_layout == "sides":
-        # each face's layers run through the thin leading and trailing edges, seen from that face's side only
-        G, gd, gn = sided_ghosts(walls, dg, depth)
-        opts.update(wall_sides=True, sides_fluid=True, sides_cos=0.0)
     else:
         gpts = lattice((-0.1, -0.2), (1.1, 0.2), dg)
         _, ghost, gd, gn = walls.split(gpts, dg, depth)

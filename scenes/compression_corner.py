@@ -12,8 +12,7 @@ The ghost particles lie in layers parallel to the floor and the ramp, closed by 
 coarser ghosts then under-sample the wall (at dx = 0.02 the ramp pressure is 3 % high with refine 1).
 `"lattice"` cuts them from a lattice instead, which leaves a staircase under the ramp: at dx = 0.02
 shock angle +0.53 deg and ramp pressure -1.1 %, against +0.27 deg and +0.1 % with the layers
-(benchmarks/results/corner.md). The ghosts count in the number density by their volume (solver option
-ghost_volume_count, as in the airfoil).
+(benchmarks/results/corner.md).
 With `adapt`, the resolution is ds_min = dx / `refine` within `body_distance` of the floor and the
 ramp (local adaptivity) and at the shock (solution adaptivity, `adapt_shock`), growing by c_r per
 particle layer to dx elsewhere (the paper's figure 3); particles merge below `merge_factor` V_ref
@@ -59,11 +58,7 @@ def scene(mach=2.5, angle=15.0, gamma=1.4, dx=0.02, t_end=1.5, corner=0.5, ramp_
         raise WarpsphError(f"compression_corner: refine = {refine} (ds_max / ds_min) must lie in (1, 4]")
     if not float(body_distance) >= 0:
         raise WarpsphError(f"compression_corner: body_distance = {body_distance} must be >= 0")
-    # ghosts counted by their volume in the number density (as in the airfoil): counted one each, the ghost
-    # layers (ghost_refine times finer than the fluid) shrank the first fluid layer's h to 0.76 of eta ds. With
-    # the refined inlet's clean first fine row, the deep ghost layers' kernels (h = eta ds_min) then reached 8 %
-    # of the fluid while the fluid's shrunk kernels did not reach them, so those ghosts kept their initial state
-    opts = SolverOptions(kernel=kernel, eta=float(eta), precision=precision, ghost_volume_count=True)
+    opts = SolverOptions(kernel=kernel, eta=float(eta), precision=precision)
     if adapt:
         # local adaptivity along the floor and the ramp (not the top wall, which only closes the channel),
         # solution adaptivity at the shock

@@ -110,6 +110,41 @@ def test_cylinder_mach3_impulsive_start(adapt):
     assert 0.0 < out["standoff"] and abs(out["standoff_error"]) < 0.4 and abs(out["nose_error"]) < 0.25
 
 
+@pytest.mark.parametrize("adapt", [False, True])
+def test_first_fluid_layer_density_at_the_start(adapt):
+    """The gas at rest against the cylinder's ghosts (the impulsive start's first state): the first fluid layer's
+    summation density within 5 % of the stream's and its h within 5 % of the interior's, with adaptivity (ghosts four
+    times finer than the fluid there) as without it (twice). The ghosts count in the number density by their volume
+    (the default); counted one each, the adaptive layer's h shrank to 0.56 of the interior's and its density came out
+    57 % high, and the Mach 3 nose pressure 8 % low (docs/decisions/ghost-spacing.md)."""
+    sc = build_scene(os.path.join(SCENES, "cylinder.py"), {"mach": 3.0, "dx": 0.04, "adapt": adapt, "upstream": 0.3,
+                                                           "downstream": 0.3, "half_width": 0.6})
+    s = Solver(sc, device="cpu")
+    s.initialise()
+    d = s.particles.to_numpy()
+    r = np.linalg.norm(d["x"], axis=1)
+    f = d["tag"] == 0
+    first = f & (r < 0.2 + 0.04)
+    interior = f & (r > 0.35) & (r < 0.45)
+    assert abs(d["rho"][first].mean() - 1.0) < 0.05
+    assert abs(d["h"][first].mean() / d["h"][interior].mean() - 1.0) < 0.05
+
+
+def test_ghost_h_stays_within_the_layer():
+    """A ghost takes the Shepard average of its fluid's h, but never more than half the ghost layer's depth: under a
+    near-vacuum wake (gas at rest against the body, then left by an outflow) its kernel must not reach through the
+    body to the other side. The cylinder after a Mach 3 impulsive start: fluid next to the body has a larger h
+    than the cap, and the ghosts' h stops at it."""
+    sc = build_scene(os.path.join(SCENES, "cylinder.py"), {"mach": 3.0, "dx": 0.05})
+    s, d = _run(sc, 0.3)
+    g, f = d["tag"] == 1, d["tag"] == 0
+    depth = float(np.abs(np.asarray(sc.particles["wd"])[np.asarray(sc.particles["tag"]) == 1]).max())
+    cap = 0.5 * depth
+    assert d["h"][g].max() == pytest.approx(cap, rel=1e-12)  # it binds
+    near = f & (np.linalg.norm(d["x"], axis=1) < 0.2 + 0.15)
+    assert d["h"][near].max() > 1.1 * cap  # fluid next to the body whose h the ghosts would otherwise take
+
+
 def test_failure_names_the_body_and_the_rate():
     """A failure report (the message a run that fails stops with) names the step, the particle, the nearest body
     with the particle's distance from it, and the rate of the last evaluation that drove it. The health check's

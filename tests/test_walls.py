@@ -4,13 +4,12 @@ import os
 
 import numpy as np
 import pytest
-import warp as wp
 
 from tests.conftest import SCENES
 from warpsph.bodies import (Interval, Polygon, TriMesh, Walls, biconvex, circle, particles_with_walls, ramp,
                             rectangle)
 from warpsph.exact.shocks import reflected_shock, theta_beta_mach
-from warpsph.kernels.common import SUPPORT, py_kernel
+from warpsph.kernels.common import py_kernel
 from warpsph.run import build_scene, load_scene_module
 from warpsph.scene import Scene, SolverOptions
 from warpsph.solver import Solver
@@ -344,128 +343,3 @@ def test_fitted_ghost_layers_close_round_reflex_vertices(shape):
     area = np.sum((pd < 0) & (pd > -layers * h)) * (h / 4) ** 2
     assert abs(near.sum() * h * h / area - 1) < 0.05, (near.sum() * h * h, area)
 
-
-def test_wall_sides_hide_the_far_face_ghosts():
-    """wall_sides: next to a thin edge (the airfoil's leading edge) fluid stops seeing the ghosts of the
-    other face (normals more than 120 degrees apart) and those ghosts stop averaging it; fluid pairs are
-    unchanged. Without the option such pairs exist, so the check can fail."""
-    def lists(on):
-        sc = build_scene(os.path.join(SCENES, "biconvex_airfoil.py"), {"dx": 0.03})
-        sc.options.update(wall_sides=on)
-        s = Solver(sc, device="cpu")
-        s.initialise()
-        s._evaluate(want_dt=False, switch=False)  # second evaluation: the fluid's wall normals are set
-        n = s.particles.n
-        tag, wd, wn = s.particles.tag.numpy()[:n], s.particles.wd.numpy()[:n], s.particles.wn.numpy()[:n]
-        nbr, cnt = s.nb.nbr.numpy(), s.nb.count.numpy()[:n]
-        pairs = {(a, b) for a in range(n) for b in nbr[:cnt[a], a]}
-        return s, tag, wd, wn, pairs
-    for on in (False, True):
-        s, tag, wd, wn, pairs = lists(on)
-        near = (tag == 0) & (wd < 1e29)
-        far_face = [(a, b) for a, b in pairs
-                    if ((near[a] and tag[b] == 1) or (tag[a] == 1 and near[b])) and wn[a] @ wn[b] < -0.5]
-        fluid = {(a, b) for a, b in pairs if tag[a] == 0 and tag[b] == 0}
-        if not on:
-            assert len(far_face) > 10, len(far_face)
-            assert "wall sides" not in s.stage_names()
-        else:
-            assert far_face == []
-            assert "wall sides" in s.stage_names()
-            # the same state's unfiltered lists hold the same fluid pairs
-            P = s.particles
-            s.nb.update(P.x, P.h, P.n)
-            raw_nbr, raw_cnt = s.nb.nbr.numpy(), s.nb.count.numpy()[:P.n]
-            raw = {(a, b) for a in range(P.n) for b in raw_nbr[:raw_cnt[a], a] if tag[a] == 0 and tag[b] == 0}
-            assert fluid == raw and len(fluid) > 1000
-
-
-def _crosses(p, q, segs):
-    """NumPy brute force: whether segment p-q crosses any of the segments (strict orientation tests)."""
-    a, b = segs[:, :2], segs[:, 2:]
-
-    def orient(o, u, v):
-        return (u[..., 0] - o[..., 0]) * (v[..., 1] - o[..., 1]) - (u[..., 1] - o[..., 1]) * (v[..., 0] - o[..., 0])
-    d1, d2 = orient(a, b, p), orient(a, b, q)
-    d3, d4 = orient(p, q, a), orient(p, q, b)
-    return bool(np.any((d1 * d2 < 0) & (d3 * d4 < 0)))
-
-
-def test_sided_ghost_layers_run_through_the_thin_edges():
-    """Each face of the airfoil (split at its sharp leading and trailing edges) gets layers of its own at
-    depths (k + 1/2) h below it, carrying its normal. They continue past the other face only where the
-    body is thinner than the layers are deep (near the two edges), never across the thick middle."""
-    from warpsph.bodies import ghost_depth, polygon_faces, sided_ghosts
-    body = biconvex(1.0, 0.1, 0.0, (0.0, 0.0), n=400)
-    w = Walls([body], 2)
-    faces = polygon_faces(body)
-    assert len(faces) == 2 and {len(f[0]) for f in faces} == {201}
-    h, depth = 0.005, ghost_depth(0.01, 1.2)  # depth 0.042: thicker than the body for x < 0.12 and x > 0.88
-    G, d, n = sided_ghosts(w, h, depth)
-    assert np.allclose(np.linalg.norm(n, axis=1), 1.0)
-    upper = n[:, 1] > 0
-    assert 0.4 < upper.mean() < 0.6
-    # the body (0.4 x (1 - x) thick to within 1 %) is thinner than the layers' depth for x < 0.1 and x > 0.9;
-    # a layer point lies up to 0.2 depth downstream of its sample at the leading edge
-    out = d > 0
-    assert out.sum() > 50 and np.all((G[out, 0] < 0.11) | (G[out, 0] > 0.89))
-    # distance below the own face: a layer depth, and within the layers' depth
-    for up in (True, False):
-        P = faces[0][0] if (faces[0][1][:, 1].mean() > 0) == up else faces[1][0]
-        sel = upper == up
-        from warpsph.bodies import _polyline_distance
-        k = _polyline_distance(G[sel], P) / h - 0.5
-        assert np.max(np.abs(k - np.round(k))) < 0.06 and k.max() < depth / h
-    # the two sides mirror each other about the chord line
-    a = np.sort(np.round(G[upper] * 1e6).view("i8,i8"), axis=0)
-    b = G[~upper] * np.array([1.0, -1.0])
-    b = np.sort(np.round(b * 1e6).view("i8,i8"), axis=0)
-    assert len(a) == len(b) and np.array_equal(a, b)
-
-
-def test_sided_ghosts_each_side_of_a_thin_edge_sees_its_own_mirror():
-    """ghost_layout = "sides": fluid sees no ghost of the other face, a ghost past the other face only
-    through the body, and no fluid through the body; the dropped pairs go from both lists (fluid pairs stay
-    symmetric). Without sides_fluid the fluid of the two sides sees each other through the body."""
-    segs = None
-
-    def state(sides_fluid):
-        sc = build_scene(os.path.join(SCENES, "biconvex_airfoil.py"), {"dx": 0.03, "ghost_layout": "sides"})
-        sc.options.update(sides_fluid=sides_fluid)
-        s = Solver(sc, device="cpu")
-        s.initialise()
-        n = s.particles.n
-        P = s.particles
-        return (sc, P.tag.numpy()[:n], P.wd.numpy()[:n], P.wn.numpy()[:n], P.x.numpy()[:n],
-                s.nb.nbr.numpy(), s.nb.count.numpy()[:n], s)
-    for sides_fluid in (True, False):
-        sc, tag, wd, wn, x, nbr, cnt, s = state(sides_fluid)
-        segs = sc.walls.bodies[0].segments()
-        near = (tag == 0) & (wd < 1e29)
-        pairs = {(a, int(b)) for a in np.nonzero((tag == 0) | (tag == 1))[0] for b in nbr[:cnt[a], a]}
-        cross_fluid = [(a, b) for a, b in pairs if near[a] and near[b] and wn[a] @ wn[b] < 0
-                       and _crosses(x[a], x[b], segs)]
-        if not sides_fluid:
-            assert len(cross_fluid) > 10
-            continue
-        assert cross_fluid == []
-        fluid = {(a, b) for a, b in pairs if tag[a] == 0 and tag[b] == 0}
-        assert all((b, a) in fluid for a, b in fluid)
-        seen = [(a, b) for a, b in pairs if near[a] and tag[b] == 1]
-        assert all(wn[a] @ wn[b] >= 0 for a, b in seen)
-        past = [(a, b) for a, b in seen if wd[b] < 0]
-        assert len(past) > 10 and all(_crosses(x[a], x[b], segs) for a, b in past)
-        assert all((b, a) in pairs for a, b in seen)  # the ghosts average exactly the fluid that sees them
-        assert np.all(np.isfinite(s.acc.numpy()[: s.particles.n]))
-
-
-def test_sides_options_are_checked():
-    from warpsph.errors import WarpsphError
-    with pytest.raises(WarpsphError, match="sides_fluid=True needs wall_sides=True"):
-        SolverOptions().update(sides_fluid=True)
-    with pytest.raises(WarpsphError, match="sides_cos=1.5"):
-        SolverOptions().update(sides_cos=1.5)
-    sc = build_scene(os.path.join(SCENES, "shock_tube.py"), {"nx": 50})
-    sc.options.update(wall_sides=True, sides_fluid=True)
-    with pytest.raises(WarpsphError, match=r"sides_fluid needs a 2D scene with walls \(this one: 1D, no walls\)"):
-        Solver(sc, device="cpu")

@@ -48,11 +48,7 @@ class SolverOptions:
     kmax: int = 0                  # neighbours per particle stored (0: chosen from dim)
     reorder_every: int = 10        # steps between reordering particle data by cell
     prune: bool = False            # after the density pass, cut the lists to the kernel support
-    ghost_volume_count: bool = False  # ghosts count in the number density by their volume (kernels/density.py)
-    wall_sides: bool = False       # walls: fluid and ghosts whose wall normals differ by > acos(sides_cos) do not interact
-    sides_cos: float = -0.5        # wall_sides: the cosine of that angle (-0.5: 120 degrees)
-    sides_fluid: bool = False      # wall_sides, 2D: fluid pairs that far apart whose segment crosses a wall edge too
-    #                                (for ghost layers of each face that run through a thin body: bodies.sided_ghosts)
+    ghost_volume_count: bool = True   # ghosts count in the number density by their volume (kernels/density.py)
     shield: float = 0.25           # walls: closest approach to a wall, in local spacings (0: no shield)
     # adaptive resolution (off unless adapt = True); what is off is not launched
     adapt: bool = False
@@ -122,10 +118,6 @@ class SolverOptions:
             self.eta = DEFAULT_ETA[self.kernel]
         if self.precision not in ("float32", "float64"):
             raise WarpsphError(f"precision={self.precision!r}: use float32 or float64")
-        if self.sides_fluid and not self.wall_sides:
-            raise WarpsphError("solver option sides_fluid=True needs wall_sides=True")
-        if not -1.0 <= self.sides_cos < 1.0:
-            raise WarpsphError(f"solver option sides_cos={self.sides_cos!r} must lie in [-1, 1)")
         if not self.shield >= 0:
             raise WarpsphError(f"solver option shield={self.shield!r} must be >= 0")
         for name in ("eta", "cfl", "h_tol", "skin", "beta", "decay"):

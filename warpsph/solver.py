@@ -93,14 +93,14 @@ class Solver:
         if "alpha" not in fields:
             fields["alpha"] = opts.alpha_min if opts.switch else opts.alpha_max
         self.walls = scene.walls
-        if opts.sides_fluid and (dim != 2 or self.walls is None):
-            raise WarpsphError(f"solver option sides_fluid needs a 2D scene with walls (this one: {dim}D, "
-                               f"{'with' if self.walls is not None else 'no'} walls)")
         if self.walls is not None:
             tag = np.asarray(P.get("tag", np.zeros(n, dtype=np.int32)))
             wd = np.asarray(P.get("wd", np.zeros(n)), dtype=np.float64).copy()
             wd[tag != 1] = FAR
             fields["wd"] = wd
+            # the ghosts' h is held to half the ghost layer's depth (kernels/walls.py update)
+            deep = wd[tag == 1]
+            self._ghost_hmax = 0.5 * float(np.abs(deep).max()) if deep.size else FAR
             fields.setdefault("vol", np.zeros(n))
         self.particles = Particles.from_numpy(dim, opts.precision, self.device, capacity=cap,
                                               walls=self.walls is not None, **fields)
@@ -253,8 +253,7 @@ class Solver:
         self.e1 = wp.zeros(cap if self.kdk else 1, dtype=self.dtype, device=self.device)
 
     def stage_names(self):
-        ev = ["neighbours"] + (["wall sides"] if self.walls is not None and self.opts.wall_sides else []) + \
-            ["density"] + (["h envelope, density at it"] if self.opts.h_envelope > 0 else []) + \
+        ev = ["neighbours", "density"] + (["h envelope, density at it"] if self.opts.h_envelope > 0 else []) + \
             (["driven boundary"] if self.driven is not None else []) + \
             (["walls (ghosts, wall distance)"] if self.walls is not None else []) + \
             (["prune lists"] if self.opts.prune else []) + \
@@ -312,7 +311,6 @@ class Solver:
             self.nb.update(p.x, p.h, p.n)
             while self._check_lists():  # never work on truncated lists
                 pass
-            self._sides()  # its first pass gives the fluid next to ghosts its wall distances (sides_prepare)
             self.nfail.zero_()
             self._density()
             if int(self.nfail.numpy()[0]) == 0:
@@ -417,7 +415,6 @@ class Solver:
         p = self.particles
         if rebuild:
             self.nb.update(p.x, p.h, p.n)
-            self._sides()
         self._density()
         if self.driven is not None:
             self.driven.state(self)
@@ -437,24 +434,13 @@ class Solver:
                                                     self.dtype(0.5 * self.opts.shield), self.clock, p.x, self.nproj],
                   device=self.device)
 
-    def _sides(self):
-        """wall_sides: drop the pairs across a thin body's faces from the fresh lists (kernels/walls.py)."""
-        if self.walls is None or not self.opts.wall_sides:
-            return
-        p, o = self.particles, self.opts
-        seg, nseg, mesh, _ = self._wall_geo
-        wp.launch(self.kw.sides_prepare, dim=p.n, inputs=[p.x, p.tag, p.h, self.nb.nbr, self.nb.count, seg, nseg,
-                                                          mesh, p.wn, p.wd], device=self.device)
-        wp.launch(self.kw.sides, dim=p.n,
-                  inputs=[p.tag, p.wd, p.wn, self.dtype(o.sides_cos), p.x, self.period, seg, nseg,
-                          int(o.sides_fluid), self.nb.nbr, self.nb.count], device=self.device)
-
     def _walls(self):
         p, o = self.particles, self.opts
         seg, nseg, mesh, _ = self._wall_geo
         wp.launch(self.kw.update, dim=p.n,
                   inputs=[p.x, p.tag, self.nb.nbr, self.nb.count, self.period, self.dtype(self.scene.gamma - 1.0),
-                          0 if self.walls.slip else 1, self.hlim, self.dtype(o.skin), seg, nseg, mesh, self.clock,
+                          0 if self.walls.slip else 1, self.hlim, self.dtype(o.skin), self.dtype(self._ghost_hmax),
+                          seg, nseg, mesh, self.clock,
                           p.v, p.e, p.m, p.rho, p.h, p.vol, p.wn, p.wd, self.npen], device=self.device)
 
     def _reorder(self):
