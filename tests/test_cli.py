@@ -73,6 +73,10 @@ def test_run_writes_snapshots_and_progress(tmp_path):
     assert rc == 0, err
     assert sorted(os.listdir(tmp_path)) == ["box.xdmf", "box_00000.h5", "box_00001.h5", "box_00002.h5", "run.json"]
     assert "step" in err and "ETA" in err and "done:" in err
+    # a line says what the first seconds are spent on (the kernel builds), before the first progress line
+    lines = err.splitlines()
+    first = next(i for i, ln in enumerate(lines) if ln.startswith("t = "))
+    assert any("compiles its kernels" in ln for ln in lines[:first]), err
     # the closing summary: this run's steps, the particle-steps per second, and the periodic box's totals
     # conserved to round-off
     import re
