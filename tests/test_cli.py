@@ -307,7 +307,7 @@ def test_dry_run_prints_memory_and_time():
     mem = re.search(r"memory     device ([0-9.]+) MB \((\d+) B a particle, capacity (\d+)\), host ([0-9.]+) MB; "
                     r"free on cpu: ", out)
     assert mem and 300 < int(mem.group(2)) < 1500, out
-    assert re.search(r"time       about [0-9.]+ ms a step \(2\.2e\+05 particle-steps/s recorded for 2D float64", out)
+    assert re.search(r"time       about [0-9.]+ ms a step \(2e\+05 particle-steps/s recorded for 2D float64", out)
     assert re.search(r"steps      about \d+ at the starting time step", out)
 
 

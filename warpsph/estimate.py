@@ -24,11 +24,12 @@ import numpy as np
 
 from warpsph.errors import WarpsphError
 
-# particle-steps per second, default integrator, by (device kind, dim, precision); benchmarks/results/throughput.md
-# (CPU: one Warp thread, 10k particles, warp 1.20.1; CUDA: an H100, 4M particles, CUDA graph)
+# particle-steps per second, default integrator, by (device kind, dim, precision): CPU 2D and 3D from
+# benchmarks/results/throughput.md (one Warp thread, 10k particles, warp 1.20.1), 1D from the Sod rows of
+# accuracy.md; CUDA from throughput.md (an H100, 4M particles, CUDA graph; 1D taken as 2D's)
 RATES = {("cpu", 1, "float64"): 2.0e5, ("cpu", 1, "float32"): 2.0e5,
-         ("cpu", 2, "float64"): 2.2e5, ("cpu", 2, "float32"): 2.2e5,
-         ("cpu", 3, "float64"): 4.6e4, ("cpu", 3, "float32"): 4.6e4,
+         ("cpu", 2, "float64"): 2.0e5, ("cpu", 2, "float32"): 1.9e5,
+         ("cpu", 3, "float64"): 4.2e4, ("cpu", 3, "float32"): 3.9e4,
          ("cuda", 1, "float64"): 8.6e7, ("cuda", 1, "float32"): 1.8e8,
          ("cuda", 2, "float64"): 8.6e7, ("cuda", 2, "float32"): 1.8e8,
          ("cuda", 3, "float64"): 1.1e7, ("cuda", 3, "float32"): 2.5e7}
