@@ -145,6 +145,14 @@ def _auto_box(fail_when):
     s = Solver(sc, device="cpu")
     s.initialise()
     t0 = s.totals()
+    injected = _inject_failures(s, fail_when)
+    s.advance_to(sc.t_end)
+    return sc, s, injected, t0
+
+
+def _inject_failures(s, fail_when):
+    """Make the solver's health check fail at the chunk ends where fail_when(solver, step, failed so far) says so
+    (a made-up non-positive internal energy); returns the list the failed steps are appended to."""
     sync = s._sync
     injected = []
 
@@ -156,8 +164,7 @@ def _auto_box(fail_when):
         return sync(progress)
 
     s._sync = failing_sync
-    s.advance_to(sc.t_end)
-    return sc, s, injected, t0
+    return injected
 
 
 def _conserved(s, t0):
@@ -198,7 +205,6 @@ def test_auto_integrator_goes_further_back_when_the_redo_fails():
         _auto_box(lambda s, step, inj: (s.kdk and not inj and step > 250) or (not s.kdk and len(inj) in (1, 2)))
 
 
-
 def test_restart_inside_a_redo_goes_on_with_rk2_and_raises_a_second_failure(tmp_path, monkeypatch):
     """The README's one exception to bit-for-bit restarts: a snapshot written while "auto" redoes a failure with
     TVD-RK2 restarts with TVD-RK2, as the straight run goes on, but without the host states the straight run
@@ -213,15 +219,7 @@ def test_restart_inside_a_redo_goes_on_with_rk2_and_raises_a_second_failure(tmp_
     sc.options.update(integrator="auto", fallback_steps=100)
     s = Solver(sc, device="cpu")
     s.initialise()
-    sync, first = s._sync, []
-
-    def fail_once(progress):
-        step = int(s.step_dev.numpy()[0])
-        if s.kdk and not first and step > 250:
-            first.append(step)
-            s.fail.assign(np.array([1, step, -1, 2], dtype=np.int32))
-        return sync(progress)
-    s._sync = fail_once
+    first = _inject_failures(s, lambda s, step, inj: s.kdk and not inj and step > 250)
     while s.kdk or s.step_count <= first[0]:
         s.advance_to(s.time + 0.05)
     assert s._safe and s._redo[0] == 1  # inside the redo window, with the kept host states

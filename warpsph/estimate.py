@@ -75,14 +75,13 @@ def estimate(scene, device, precision=None):
     """A dict: n, capacity, device_bytes, host_bytes, step_s, steps (at the starting time step), rate and its source, and
     the solver built on the (largest) subset (its stage list is the run's). `device`: a Warp device
     (warpsph.solver.resolve_device)."""
-    from warpsph.solver import GROW
+    from warpsph.solver import initial_capacity
 
     P = scene.particles
     n = len(np.asarray(P["m"]))
     dim = scene.dim
     prec = precision or scene.options.precision
-    grows = scene.open is not None or scene.options.adapt
-    cap = int(n * (GROW if grows else 1.02)) + 32
+    cap = initial_capacity(scene, n)
     if n <= 2 * SAMPLES[-1]:
         dev_bytes, _, solver = _build(_subset(scene, n), prec)
     else:
@@ -179,9 +178,10 @@ def check_fits(est, device):
 def describe(est, device):
     """Lines for --dry-run."""
     steps = est["steps"]
+    free = free_memory(device)
     lines = [f"memory     device {_size(est['device_bytes'])} ({est['device_bytes'] / est['n']:.0f} B a particle, "
              f"capacity {est['capacity']}), host {_size(est['host_bytes'])}; free on {device}: "
-             f"{_size(free_memory(device)) if free_memory(device) is not None else 'unknown'}",
+             f"{_size(free) if free is not None else 'unknown'}",
              f"time       about {1e3 * est['step_s']:.3g} ms a step ({est['rate_source']}; the stages a "
              f"plain fluid step does not have add to it)"]
     if steps:

@@ -34,6 +34,13 @@ from warpsph.particles import TAG_DRIVEN, Particles
 FAIL_TEXT = {FAIL_RHO: "non-positive density", FAIL_E: "non-positive internal energy (pressure)",
              FAIL_NAN: "NaN or infinite value", FAIL_DT: "time step below the floor"}
 GROW = 1.1  # particle arrays are sized (and regrown) to this factor over the live count
+
+
+def initial_capacity(scene, n):
+    """The particle arrays' starting size for n particles. The count is fixed unless particles are created
+    (splits, inflow); then the headroom is GROW, and more is added when needed, so it is kept small: device
+    memory per particle includes it (issue 7: <= 1 kB in 3D)."""
+    return int(n * (GROW if (scene.open is not None or scene.options.adapt) else 1.02)) + 32
 LIST_FIT = 1.25  # neighbour lists hold this factor over the largest count seen (overflow: rollback, regrow)
 MAX_CHUNK = 1024  # steps between host round trips, at most (the cap doubles from 8 up to CHUNK_WORK / N)
 # particle-steps in one chunk, about a second of work: the chunk length is a function of the run's own state,
@@ -75,10 +82,7 @@ class Solver:
         self.fallback_log = []  # "auto": one (failed step, step redone from, reason) per fall-back, for the summary
         P = scene.particles
         n = len(np.asarray(P["m"]))
-        # the count is fixed unless particles flow in and out (then the arrays grow when needed)
-        # headroom for particles created by splits and inflow; more is added when needed (GROW), so
-        # the headroom is kept small: device memory per particle includes it (issue 7: <= 1 kB in 3D)
-        cap = int(n * (GROW if (scene.open is not None or opts.adapt) else 1.02)) + 32
+        cap = initial_capacity(scene, n)
         fields = {k: P[k] for k in ("x", "v", "m", "e", "id", "tag", "alpha", "ds", "wn", "wd", "vol") if k in P}
         fields["x"] = np.asarray(P["x"], dtype=np.float64).reshape(n, dim)
         fields["v"] = np.asarray(P["v"], dtype=np.float64).reshape(n, dim)
