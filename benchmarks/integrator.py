@@ -32,7 +32,7 @@ CASES = {
     "cylinder_adapt": ("cylinder.py", {"adapt": True}),
     "sphere3d": ("sphere3d.py", {}),
     "double_mach": ("double_mach.py", {}),
-    "dmr_shock_adapt": ("double_mach.py", {"adapt_shock": True}),
+    "dmr_shock_adapt": ("double_mach.py", {"adapt": True, "adapt_shock": True}),
 }
 
 

@@ -20,6 +20,8 @@ import numpy as np
 import warp as wp
 
 from benchmarks.common import header, results_file, replace_section
+from warpsph import stages
+from warpsph.driver import checkpoint
 from warpsph.estimate import device_bytes
 from warpsph.scene import Scene, SolverOptions
 from warpsph.solver import Solver
@@ -92,8 +94,9 @@ def stage_times(s, reps=3):
     timed("density (all Newton passes)", lambda: s._density())
     if s.opts.prune:
         timed("prune", lambda: s.nb.prune(p.x, p.h, p.n))
-    timed("gradients (+hessian fit)", lambda: s._gradients(False))
-    timed("forces", lambda: s._forces(True))
+    ev = stages.Eval(want_dt=True, switch=False, rebuild=False, init_switch=False)
+    timed("gradients (+hessian fit)", lambda: stages.gradients(s, ev))
+    timed("forces", lambda: stages.forces(s, ev))
     return t
 
 
@@ -105,15 +108,15 @@ def run(dim, N, precision, device, steps, graph, prune=False, fast_math=False, i
     c[2] = 1e9
     s.clock.assign(c)
     for _ in range(3):
-        s._step()
-    s._checkpoint()  # what advance_to holds on the device while a chunk runs (counted in the memory)
+        s.step()
+    checkpoint(s)  # what advance_to holds on the device while a chunk runs (counted in the memory)
     wp.synchronize_device(s.device)
     captured = None
     if graph and s.device.is_cuda:
         try:
             with wp.ScopedCapture(device=s.device) as cap:
                 for _ in range(steps):
-                    s._step()
+                    s.step()
             captured = cap.graph
             wp.capture_launch(captured)
             wp.synchronize_device(s.device)
@@ -125,10 +128,10 @@ def run(dim, N, precision, device, steps, graph, prune=False, fast_math=False, i
         wp.capture_launch(captured)
     else:
         for _ in range(steps):
-            s._step()
+            s.step()
     wp.synchronize_device(s.device)
     wall = time.perf_counter() - t0
-    s._sync(None)
+    s.sync(None)
     n = s.particles.n
     rate = n * steps / wall
     st = stage_times(s)

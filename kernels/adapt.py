@@ -30,6 +30,7 @@ from types import SimpleNamespace
 import warp as wp
 
 from .common import SUPPORT, geometry, inflection_q, module_name, sph_kernel, vec_t
+from .layout import DT, FLUID
 from .walls import FAR, HALF_FAR, geometry_query
 
 SPLIT_FACTOR = 8.0 / 5.0
@@ -70,7 +71,7 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
     @wp.kernel(module=mod)
     def min_div(div_v: wp.array(dtype=dtype), tag: wp.array(dtype=wp.int32), out: wp.array(dtype=dtype)):
         i = wp.tid()
-        if tag[i] == 0:
+        if tag[i] == FLUID:
             wp.atomic_min(out, 0, div_v[i])
 
     @wp.kernel(module=mod)
@@ -83,11 +84,11 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
         dm = dmin[0]
         s = dtype(0.0)
         if dm < dtype(0.0):
-            if tag[a] == 0 and div_v[a] * h[a] < -floor * cs[a]:
+            if tag[a] == FLUID and div_v[a] * h[a] < -floor * cs[a]:
                 s = div_v[a] / dm
             for k in range(count[a]):
                 b = nbr[k, a]
-                if tag[b] == 0 and div_v[b] * h[b] < -floor * cs[b]:
+                if tag[b] == FLUID and div_v[b] * h[b] < -floor * cs[b]:
                     s = wp.max(s, div_v[b] / dm)
         shock[a] = s
 
@@ -97,7 +98,7 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
                seg: wp.array(dtype=wp.vec4d), nseg: int, mesh: wp.uint64, boxes: wp.array(dtype=vec), nbox: int,
                ds: wp.array(dtype=dtype)):
         a = wp.tid()
-        if tag[a] != 0:
+        if tag[a] != FLUID:
             return
         d = ds_max
         if use_shock != 0 and shock[a] > threshold:
@@ -128,12 +129,12 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
         # passes give the distance transform over chains of neighbours.
         a = wp.tid()
         d = ds_in[a]
-        if tag[a] == 0:
+        if tag[a] == FLUID:
             xa = x[a]
             g = c_r - dtype(1.0)
             for k in range(count[a]):
                 b = nbr[k, a]
-                if tag[b] == 0:
+                if tag[b] == FLUID:
                     r = wp.length(sep(xa, x[b], period))
                     d = wp.min(d, ds_in[b] + g * r)
         ds_out[a] = d
@@ -170,13 +171,13 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
                       wn: wp.array(dtype=vec), merge_v: dtype, partner: wp.array(dtype=wp.int32)):
         a = wp.tid()
         partner[a] = -1
-        if tag[a] != 0 or vol_ratio(m[a], rho[a], ds[a]) >= merge_v:
+        if tag[a] != FLUID or vol_ratio(m[a], rho[a], ds[a]) >= merge_v:
             return
         best = dtype(FAR)
         pb = int(-1)
         for k in range(count[a]):
             b = nbr[k, a]
-            if tag[b] == 0:
+            if tag[b] == FLUID:
                 dx = sep(x[a], x[b], period)
                 r2 = wp.dot(dx, dx)
                 # ties broken by index so the pairing is unique
@@ -247,7 +248,7 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
                     m_floor: dtype, flag: wp.array(dtype=wp.int32), ncrowd: wp.array(dtype=wp.int32)):
         a = wp.tid()
         f = int(0)
-        if tag[a] == 0 and vol_ratio(m[a], rho[a], ds[a]) > split_f and m[a] * dtype(inv_nd) >= m_floor:
+        if tag[a] == FLUID and vol_ratio(m[a], rho[a], ds[a]) > split_f and m[a] * dtype(inv_nd) >= m_floor:
             if not too_close_to_split(walls, wd, m, rho, a):
                 f = 1
                 if crowd > dtype(0.0):
@@ -325,7 +326,7 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
         exceeds the threshold, else c_f (R/dx)^3 R gradC, capped at |c_f| (R/dx) / 2, times 1/2."""
         a = wp.tid()
         du[a] = vec()
-        if tag[a] != 0 or shock[a] > threshold:
+        if tag[a] != FLUID or shock[a] > threshold:
             return
         ha = h[a]
         R = dtype(SUPPORT) * ha
@@ -342,7 +343,7 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
                 q4 = w / w_dx
                 q4 = q4 * q4 * q4 * q4
                 g += (dtype(1.0) + dtype(0.2) * q4) * (m[b] / rho[b]) * K.dWdr(r, ha) * dx / r
-                if tag[b] == 0:
+                if tag[b] == FLUID:
                     cf = wp.max(cf, wp.abs(wp.dot(v[b] - v[a], dx)) / r)
         cf = -cf
         s_ = dtype(r_over_dx * r_over_dx * r_over_dx) * R * g
@@ -357,7 +358,7 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
     def shift_apply(clock: wp.array(dtype=wp.float64), du: wp.array(dtype=vec), lo: vec, period: vec,
                     x: wp.array(dtype=vec)):
         i = wp.tid()
-        dt = dtype(clock[1])
+        dt = dtype(clock[DT])
         if dt == dtype(0.0):
             return
         xi = x[i] + dt * du[i]

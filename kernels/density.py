@@ -27,6 +27,7 @@ from types import SimpleNamespace
 import warp as wp
 
 from .common import SUPPORT, geometry, module_name, sph_kernel, vec_t
+from .layout import FLUID, GHOST, T, T_TARGET
 
 
 @functools.lru_cache(maxsize=None)
@@ -46,7 +47,7 @@ def density_kernels(dim, dtype, kernel, fast_math=False):
         a = wp.tid()
         if conv[a] != 0:
             return
-        if clock[0] >= clock[2]:
+        if clock[T] >= clock[T_TARGET]:
             # the run sits on its output time (a no-op step of a chunk): touch nothing
             conv[a] = 1
             return
@@ -74,7 +75,7 @@ def density_kernels(dim, dtype, kernel, fast_math=False):
                 dw = K.dWdh(rr, ha)
                 cw = dtype(1.0)
                 if gvol != 0:
-                    if tag[b] == 1:
+                    if tag[b] == GHOST:
                         cw = vol[b] * inv_va
                 n += cw * w
                 dn += cw * dw
@@ -121,7 +122,7 @@ def density_kernels(dim, dtype, kernel, fast_math=False):
         # only fluid particles solve for h and rho; others (buffers, ghosts) keep what they have
         i = wp.tid()
         hlim[i] = h[i]
-        conv[i] = wp.where(tag[i] == 0, 0, 1)
+        conv[i] = wp.where(tag[i] == FLUID, 0, 1)
 
     @wp.kernel(module=mod)
     def envelope(x: wp.array(dtype=vec), h_in: wp.array(dtype=dtype), nbr: wp.array2d(dtype=wp.int32),
@@ -129,11 +130,11 @@ def density_kernels(dim, dtype, kernel, fast_math=False):
                  skin: dtype, hcap: dtype, tag: wp.array(dtype=wp.int32), h_out: wp.array(dtype=dtype)):
         a = wp.tid()
         ha = h_in[a]
-        if tag[a] == 0:
+        if tag[a] == FLUID:
             xa = x[a]
             for k in range(count[a]):
                 b = nbr[k, a]
-                if tag[b] == 0:
+                if tag[b] == FLUID:
                     dx = sep(xa, x[b], period)
                     ha = wp.max(ha, h_in[b] - slope * wp.sqrt(wp.dot(dx, dx)))
             # within the neighbour list's reach, and the periodic box's cap
@@ -145,7 +146,7 @@ def density_kernels(dim, dtype, kernel, fast_math=False):
                  nbr: wp.array2d(dtype=wp.int32), count: wp.array(dtype=wp.int32), period: vec,
                  tag: wp.array(dtype=wp.int32), rho: wp.array(dtype=dtype), numden: wp.array(dtype=dtype)):
         a = wp.tid()
-        if tag[a] != 0:
+        if tag[a] != FLUID:
             return
         xa = x[a]
         ha = h[a]

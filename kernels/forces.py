@@ -28,6 +28,7 @@ from types import SimpleNamespace
 import warp as wp
 
 from .common import SUPPORT, geometry, mat_t, module_name, sph_kernel, sym_funcs, vec_t
+from .layout import DT, FLUID, T, T_TARGET
 
 
 @functools.lru_cache(maxsize=None)
@@ -57,55 +58,54 @@ def force_kernels(dim, dtype, kernel, order, fast_math=False):
         return phi
 
     @wp.func
-    def damp_factor(r2: dtype, ha: dtype, hb: dtype, eta_crit: dtype, eta_fold: dtype):
-        """MAGMA2's noise trigger: pairs closer than eta_crit (in h) reconstruct less."""
-        f = dtype(1.0)
-        etab = wp.sqrt(wp.min(r2 / (ha * ha), r2 / (hb * hb)))
+    def noise_factor(r: dtype, ia: dtype, ib: dtype, eta_crit: dtype, eta_fold: dtype):
+        """MAGMA2's noise trigger, from eta_ab = min(r / h_a, r / h_b) (ia, ib = 1 / h): pairs closer than
+        eta_crit reconstruct less. The same factor multiplies both limiters."""
+        fd = dtype(1.0)
+        etab = r * wp.min(ia, ib)
         if etab < eta_crit:
             z = (etab - eta_crit) / eta_fold
-            f = wp.exp(-z * z)
-        return f
+            fd = wp.exp(-z * z)
+        return fd
 
     @wp.func
-    def damp_close(phi: dtype, r2: dtype, ha: dtype, hb: dtype, eta_crit: dtype, eta_fold: dtype):
-        return phi * damp_factor(r2, ha, hb, eta_crit, eta_fold)
-
-    @wp.func
-    def limiter(ga: mat, gb: mat, dx: vec, r2: dtype, ha: dtype, hb: dtype, eta_crit: dtype, eta_fold: dtype):
+    def limiter_v(ga: mat, gb: mat, dx: vec, fd: dtype):
         """The velocity limiter, from the ratio of projected gradients (x_ab . dv_a x_ab)/(x_ab . dv_b x_ab)."""
-        return damp_close(slope_ratio_phi(quad(ga, dx), quad(gb, dx)), r2, ha, hb, eta_crit, eta_fold)
+        return slope_ratio_phi(quad(ga, dx), quad(gb, dx)) * fd
 
     @wp.func
-    def jump_v(a: int, b: int, vab: vec, ga: mat, gb: mat, ddv: wp.array2d(dtype=sym), dx: vec, phi: dtype):
-        """v_a^rec - v_b^rec at the pair midpoint (linear, plus quadratic terms for order 2)."""
-        half = dtype(0.5) * dx
+    def limiter_e(gea: vec, geb: vec, dx: vec, fd: dtype):
+        """The same limiter on e's own slope ratio (de_a . x_ab) / (de_b . x_ab)."""
+        return slope_ratio_phi(wp.dot(gea, dx), wp.dot(geb, dx)) * fd
+
+    @wp.func
+    def jump_v(vab: vec, ga: mat, gb: mat, half: vec, corr: vec, phi: dtype):
+        """v_a^rec - v_b^rec at the pair midpoint: the linear terms, plus for order 2 the quadratic ones (corr_i =
+        (H_a,i - H_b,i) : half half), which may not outgrow the linear ones
+        (docs/decisions/quadratic-term-bound.md)."""
         vh = vab - phi * ((ga + gb) * half)
         if wp.static(order > 1):
-            corr = vec()
-            qh = SY.monomials(half)
-            for i in range(wp.static(dim)):
-                corr[i] = wp.dot(ddv[a, i] - ddv[b, i], qh)
-            vh = vh + (dtype(0.5) * phi) * corr
+            cq = (dtype(0.5) * phi) * corr
+            ll = phi * wp.length((ga + gb) * half)
+            lq = wp.length(cq)
+            if lq > ll:
+                cq = cq * (ll / lq)
+            vh = vh + cq
         return vh
 
     @wp.func
-    def limiter_e(gea: vec, geb: vec, dx: vec, r2: dtype, ha: dtype, hb: dtype, eta_crit: dtype,
-                  eta_fold: dtype):
-        """The same limiter on e's own slope ratio (de_a . x_ab) / (de_b . x_ab)."""
-        return damp_close(slope_ratio_phi(wp.dot(gea, dx), wp.dot(geb, dx)), r2, ha, hb, eta_crit, eta_fold)
-
-    @wp.func
-    def jump_e(a: int, b: int, eab: dtype, gea: vec, geb: vec, dde: wp.array(dtype=sym), dx: vec, phi: dtype):
-        """e_a^rec - e_b^rec at the midpoint, kept between 0 and the raw jump e_ab: the conductivity it
-        drives can smooth less than the raw difference would, but never against the gradient."""
-        half = dtype(0.5) * dx
-        eh = eab - phi * wp.dot(gea + geb, half)
+    def jump_e(eab: dtype, gea: vec, geb: vec, half: vec, dquad: dtype, phie: dtype):
+        """e_a^rec - e_b^rec at the midpoint (dquad = (He_a - He_b) : half half for order 2), kept between 0 and
+        the raw jump e_ab: the conductivity it drives can smooth less than the raw difference would, but never
+        against the gradient."""
+        eh2 = eab - phie * wp.dot(gea + geb, half)
         if wp.static(order > 1):
-            eh = eh + dtype(0.5) * phi * wp.dot(dde[a] - dde[b], SY.monomials(half))
+            eh2 = eh2 + dtype(0.5) * phie * dquad
+        eh = eab
         if eab >= dtype(0.0):
-            eh = wp.clamp(eh, dtype(0.0), eab)
+            eh = wp.clamp(eh2, dtype(0.0), eab)
         else:
-            eh = wp.clamp(eh, eab, dtype(0.0))
+            eh = wp.clamp(eh2, eab, dtype(0.0))
         return eh
 
     @wp.kernel(module=mod)
@@ -114,20 +114,30 @@ def force_kernels(dim, dtype, kernel, order, fast_math=False):
               dv: wp.array(dtype=mat), de: wp.array(dtype=vec), ddv: wp.array2d(dtype=sym),
               dde: wp.array(dtype=sym), period: vec, eta_crit: dtype, eta_fold: dtype, phi_force: dtype,
               phi_out: wp.array(dtype=dtype), vh_out: wp.array(dtype=vec), eh_out: wp.array(dtype=dtype)):
-        # test access to the limiter and the midpoint reconstruction on chosen pairs
+        # the limiter and the midpoint reconstruction of mi1 (the same funcs) on chosen pairs
         k = wp.tid()
         a = pa[k]
         b = pb[k]
         dx = sep(x[a], x[b], period)
-        phi = limiter(dv[a], dv[b], dx, wp.dot(dx, dx), h[a], h[b], eta_crit, eta_fold)
+        r = wp.sqrt(wp.dot(dx, dx))
+        fd = noise_factor(r, dtype(1.0) / h[a], dtype(1.0) / h[b], eta_crit, eta_fold)
+        phi = limiter_v(dv[a], dv[b], dx, fd)
         phi_out[k] = phi
         if phi_force >= dtype(0.0):
             phi = phi_force
-        vh_out[k] = jump_v(a, b, v[a] - v[b], dv[a], dv[b], ddv, dx, phi)
-        phie = limiter_e(de[a], de[b], dx, wp.dot(dx, dx), h[a], h[b], eta_crit, eta_fold)
+        half = dtype(0.5) * dx
+        qh = SY.monomials(half)
+        corr = vec()
+        dq = dtype(0.0)
+        if wp.static(order > 1):
+            for i in range(wp.static(dim)):
+                corr[i] = wp.dot(ddv[a, i] - ddv[b, i], qh)
+            dq = wp.dot(dde[a] - dde[b], qh)
+        vh_out[k] = jump_v(v[a] - v[b], dv[a], dv[b], half, corr, phi)
+        phie = limiter_e(de[a], de[b], dx, fd)
         if phi_force >= dtype(0.0):
             phie = phi_force
-        eh_out[k] = jump_e(a, b, e[a] - e[b], de[a], de[b], dde, dx, phie)
+        eh_out[k] = jump_e(e[a] - e[b], de[a], de[b], half, dq, phie)
 
     @wp.kernel(module=mod)
     def mi1(x: wp.array(dtype=vec), v: wp.array(dtype=vec), e: wp.array(dtype=dtype),
@@ -141,9 +151,9 @@ def force_kernels(dim, dtype, kernel, order, fast_math=False):
             tag: wp.array(dtype=wp.int32),
             acc: wp.array(dtype=vec), dedt: wp.array(dtype=dtype), dt_min: wp.array(dtype=dtype)):
         a = wp.tid()
-        if want_dt == 2 and clock[1] == wp.float64(0.0):
+        if want_dt == 2 and clock[DT] == wp.float64(0.0):
             return  # leapfrog, a no-op step past the output time: keep the rates of the last real step
-        if tag[a] != 0:
+        if tag[a] != FLUID:
             # ghosts, frozen buffers and inlet particles are not integrated: no force, no dt limit
             acc[a] = vec()
             dedt[a] = dtype(0.0)
@@ -202,18 +212,13 @@ def force_kernels(dim, dtype, kernel, order, fast_math=False):
             if wp.static(order > 0):
                 gb = dv[b]
                 geb = de[b]
-                # the noise trigger, from eta_ab = min(r / h_a, r / h_b); the same for both limiters
-                fd = dtype(1.0)
-                etab = r * wp.min(ia, ib)
-                if etab < eta_crit:
-                    z = (etab - eta_crit) / eta_fold
-                    fd = wp.exp(-z * z)
-                phi = slope_ratio_phi(quad(ga, dx), quad(gb, dx)) * fd
+                fd = noise_factor(r, ia, ib, eta_crit, eta_fold)
+                phi = limiter_v(ga, gb, dx, fd)
                 half = dtype(0.5) * dx
                 qh = SY.monomials(half)  # d^T H d = dot(packed H, q(d)); unused (and dropped) below order 2
-                vh = vab - phi * ((ga + gb) * half)
+                corr = vec()
+                dq = dtype(0.0)
                 if wp.static(order > 1):
-                    corr = vec()
                     if wp.static(dim < 3):
                         corr[0] = wp.dot(Ha0 - ddv[b, 0], qh)
                         if wp.static(dim == 2):
@@ -221,21 +226,9 @@ def force_kernels(dim, dtype, kernel, order, fast_math=False):
                     else:
                         for i in range(3):
                             corr[i] = wp.dot(ddv[a, i] - ddv[b, i], qh)
-                    # the quadratic term may not outgrow the linear one (docs/decisions/quadratic-term-bound.md)
-                    cq = (dtype(0.5) * phi) * corr
-                    ll = phi * wp.length((ga + gb) * half)
-                    lq = wp.length(cq)
-                    if lq > ll:
-                        cq = cq * (ll / lq)
-                    vh = vh + cq
-                phie = slope_ratio_phi(wp.dot(gea, dx), wp.dot(geb, dx)) * fd
-                eh2 = eh - phie * wp.dot(gea + geb, half)
-                if wp.static(order > 1):
-                    eh2 = eh2 + dtype(0.5) * phie * wp.dot(Hea - dde[b], qh)
-                if eh >= dtype(0.0):
-                    eh = wp.clamp(eh2, dtype(0.0), eh)
-                else:
-                    eh = wp.clamp(eh2, eh, dtype(0.0))
+                    dq = wp.dot(Hea - dde[b], qh)
+                vh = jump_v(vab, ga, gb, half, corr, phi)
+                eh = jump_e(eh, gea, geb, half, dq, limiter_e(gea, geb, dx, fd))
             # artificial viscosity (MAGMA2), on approaching pairs only: the heating it does,
             # (Q_a / rho_a^2) v_ab . G_a, is then never negative
             mua = dtype(0.0)
@@ -263,11 +256,11 @@ def force_kernels(dim, dtype, kernel, order, fast_math=False):
             dedt[a] = ae + wp.dot(va, av)  # dE/dt for E = e + v^2/2
         else:
             dedt[a] = ae
-        if want_dt != 0 and clock[0] < clock[2]:
+        if want_dt != 0 and clock[T] < clock[T_TARGET]:
             dta = cfl * ha / vsmax
             amag = wp.length(av)
             if amag > dtype(0.0):
                 dta = wp.min(dta, dtype(0.25) * wp.sqrt(ha / amag))
             wp.atomic_min(dt_min, 0, dta)
 
-    return SimpleNamespace(mi1=mi1, probe=probe, limiter=limiter)
+    return SimpleNamespace(mi1=mi1, probe=probe)

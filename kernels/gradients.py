@@ -1,4 +1,5 @@
-"""MI1 correction matrix and derivatives (Rosswog 2020, MAGMA2), plus EOS and dissipation switch.
+"""MI1 correction matrix and derivatives (Rosswog 2020, MAGMA2), plus EOS and dissipation switch (the funcs
+ideal_gas and entropy_switch).
 
 With V_b = m_b / rho_b, W_a = W(|x_ab|, h_a):
   tau_a = sum_b V_b x_ab (x) x_ab W_a,   C_a = tau_a^-1
@@ -24,7 +25,7 @@ from types import SimpleNamespace
 import warp as wp
 
 from .common import SUPPORT, geometry, mat_t, module_name, sph_kernel, sym_funcs, sym_pairs, sym_size, vec_t
-from .integrate import DT_SWITCH
+from .layout import DT_SWITCH
 
 SINGULAR_DET = 1.0e-6  # det(tau) / (tr(tau)/d)^d below this counts as near-singular
 
@@ -142,6 +143,30 @@ def gradient_kernels(dim, dtype, kernel, order=2, fast_math=False):
                 return inverse_d(t + dtype(1.0e-3) * s * identity_d())
             return inverse_d(t)
 
+    @wp.func
+    def ideal_gas(ra: dtype, ea: dtype, gamma: dtype):
+        """The equation of state: p = (gamma - 1) rho e and c = sqrt(gamma max(p, 0) / rho)."""
+        pa = (gamma - dtype(1.0)) * ra * ea
+        return pa, wp.sqrt(gamma * wp.max(pa, dtype(0.0)) / ra)
+
+    @wp.func
+    def entropy_switch(al: dtype, sp: dtype, snew: dtype, dtp: dtype, tau_a: dtype, alpha_min: dtype,
+                       alpha_max: dtype, l0: dtype, l1: dtype, decay: dtype):
+        """The entropy-based dissipation switch (Rosswog 2020a): the entropy's relative change over the step,
+        per sound-crossing time tau_a = h / c, sets a target alpha by a smooth step between 10^l0 and 10^l1
+        (in log); alpha rises to it at once and decays towards it, and never below alpha_min, on the time
+        decay tau_a."""
+        rate = wp.abs(sp - snew) * tau_a / (sp * dtp)
+        xs = wp.clamp((wp.log(rate) - l0) / (l1 - l0), dtype(0.0), dtype(1.0))
+        S = ((dtype(6.0) * xs - dtype(15.0)) * xs + dtype(10.0)) * xs * xs * xs
+        ades = alpha_max * S
+        if al > ades:
+            al = alpha_min + (al - alpha_min) * wp.exp(-dtp / (decay * tau_a))
+            al = wp.max(al, ades)
+        else:
+            al = ades
+        return wp.max(al, alpha_min)
+
     @wp.kernel(module=mod)
     def first(x: wp.array(dtype=vec), v: wp.array(dtype=vec), e: wp.array(dtype=dtype),
               m: wp.array(dtype=dtype), rho: wp.array(dtype=dtype), h: wp.array(dtype=dtype),
@@ -207,8 +232,7 @@ def gradient_kernels(dim, dtype, kernel, order=2, fast_math=False):
         div_v[a] = wp.trace(g)
         # equation of state
         ra = rho[a]
-        pa = (gamma - dtype(1.0)) * ra * ea
-        ca = wp.sqrt(gamma * wp.max(pa, dtype(0.0)) / ra)
+        pa, ca = ideal_gas(ra, ea, gamma)
         p[a] = pa
         cs[a] = ca
         if do_switch != 0:
@@ -221,18 +245,7 @@ def gradient_kernels(dim, dtype, kernel, order=2, fast_math=False):
                 s_prev[a] = snew
             elif dtp > dtype(0.0):
                 if sp > dtype(0.0) and ca > dtype(0.0):
-                    tau_a = ha / ca
-                    rate = wp.abs(sp - snew) * tau_a / (sp * dtp)
-                    xs = wp.clamp((wp.log(rate) - l0) / (l1 - l0), dtype(0.0), dtype(1.0))
-                    S = ((dtype(6.0) * xs - dtype(15.0)) * xs + dtype(10.0)) * xs * xs * xs
-                    ades = alpha_max * S
-                    al = alpha[a]
-                    if al > ades:
-                        al = alpha_min + (al - alpha_min) * wp.exp(-dtp / (decay * tau_a))
-                        al = wp.max(al, ades)
-                    else:
-                        al = ades
-                    alpha[a] = wp.max(al, alpha_min)
+                    alpha[a] = entropy_switch(alpha[a], sp, snew, dtp, ha / ca, alpha_min, alpha_max, l0, l1, decay)
                 s_prev[a] = snew
 
     return SimpleNamespace(first=first)

@@ -4,7 +4,7 @@ TVD Runge-Kutta 2 (Shu & Osher), two evaluations per step (integrator "rk2"):
   u*      = u^n + dt f(u^n)
   u^{n+1} = (u^n + u* + dt f(u*)) / 2
 Kick-drift-kick leapfrog, one evaluation per step (integrator "kdk", and "auto", the default, which
-redoes a failure with TVD-RK2 from an earlier state: Solver._fall_back); the rates of the step's end
+redoes a failure with TVD-RK2 from an earlier state: warpsph.integrators.fall_back); the rates of the step's end
 are kept for the next step's opening kick, and the velocity-dependent terms (dissipation, the energy
 equation) are evaluated with the state predicted to the end of the step:
   v_h = v^n + dt/2 a^n,  E_h = E^n + dt/2 dE^n,  x^{n+1} = x^n + dt v_h
@@ -24,14 +24,12 @@ from types import SimpleNamespace
 import warp as wp
 
 from .common import module_name, vec_t
+from .layout import BUFFER as TAG_BUFFER, DRIVEN as TAG_DRIVEN, FLUID, INLET as TAG_INLET
+# the clock's slots, here for the library's older imports (kernels/layout.py holds them)
+from .layout import DT, DT_FLOOR, DT_MAX, DT_PREV, DT_SWITCH, T, T_TARGET  # noqa: F401
 
-# clock layout (float64): t, dt, t_target, dt_prev, dt_floor, dt_max, dt of the switch update
-T, DT, T_TARGET, DT_PREV, DT_FLOOR, DT_MAX, DT_SWITCH = range(7)
 # fail record (int32): flag, step, particle index, reason
 FAIL_NONE, FAIL_RHO, FAIL_E, FAIL_NAN, FAIL_DT = 0, 1, 2, 3, 4
-TAG_BUFFER = 3  # same values as warpsph.particles.TAG_BUFFER / TAG_INLET
-TAG_INLET = 4
-TAG_DRIVEN = 5  # moves with the velocity its scene prescribes
 
 
 @functools.lru_cache(maxsize=None)
@@ -73,7 +71,7 @@ def integrate_kernels(dim, dtype):
         rest (ghosts) stay. True for every non-fluid particle (the caller is then done with it)."""
         if t == TAG_BUFFER or t == TAG_INLET or t == TAG_DRIVEN:
             x[i] = wrap(x[i] + dt * v[i], lo, period)
-        return t != 0
+        return t != FLUID
 
     @wp.func
     def euler_ve(i: int, dt: dtype, total: int, dual: dtype, acc: wp.array(dtype=vec), dedt: wp.array(dtype=dtype),
@@ -135,7 +133,7 @@ def integrate_kernels(dim, dtype):
         if dt == dtype(0.0):
             return
         t = tag[i]
-        if t != 0 and t != TAG_BUFFER and t != TAG_INLET and t != TAG_DRIVEN:
+        if t != FLUID and t != TAG_BUFFER and t != TAG_INLET and t != TAG_DRIVEN:
             return
         half = dtype(0.5)
         # x* may have been wrapped across a period: rebuild it next to x0 before averaging
@@ -146,12 +144,12 @@ def integrate_kernels(dim, dtype):
             if L > dtype(0.0):
                 xs[k] = xs[k] - L * wp.round((xs[k] - xo[k]) / L)
         vt = v[i]
-        if t == 0 and shield > dtype(0.0):
+        if t == FLUID and shield > dtype(0.0):
             # the shield keeps x* + dt v_t out of the wall; the average with x^n (also outside) is
             # then outside too for a locally flat wall
             vt = shielded(vt, dt, shield, wn, wd, m, rho, i)
         x[i] = wrap(half * (xo + xs + dt * vt), lo, period)
-        if t != 0:
+        if t != FLUID:
             return
         vs = v[i]
         ai = acc[i]
@@ -212,7 +210,7 @@ def integrate_kernels(dim, dtype):
         stay in acc/dedt for the next step's opening kick."""
         i = wp.tid()
         dt = dtype(clock[DT])
-        if dt == dtype(0.0) or tag[i] != 0:
+        if dt == dtype(0.0) or tag[i] != FLUID:
             return
         hdt = dtype(0.5) * dt
         ai = acc[i]
@@ -282,7 +280,7 @@ def integrate_kernels(dim, dtype):
                rho: wp.array(dtype=dtype), tag: wp.array(dtype=wp.int32), step: wp.array(dtype=wp.int64),
                fail: wp.array(dtype=wp.int32)):
         i = wp.tid()
-        if tag[i] != 0:
+        if tag[i] != FLUID:
             return
         reason = int(0)
         ok = wp.isfinite(e[i]) and wp.isfinite(rho[i])

@@ -15,8 +15,8 @@ from types import SimpleNamespace
 import warp as wp
 
 from .common import module_name, vec_t
+from .layout import BUFFER as TAG_BUFFER, DRIVEN as TAG_DRIVEN, FLUID as TAG_FLUID, INLET as TAG_INLET, T
 
-TAG_FLUID, TAG_BUFFER, TAG_INLET, TAG_DRIVEN = 0, 3, 4, 5
 
 
 @functools.lru_cache(maxsize=None)
@@ -55,6 +55,45 @@ def open_kernels(dim, dtype):
         elif t == TAG_FLUID and not inside:
             tag[i] = TAG_DRIVEN
             vol[i] = m[i] / rho[i]  # the driven state then sets m = rho vol
+
+    @wp.kernel(module=mod)
+    def drive_moving_shock(x: wp.array(dtype=vec), tag: wp.array(dtype=wp.int32), vol: wp.array(dtype=dtype),
+                           clock: wp.array(dtype=wp.float64), normal: wp.vec3d, offset: wp.float64,
+                           speed: wp.float64, rho_b: dtype, v_b: vec, e_b: dtype, rho_a: dtype, v_a: vec,
+                           e_a: dtype, void_lo: vec, void_hi: vec, has_void: int,
+                           v: wp.array(dtype=vec), e: wp.array(dtype=dtype), rho: wp.array(dtype=dtype),
+                           m: wp.array(dtype=dtype)):
+        # the driven particles' state about a planar shock moving at constant speed: behind it (n . x < offset +
+        # speed t) the state b, ahead of it the state a (warpsph.boundaries.MovingShock); m = rho vol
+        i = wp.tid()
+        if tag[i] != TAG_DRIVEN:
+            return
+        xi = x[i]
+        if has_void != 0:
+            inside = True
+            for k in range(wp.static(dim)):
+                if xi[k] < void_lo[k] or xi[k] > void_hi[k]:
+                    inside = False
+            if inside:
+                # a layer particle that drifted into a body until the next refill: the state behind the shock,
+                # no mass, so it adds nothing to the sums of the fluid beside the body
+                rho[i] = rho_b
+                v[i] = v_b
+                e[i] = e_b
+                m[i] = dtype(0.0)
+                return
+        nx = wp.float64(0.0)
+        for k in range(wp.static(dim)):
+            nx += normal[k] * wp.float64(xi[k])
+        if nx < offset + speed * clock[T]:
+            rho[i] = rho_b
+            v[i] = v_b
+            e[i] = e_b
+        else:
+            rho[i] = rho_a
+            v[i] = v_a
+            e[i] = e_a
+        m[i] = rho[i] * vol[i]
 
     @wp.kernel(module=mod)
     def keep_untagged(tag: wp.array(dtype=wp.int32), drop: int, keep: wp.array(dtype=wp.int32)):
@@ -118,6 +157,7 @@ def open_kernels(dim, dtype):
         ids[i] = id0 + wp.int64(j)
         div_v[i] = dtype(0.0)
 
-    return SimpleNamespace(convert=convert, driven_convert=driven_convert, keep_untagged=keep_untagged,
+    return SimpleNamespace(convert=convert, driven_convert=driven_convert, drive_moving_shock=drive_moving_shock,
+                           keep_untagged=keep_untagged,
                            keep_flags=keep_flags, compact_index=compact_index,
                            count_kept=count_kept, inlet_tail=inlet_tail, emit=emit)

@@ -25,6 +25,7 @@ from types import SimpleNamespace
 import warp as wp
 
 from .common import SUPPORT, geometry, module_name, sph_kernel, vec_t
+from .layout import DT, FLUID, GHOST, T, T_TARGET
 
 FAR = 1.0e30  # "no wall nearby"
 INV_DIM = {1: 1.0, 2: 0.5, 3: 1.0 / 3.0}
@@ -192,11 +193,11 @@ def wall_kernels(dim, dtype, kernel):
                rho: wp.array(dtype=dtype), h: wp.array(dtype=dtype), vol: wp.array(dtype=dtype),
                wn: wp.array(dtype=vec), wd: wp.array(dtype=dtype), npen: wp.array(dtype=wp.int32)):
         a = wp.tid()
-        if clock[0] >= clock[2]:
+        if clock[T] >= clock[T_TARGET]:
             return  # a no-op step past the output time: touch nothing
         t = tag[a]
         xa = x[a]
-        if t == 1:
+        if t == GHOST:
             sw = dtype(0.0)
             sp = dtype(0.0)
             se = dtype(0.0)
@@ -235,7 +236,7 @@ def wall_kernels(dim, dtype, kernel):
                 # reach (hmax: a support no wider than the layer is deep), so that a ghost under a near-vacuum
                 # wake, whose fluid h grows without bound, does not reach through the body to its other side
                 h[a] = wp.min(wp.min(sh * inv, hlim[a] * skin), hmax)
-        elif t == 0:
+        elif t == FLUID:
             if has_ghost(a, tag, nbr, count) == 0:
                 wd[a] = dtype(FAR)
                 return
@@ -251,7 +252,7 @@ def wall_kernels(dim, dtype, kernel):
         to it (at a sharp convex corner the one-normal shield cannot see the other face) is put back
         at that distance along the surface normal. Positions only; counted in nproj."""
         a = wp.tid()
-        if tag[a] != 0 or wd[a] >= dtype(HALF_FAR) or clock[1] == wp.float64(0.0):
+        if tag[a] != FLUID or wd[a] >= dtype(HALF_FAR) or clock[DT] == wp.float64(0.0):
             return
         xa = x[a]
         r = query(xa, seg, nseg, mesh, dtype(QUERY_RANGE) * h[a])

@@ -6,8 +6,8 @@ t = 0 and runs along it; the wall (slip, ghost particles) starts at x = 1/6. The
 the standard set-up: the exact post-shock state on the left and on the bottom for x < 1/6, the
 exact moving incident shock along the top (x_s(y, t) = 1/6 + (y + 20 t) / sqrt(3)), and the
 pre-shock state on the right. Those boundary layers are "driven" particles (tag 5,
-warpsph.boundaries.DrivenBoundary): before every force evaluation a device kernel sets their state
-from the exact incident shock, and they move with it. Post-shock gas streams in through the left
+warpsph.boundaries.DrivenBoundary): before every force evaluation the library sets their state
+from the exact incident shock (warpsph.boundaries.MovingShock), and they move with it. Post-shock gas streams in through the left
 and the top: a driven particle that enters the box [0, length] x [0, 1] becomes fluid, and fluid
 that leaves it (down through the bottom-left) becomes driven. After every chunk of steps the layers
 are laid down afresh: the post-shock part on a lattice that moves with the post-shock velocity (so
@@ -17,16 +17,14 @@ adaptivity as in the paper's figure 2: the reference spacing is dx everywhere, s
 shocks compress merges back towards it (and expanded gas splits); `adapt_shock` adds ds_min = dx/2
 at shocks (solution adaptivity). The entropy switch is off by default (`switch`; see scene()). `measure(data)` locates the Mach stem's foot on the wall and the triple point.
 """
-import functools
 import math
 
 import numpy as np
-import warp as wp
 
 from warpsph.bodies import Walls, ghost_depth, ghost_fields, lattice, rectangle
-from warpsph.boundaries import DrivenBoundary
+from warpsph.boundaries import DrivenBoundary, MovingShock
 from warpsph.errors import WarpsphError
-from warpsph.kernels.common import SUPPORT, vec_t
+from warpsph.sph import SUPPORT
 from warpsph.scene import Scene, SolverOptions
 
 PRE = (1.4, 0.0, 0.0, 1.0)
@@ -40,50 +38,6 @@ def shock_x(y, t):
     return X0 + (y + 20.0 * t) * INV_SQRT3
 
 
-@functools.lru_cache(maxsize=None)
-def _drive_kernel(dtype):
-    vec = vec_t(2, dtype)
-    g = 1.4
-    e_pre = PRE[3] / ((g - 1) * PRE[0])
-    e_post = POST[3] / ((g - 1) * POST[0])
-    r_pre, r_post, u_post, w_post = PRE[0], POST[0], POST[1], POST[2]
-
-    @wp.kernel(module=f"warpsph_scene_double_mach_{dtype.__name__}")
-    def drive(x: wp.array(dtype=vec), tag: wp.array(dtype=wp.int32), vol: wp.array(dtype=dtype),
-              clock: wp.array(dtype=wp.float64), v: wp.array(dtype=vec), e: wp.array(dtype=dtype),
-              rho: wp.array(dtype=dtype), m: wp.array(dtype=dtype)):
-        i = wp.tid()
-        if tag[i] != 5:
-            return
-        t = clock[0]
-        if x[i][1] < dtype(0.0) and wp.float64(x[i][0]) > wp.float64(X0):
-            # a layer particle that has drifted over the wall's ghosts until the next refill: no mass,
-            # so it adds nothing to the sums of the fluid above the wall
-            rho[i] = dtype(r_post)
-            v[i] = vec(dtype(u_post), dtype(w_post))
-            e[i] = dtype(e_post)
-            m[i] = dtype(0.0)
-            return
-        xs = wp.float64(X0) + (wp.float64(x[i][1]) + wp.float64(20.0) * t) * wp.float64(INV_SQRT3)
-        if wp.float64(x[i][0]) < xs:
-            rho[i] = dtype(r_post)
-            v[i] = vec(dtype(u_post), dtype(w_post))
-            e[i] = dtype(e_post)
-        else:
-            rho[i] = dtype(r_pre)
-            v[i] = vec(dtype(0.0), dtype(0.0))
-            e[i] = dtype(e_pre)
-        m[i] = rho[i] * vol[i]
-
-    return drive
-
-
-def _driven(solver):
-    p = solver.particles
-    wp.launch(_drive_kernel(solver.dtype), dim=p.n, inputs=[p.x, p.tag, p.vol, solver.clock, p.v, p.e, p.rho, p.m],
-              device=solver.device)
-
-
 def scene(ny=60, length=3.2, t_end=0.2, adapt=False, adapt_shock=False, switch=False, output_dt=0.0, kernel="cubic",
           eta=0.0, ghost_refine=2, precision="float64"):
     ny, length = int(ny), float(length)
@@ -93,6 +47,9 @@ def scene(ny=60, length=3.2, t_end=0.2, adapt=False, adapt_shock=False, switch=F
         raise WarpsphError(f"double_mach: length must be 3.2 or 4 (Woodward & Colella), got {length}")
     # the impulsive Mach 10 start blows up with the entropy switch's alpha_min = 0.1 (measured at
     # ny = 30); by default the dissipation stays at alpha_max
+    if adapt_shock and not adapt:
+        raise WarpsphError("double_mach: adapt_shock = true refines at shocks within volume adaptivity; it needs "
+                           "adapt = true")
     opts = SolverOptions(kernel=kernel, eta=float(eta), precision=precision, switch=bool(switch))
     dx = 1.0 / ny
     if adapt:
@@ -160,7 +117,11 @@ def scene(ny=60, length=3.2, t_end=0.2, adapt=False, adapt_shock=False, switch=F
              "tag": np.concatenate([np.zeros(nf, np.int32), np.full(nd, 5, np.int32), gh["tag"]]),
              "wn": np.vstack([np.zeros((nf + nd, 2)), gh["wn"]]), "wd": np.concatenate([np.zeros(nf + nd), gh["wd"]]),
              "vol": np.concatenate([np.full(nf + nd, vol), gh["vol"]])}
-    driven = DrivenBoundary(state=_driven, box=((0.0, length), (0.0, 1.0)), refill=layers, travel=travel,
+    # the layers carry the exact incident shock; those that drift over the wall until the next refill carry no mass
+    incident = MovingShock(normal=(1.0, -INV_SQRT3), offset=X0, speed=20.0 * INV_SQRT3,
+                           behind=(POST[0], POST[1:3], POST[3]), ahead=(PRE[0], PRE[1:3], PRE[3]), gamma=g,
+                           void=((X0, 1e30), (-1e30, 0.0)))
+    driven = DrivenBoundary(state=incident, box=((0.0, length), (0.0, 1.0)), refill=layers, travel=travel,
                             speed=8.25)
     domain = ((-L - dx, length + L + dx), (-max(L, depth) - dx, 1.0 + L + dx))
     return Scene(name="double_mach", dim=2, domain=domain, gamma=g, t_end=float(t_end),

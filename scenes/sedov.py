@@ -18,7 +18,7 @@ import numpy as np
 
 from warpsph.errors import WarpsphError
 from warpsph.exact.sedov import sedov
-from warpsph.kernels.common import SUPPORT, py_kernel
+from warpsph.sph import SUPPORT, kernel_function
 from warpsph.scene import Scene, SolverOptions
 
 
@@ -53,7 +53,7 @@ def scene(dim=2, n=100, gamma=5.0 / 3.0, E=1.0, rho0=1.0, L=1.0, t_end=0.1, pres
     r = np.linalg.norm(x, axis=1)
     # the energy goes to the particles within `inject` spacings of the centre, kernel weighted
     h0 = 0.5 * float(inject) * dx
-    W, _ = py_kernel(kernel, dim)
+    W, _ = kernel_function(kernel, dim)
     w = np.zeros(N)
     inside = np.nonzero(r < SUPPORT * h0)[0]  # W vanishes beyond the support: only a few particles
     w[inside] = [W(r[i], h0) for i in inside]

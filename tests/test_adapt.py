@@ -303,6 +303,6 @@ def test_splits_stop_at_the_mass_floor_in_a_rarefaction():
     s.adapt_pass()
     assert s.stats["splits"] == 256 and p.n == 4 * 256
     # the same rarefied daughters split when the floor is lowered (the rule, not the threshold, holds them)
-    s._m_floor = 0.0
+    s.adaptivity.m_floor = 0.0
     s.adapt_pass()
     assert s.stats["splits"] > 256

@@ -149,6 +149,7 @@ def test_failure_names_the_body_and_the_rate():
     """A failure report (the message a run that fails stops with) names the step, the particle, the nearest body
     with the particle's distance from it, and the rate of the last evaluation that drove it. The health check's
     record is set by hand for the fluid particle nearest the body: runs of this scene no longer fail."""
+    from warpsph.driver import failure
     from warpsph.kernels.integrate import FAIL_E
 
     sc = build_scene(os.path.join(SCENES, "cylinder.py"), {"mach": 3.0, "dx": 0.05})
@@ -156,7 +157,7 @@ def test_failure_names_the_body_and_the_rate():
     f = np.nonzero(d["tag"] == 0)[0]
     dist, _ = sc.walls.query(d["x"][f])
     i = int(f[np.argmin(dist)])
-    text = str(s._failure(np.array([1, s.step_count, i, FAIL_E])))
+    text = str(failure(s, np.array([1, s.step_count, i, FAIL_E])))
     assert f"simulation failed at step {s.step_count}" in text and f"particle id {int(d['id'][i])}" in text
     spacing = float(np.sqrt(d["m"][i] / d["rho"][i]))
     assert f"{dist.min():.3g} ({dist.min() / spacing:.2g} spacings) from body 'cylinder'" in text

@@ -226,7 +226,7 @@ def test_eta_is_honest_after_a_slow_start(monkeypatch):
     import io as _io
     from types import SimpleNamespace
 
-    import warpsph.solver as S
+    import warpsph.driver as S
     clock = {"now": 0.0}
     monkeypatch.setattr(S._time, "time", lambda: clock["now"])
     out = _io.StringIO()

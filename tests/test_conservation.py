@@ -22,8 +22,8 @@ def _box_steps(n, dim, steps, integrator="rk2"):
     c[2] = 1e9
     s.clock.assign(c)
     for _ in range(steps):
-        s._step()
-    s._sync(None)
+        s.step()
+    s.sync(None)
     assert s.step_count == steps
     return sc, s, t0, s.totals()
 
@@ -56,7 +56,7 @@ def test_switch_decays_once_per_step(integrator):
     s.clock.assign(c)
     dts = []
     for _ in range(6):
-        s._step()
+        s.step()
         dts.append(float(s.clock.numpy()[1]))
     d = s.particles.to_numpy(("alpha", "h", "cs"))
     tau = d["h"][0] / d["cs"][0]
@@ -153,7 +153,7 @@ def _auto_box(fail_when):
 def _inject_failures(s, fail_when):
     """Make the solver's health check fail at the chunk ends where fail_when(solver, step, failed so far) says so
     (a made-up non-positive internal energy); returns the list the failed steps are appended to."""
-    sync = s._sync
+    sync = s.sync
     injected = []
 
     def failing_sync(progress):
@@ -163,7 +163,7 @@ def _inject_failures(s, fail_when):
             s.fail.assign(np.array([1, step, -1, 2], dtype=np.int32))
         return sync(progress)
 
-    s._sync = failing_sync
+    s.sync = failing_sync
     return injected
 
 
@@ -227,14 +227,14 @@ def test_restart_inside_a_redo_goes_on_with_rk2_and_raises_a_second_failure(tmp_
     io.write_snapshot(snap, s.state_numpy(), io.snapshot_attrs(s, sc.params))
 
     seen = []
-    plain = Solver._sync
+    plain = Solver.sync
 
     def fail_again(self, progress):
         if not seen:
             seen.append((self.kdk, len(self._safe)))
             self.fail.assign(np.array([1, int(self.step_dev.numpy()[0]), -1, 2], dtype=np.int32))
         return plain(self, progress)
-    monkeypatch.setattr(Solver, "_sync", fail_again)
+    monkeypatch.setattr(Solver, "sync", fail_again)
     sc2 = build_scene(os.path.join(TEST_SCENES, "box.py"), params)
     sc2.options.update(integrator="auto", fallback_steps=100)
     with pytest.raises((SimulationFailure, WarpsphError), match="non-positive internal energy"):

@@ -6,6 +6,7 @@ from tests.mi_helpers import lattice
 from warpsph.kernels.common import KERNEL_NAMES
 from warpsph.scene import Scene, SolverOptions
 from warpsph.solver import Solver
+from warpsph.stages import evaluate
 
 # documented in README: Newton passes needed from a start within 10 % of the answer
 H_ITERATIONS = 6
@@ -74,7 +75,7 @@ def _mass_interface(envelope):
     s = Solver(sc, device="cpu")
     s.initialise()
     for _ in range(10):
-        s._evaluate(want_dt=False, switch=False)
+        evaluate(s, want_dt=False, switch=False)
     d = s.particles.to_numpy()
     fine = (d["x"][:, 0] > 0.5) & (d["x"][:, 0] < 0.75)
     force = np.sum(d["m"][fine] * s.acc.numpy()[:n, 0][fine]) / d["p"].mean()

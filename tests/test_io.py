@@ -90,8 +90,8 @@ def test_results_do_not_depend_on_chunking(integrator):
         for t in sc.output_times():
             s.advance_to(t)
             for _ in range(extra):  # steps with nothing left to do before the output
-                s._step()
-            s._sync(None)
+                s.step()
+            s.sync(None)
         assert abs(s.time - 0.03) < 1e-15
         return s.particles.to_numpy(("x", "v", "e", "h", "alpha", "rho")), s.step_count
 

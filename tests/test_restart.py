@@ -8,26 +8,10 @@ import shutil
 import numpy as np
 import pytest
 
+from benchmarks.fingerprint import CASES  # scene file, small parameters, t_end (about 60-300 steps on the CPU)
 from tests.conftest import SCENES
 from warpsph import io
 from warpsph.run import build_scene, run_scene
-
-# scene file, small parameters, t_end (about 60-300 steps on the CPU)
-CASES = {
-    "shock_tube": ("shock_tube.py", {"nx": 200}, 0.2),
-    "wall_shock": ("wall_shock.py", {"nx": 100}, 0.2),
-    "blast": ("blast.py", {"nx": 200}, 0.01),
-    "sedov": ("sedov.py", {"n": 24}, 0.02),
-    "noh": ("noh.py", {"n": 24}, 0.1),
-    "compression_corner": ("compression_corner.py", {"dx": 0.05}, 0.2),
-    "corner_adapt": ("compression_corner.py", {"dx": 0.05, "adapt": True}, 0.2),
-    "biconvex_airfoil": ("biconvex_airfoil.py", {"dx": 0.05}, 0.15),
-    "cylinder": ("cylinder.py", {"dx": 0.05}, 0.2),
-    "cylinder_adapt": ("cylinder.py", {"dx": 0.05, "adapt": True}, 0.2),
-    "sphere3d": ("sphere3d.py", {"dx": 0.05}, 0.04),
-    "double_mach": ("double_mach.py", {"ny": 20}, 0.03),
-    "dmr_shock_adapt": ("double_mach.py", {"ny": 20, "adapt_shock": True}, 0.03),
-}
 
 
 @pytest.mark.parametrize("name", list(CASES))

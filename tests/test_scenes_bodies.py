@@ -108,7 +108,7 @@ def test_double_mach_driven_boundary_short_run():
 
 def test_double_mach_volume_adaptivity_merges_shocked_gas():
     sc, s, d = _run("double_mach.py", ny=20, t_end=0.03, adapt=True)
-    assert sc.options.adapt_shock is False and s.ds_min == s.ds_max
+    assert sc.options.adapt_shock is False and s.adaptivity.ds_min == s.adaptivity.ds_max
     assert s.stats["merges"] > 0  # gas compressed 5.7x by the incident shock merges back towards dx
     f = d["tag"] == 0
     assert len(np.unique(d["id"])) == len(d["id"])

@@ -1,4 +1,5 @@
-"""Open boundaries of a scene: a supersonic inlet and outlets (kernels in kernels/open.py)."""
+"""Open and driven boundaries of a scene: a supersonic inlet, outlets, and layers that carry a prescribed state
+(kernels in kernels/open.py)."""
 from dataclasses import dataclass
 
 import numpy as np
@@ -107,11 +108,58 @@ def open_lengths(dx, eta, skin, travel_max=0.25):
 
 
 @dataclass
+class MovingShock:
+    """A driven boundary's state (DrivenBoundary.state) about a planar shock moving at constant speed, set on the
+    device by the library before every evaluation: the state `behind` where n . x < offset + speed t, `ahead`
+    elsewhere, with m = rho vol. normal: the n (any length, dim components); behind, ahead: (rho, velocity,
+    p); void: ((lo, hi), ...) a box where the layers' particles carry no mass (a body the layers drift over
+    between two refills), or None. Example, the double Mach reflection's incident shock
+    x_s(y, t) = 1/6 + (y + 20 t) / sqrt(3): normal (1, -1/sqrt(3)), offset 1/6, speed 20/sqrt(3)."""
+    normal: tuple
+    offset: float
+    speed: float
+    behind: tuple
+    ahead: tuple
+    gamma: float = 1.4
+    void: tuple = None
+
+    def validate(self, dim):
+        if len(self.normal) != dim or not any(float(c) != 0 for c in self.normal):
+            raise WarpsphError(f"MovingShock.normal = {self.normal!r} must have {dim} components, not all zero")
+        for name in ("behind", "ahead"):
+            st = getattr(self, name)
+            if len(st) != 3 or len(st[1]) != dim or not (float(st[0]) > 0 and float(st[2]) > 0):
+                raise WarpsphError(f"MovingShock.{name} = {st!r} must be (rho > 0, velocity of {dim} components, "
+                                   f"p > 0)")
+        if self.void is not None and (len(self.void) != dim or any(not hi > lo for lo, hi in self.void)):
+            raise WarpsphError(f"MovingShock.void must hold {dim} (lo, hi) pairs with hi > lo, got {self.void}")
+
+    def __call__(self, solver):
+        import warp as wp
+
+        from warpsph.kernels.open import open_kernels
+        s, dim, dt, vec = solver, solver.dim, solver.dtype, solver.vec
+        p = s.particles
+        g1 = float(self.gamma) - 1.0
+        (rb, vb, pb), (ra, va, pa) = self.behind, self.ahead
+        n3 = [float(c) for c in self.normal] + [0.0] * (3 - dim)
+        big = 1e30
+        lo = [lo_ for lo_, _ in self.void] if self.void is not None else [big] * dim
+        hi = [hi_ for _, hi_ in self.void] if self.void is not None else [-big] * dim
+        wp.launch(open_kernels(dim, dt).drive_moving_shock, dim=p.n,
+                  inputs=[p.x, p.tag, p.vol, s.clock, wp.vec3d(*n3), wp.float64(self.offset), wp.float64(self.speed),
+                          dt(rb), vec(*vb), dt(pb / (g1 * rb)), dt(ra), vec(*va), dt(pa / (g1 * ra)),
+                          vec(*lo), vec(*hi), 1 if self.void is not None else 0, p.v, p.e, p.rho, p.m],
+                  device=s.device)
+
+
+@dataclass
 class DrivenBoundary:
     """Boundary layers whose particles (tag 5) carry a prescribed state (an exact solution).
 
-    state: callable(solver) that sets rho, v, e and m = rho vol of every tag-5 particle on the
-    device before each force evaluation. Driven particles move with the velocity they are given.
+    state: what sets rho, v, e and m = rho vol of every tag-5 particle on the device before each force
+    evaluation: a MovingShock (launched by the library), or any callable(solver) that launches its own kernel.
+    Driven particles move with the velocity they are given.
     box: ((lo_0, hi_0), ...) the region of the fluid, or None. With a box, a fluid particle that
     leaves it becomes driven and a driven particle that enters it becomes fluid (a device pass after
     every step), so gas flows in and out through the layers.
@@ -129,7 +177,9 @@ class DrivenBoundary:
 
     def validate(self, dim):
         if not callable(self.state):
-            raise WarpsphError("DrivenBoundary.state must be callable(solver)")
+            raise WarpsphError("DrivenBoundary.state must be a MovingShock or callable(solver)")
+        if isinstance(self.state, MovingShock):
+            self.state.validate(dim)
         if self.box is not None and (len(self.box) != dim or any(not hi > lo for lo, hi in self.box)):
             raise WarpsphError(f"DrivenBoundary.box must hold {dim} (lo, hi) pairs with hi > lo, got {self.box}")
         if self.refill is not None:

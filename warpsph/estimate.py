@@ -34,7 +34,7 @@ RATES = {("cpu", 1, "float64"): 2.0e5, ("cpu", 1, "float32"): 2.0e5,
          ("cuda", 2, "float64"): 8.6e7, ("cuda", 2, "float32"): 1.8e8,
          ("cuda", 3, "float64"): 1.1e7, ("cuda", 3, "float32"): 2.5e7}
 CUDA_STEP_FLOOR = 1.5e-3  # s: a small uniform 2D run on an H100 (the double Mach reflection at ny = 70)
-SAFE_COPIES = 6           # host copies the "auto" integrator keeps (Solver._safe_point)
+SAFE_COPIES = 6           # host copies the "auto" integrator keeps (warpsph.integrators.safe_point)
 SAMPLES = (512, 1024)
 
 

@@ -5,12 +5,10 @@ import warp as wp
 from warpsph.kernels.common import dtype_of, vec_t
 from warpsph.kernels.grid import permute_kernel
 
-TAG_FLUID = 0
-TAG_GHOST = 1
-TAG_WALL = 2
-TAG_BUFFER = 3  # moves with its constant velocity, state frozen (infinite-medium ends, outlets)
-TAG_INLET = 4   # like a buffer, but turns into fluid once it crosses the inlet plane
-TAG_DRIVEN = 5  # state prescribed by the scene every evaluation, moves with it (Scene.driven)
+from warpsph.kernels.layout import Tag
+
+# the tags by their old names (kernels/layout.py holds them)
+TAG_FLUID, TAG_GHOST, TAG_WALL, TAG_BUFFER, TAG_INLET, TAG_DRIVEN = (int(t) for t in Tag)
 
 # name -> kind; "f" scalar float, "v" dim-vector, "i" int32, "l" int64
 FIELDS = {

@@ -1,6 +1,5 @@
-"""Loading scene scripts, parsing parameters, and running a scene with snapshots."""
-import importlib.util
-import inspect
+"""Running a scene with snapshots: the output folder, restarts, the run record and the closing summary.
+(Scene scripts are loaded by warpsph.loader; parameters parsed by warpsph.params.)"""
 import json
 import math
 import os
@@ -10,165 +9,17 @@ import time
 
 import numpy as np
 
-from warpsph.errors import WarpsphError
 from warpsph import io
+from warpsph.errors import WarpsphError
+# scene loading and parameter parsing, here for the callers that import them from warpsph.run
+from warpsph.loader import (build_scene, load_scene_module, resolve_scene, scene_signature, scene_summary,
+                            shipped_scenes)
+from warpsph.params import parse_params, parse_value
 from warpsph.particles import TAG_BUFFER
 
-
-def shipped_scenes():
-    """{name: path} of the scenes that ship with warpsph (the package warpsph.scenes, the repository's scenes/)."""
-    here = os.path.dirname(os.path.abspath(__file__))
-    folders = [os.path.join(os.path.dirname(here), "scenes")]
-    try:
-        import warpsph.scenes as pkg
-        folders.insert(0, os.path.dirname(os.path.abspath(pkg.__file__)))
-    except ImportError:
-        pass
-    for folder in folders:
-        if os.path.isdir(folder):
-            return {f[:-3]: os.path.join(folder, f) for f in sorted(os.listdir(folder))
-                    if f.endswith(".py") and not f.startswith("_")}
-    return {}
-
-
-def scene_summary(path):
-    """The first line of a scene script's docstring, read without importing it."""
-    import ast
-    try:
-        doc = ast.get_docstring(ast.parse(open(path).read()))
-    except (OSError, SyntaxError):
-        return ""
-    return doc.strip().splitlines()[0] if doc else ""
-
-
-def resolve_scene(name):
-    """A scene script's path: a file that exists, or the name of a shipped scene (with or without .py)."""
-    if os.path.isfile(name):
-        return name
-    base = os.path.basename(name)
-    key = base[:-3] if base.endswith(".py") else base
-    ship = shipped_scenes()
-    if os.sep not in name and key in ship:
-        return ship[key]
-    if os.sep in name or name.endswith(".py"):
-        raise WarpsphError(f"scene file {name!r} not found")
-    raise WarpsphError(f"no scene named {name!r}: give a scene script's path or one of {', '.join(ship)} "
-                       f"(warpsph scenes lists them)")
-
-
-def load_scene_module(path):
-    path = resolve_scene(path)
-    name = "warpsph_scene_" + os.path.splitext(os.path.basename(path))[0]
-    spec = importlib.util.spec_from_file_location(name, path)
-    if spec is None or spec.loader is None:
-        raise WarpsphError(f"{path!r} is not a Python scene script")
-    mod = importlib.util.module_from_spec(spec)
-    try:
-        spec.loader.exec_module(mod)
-    except WarpsphError:
-        raise
-    except Exception as exc:
-        raise WarpsphError(f"scene script {path!r} failed to import: {type(exc).__name__}: {exc}") from exc
-    if not callable(getattr(mod, "scene", None)):
-        raise WarpsphError(f"scene script {path!r} defines no function scene(**params)")
-    return mod
-
-
-def parse_value(text):
-    """-p values: numbers, comma lists of numbers, true/false, or strings."""
-    t = text.strip()
-    low = t.lower()
-    if low in ("true", "yes", "on"):
-        return True
-    if low in ("false", "no", "off"):
-        return False
-    if "," in t:
-        parts = [p.strip() for p in t.split(",")]
-        try:
-            return tuple(_number(p) for p in parts)
-        except ValueError:
-            raise WarpsphError(f"malformed list value {text!r}: every item must be a number") from None
-    try:
-        return _number(t)
-    except ValueError:
-        return t
-
-
-def _number(s):
-    try:
-        return int(s)
-    except ValueError:
-        v = float(s)
-        if not math.isfinite(v):
-            raise ValueError(s)
-        return v
-
-
-def parse_params(pairs):
-    out = {}
-    for item in pairs or []:
-        if "=" not in item:
-            raise WarpsphError(f"malformed parameter {item!r}: use -p name=value")
-        k, v = item.split("=", 1)
-        k = k.strip()
-        if not k.isidentifier():
-            raise WarpsphError(f"malformed parameter name {k!r} in {item!r}")
-        out[k] = parse_value(v)
-    return out
-
-
-def scene_signature(mod):
-    sig = inspect.signature(mod.scene)
-    return {n: p.default for n, p in sig.parameters.items()
-            if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)}
-
-
-def build_scene(path, params):
-    params = dict(params)
-    mod = load_scene_module(path)
-    defaults = scene_signature(mod)
-    unknown = sorted(set(params) - set(defaults))
-    if unknown:
-        raise WarpsphError(f"unknown scene parameter(s) {', '.join(unknown)} for {os.path.basename(path)}; "
-                           f"valid: {', '.join(sorted(defaults))}")
-    for k, v in list(params.items()):
-        d = defaults[k]
-        if isinstance(d, bool):
-            # true/false/yes/no/on/off read as booleans already; 1 and 0 are booleans too, nothing else is
-            if isinstance(v, bool) or (isinstance(v, int) and v in (0, 1)):
-                params[k] = bool(v)
-            else:
-                raise WarpsphError(f"parameter {k}={v!r} must be true or false (or 1/0, yes/no; default {d!r})")
-            continue
-        if isinstance(d, (int, float)) and (isinstance(v, bool) or not isinstance(v, (int, float))):
-            raise WarpsphError(f"parameter {k}={v!r} must be a number (default {d!r})")
-        if isinstance(d, int) and isinstance(v, float):
-            if not v.is_integer():
-                raise WarpsphError(f"parameter {k}={v!r} must be an integer (default {d!r})")
-            params[k] = int(v)
-        if isinstance(d, tuple) and isinstance(v, list):
-            v = params[k] = tuple(v)  # a list from Python or a run record's JSON
-        if isinstance(d, tuple) and not isinstance(v, tuple):
-            raise WarpsphError(f"parameter {k}={v!r} must be a comma list like {','.join(map(str, d))}")
-        if isinstance(d, tuple) and len(v) != len(d):
-            raise WarpsphError(f"parameter {k}={v!r} needs {len(d)} values (default {','.join(map(str, d))})")
-    used = dict(defaults)
-    used.update(params)
-    g = used.get("gamma")
-    if isinstance(g, (int, float)) and not isinstance(g, bool) and not g > 1:
-        raise WarpsphError(f"gamma must be > 1 for an ideal gas, got gamma = {float(g)!r}")
-    try:
-        sc = mod.scene(**params)
-    except WarpsphError:
-        raise
-    except Exception as exc:
-        raise WarpsphError(f"scene {os.path.basename(path)} failed with parameters "
-                           f"{json.dumps(params, default=str)}: {type(exc).__name__}: {exc}") from exc
-    # the values used: what was given, the defaults, and what the scene resolved itself (scenes
-    # put automatic choices, e.g. eta = 0 meaning "the kernel's default", into Scene.params)
-    used.update(sc.params or {})
-    sc.params = {k: (list(v) if isinstance(v, tuple) else v) for k, v in used.items()}
-    return sc
+__all__ = ["build_scene", "conservation_line", "load_scene_module", "parse_params", "parse_value", "prepare_output",
+           "resolve_scene", "restart_differences", "restart_params", "run_files", "run_scene", "scene_signature",
+           "scene_summary", "shipped_scenes"]
 
 
 SNAPSHOT = re.compile(r"^(?P<scene>.+)_(?P<index>\d{5})\.h5$")
@@ -382,7 +233,7 @@ def run_scene(scene, out_dir, device=None, precision=None, restart=None, dry_run
         stream.write(f"integrator: {len(solver.fallback_log)} fallback(s) of the leapfrog: {what}; TVD-RK2 from step "
                      f"{solver.fallback[0]}, t = {solver.fallback[1]:.6g} on\n")
     else:
-        stream.write(f"integrator: {solver._integrator_text()}, no fallback\n")
+        stream.write(f"integrator: {solver.integrator_text()}, no fallback\n")
     if st.get("penetrations"):
         stream.write(f"warning: {st['penetrations']} particle-evaluations found a fluid particle inside a body "
                      f"(wall projections: {st.get('wall_projections', 0)})\n")

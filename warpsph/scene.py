@@ -82,7 +82,7 @@ class SolverOptions:
                 raise WarpsphError(f"unknown solver option {k!r}; options are {sorted(names)}")
             if isinstance(getattr(self, k), bool):
                 if isinstance(v, str):  # bool("false") is True: read the text as -p/-o values are read
-                    from warpsph.run import parse_value
+                    from warpsph.params import parse_value
                     w = parse_value(v)
                     if not (isinstance(w, bool) or w in (0, 1)):
                         raise WarpsphError(f"solver option {k}={v!r} must be true or false")

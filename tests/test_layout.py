@@ -1,0 +1,120 @@
+"""The house's layout: the stage list a run prints is the list it runs, the README's map names files that
+exist, and the fingerprint check tells a changed state from an unchanged one."""
+import os
+import re
+
+import numpy as np
+
+from benchmarks.fingerprint import compare, fingerprint
+from tests.conftest import ROOT, SCENES
+from warpsph import integrators
+from warpsph.run import build_scene
+from warpsph.solver import Solver
+
+
+def _recording(s):
+    """Wrap every stage of the solver's lists so that running it appends its name to a log."""
+    log = []
+
+    def wrap(stage):
+        def run(solver, ev):
+            log.append(stage.name)
+            return stage.run(solver, ev)
+        return stage._replace(run=run)
+
+    s.evaluation = [wrap(st) for st in s.evaluation]
+    s.after_step = [wrap(st) for st in s.after_step]
+    if s.projection is not None:
+        s.projection = wrap(s.projection)
+    return log
+
+
+def test_the_printed_stage_list_is_the_list_that_runs():
+    """An adaptive cylinder (walls, open boundaries, adaptivity, shifting on) with each integrator: one step
+    launches exactly the stages that describe() names between choose_dt and the clock, in that order."""
+    for integrator in ("kdk", "rk2"):
+        sc = build_scene(os.path.join(SCENES, "cylinder.py"), {"dx": 0.05, "adapt": True, "t_end": 0.01})
+        sc.options.update(integrator=integrator, shift=True)
+        s = Solver(sc, device="cpu")
+        s.initialise()
+        log = _recording(s)
+        integrators.step(s)
+        kernels_only = {"choose_dt", "save", "kdk_drift (kick dt/2, drift, predict)", "kdk_kick", "rk2_stage1",
+                        "rk2_stage2", "clock", "health"}
+        named = [n for n in integrators.step_names(s) if n not in kernels_only]
+        assert log == named, (integrator, log, named)
+        assert "walls (ghosts, wall distance)" in log and "shock-limited shifting" in log
+        assert "open boundaries (inlet -> fluid, fluid -> outlet)" in log
+        text = s.describe()
+        assert " -> ".join(integrators.step_names(s)) in text
+
+
+def test_readme_map_names_existing_paths():
+    text = open(os.path.join(ROOT, "README.md")).read()
+    block = re.search(r"## Where things are\n(.*?)\n## ", text, re.S)
+    assert block, "README needs its '## Where things are' section"
+    paths = re.findall(r"`((?:warpsph|kernels|scenes|benchmarks|docs)/[\w/.]*)`", block.group(1))
+    assert len(paths) >= 15
+    for p in paths:
+        assert os.path.exists(os.path.join(ROOT, p)), p
+
+
+def test_fingerprint_tells_a_changed_state_from_an_unchanged_one():
+    a, b = fingerprint("shock_tube"), fingerprint("shock_tube")
+    assert compare({"t": a}, {"t": b}) == []
+    assert a["steps"] > 100 and set(a["stored"]) >= {"x", "v", "rho", "e", "h", "id"}
+    c = {**a, "stored": dict(a["stored"], rho="0" * 16), "by_id": dict(a["by_id"], rho="0" * 16)}
+    assert compare({"t": a}, {"t": c}) == ["t: field rho differs"]
+    c = {**a, "stored": dict(a["stored"], rho="0" * 16)}  # the same values in another order
+    assert compare({"t": a}, {"t": c}) == ["t: field rho differs (order only)"]
+    assert np.isfinite(a["wall"])
+
+
+def test_scenes_use_the_public_api_only():
+    """A scene (shipped or the README's example) imports nothing from the Warp kernels nor Warp itself: what it
+    needs (the kernel support, the tags, the builders, the driven states) comes from warpsph's public modules."""
+    import ast
+    files = [os.path.join(SCENES, f) for f in sorted(os.listdir(SCENES)) if f.endswith(".py")]
+    files += [os.path.join(ROOT, "docs", "examples", f) for f in sorted(os.listdir(os.path.join(ROOT, "docs", "examples")))
+              if f.endswith(".py")]
+    assert len(files) >= 10
+    for path in files:
+        tree = ast.parse(open(path).read())
+        for node in ast.walk(tree):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else (
+                [node.module or ""] if isinstance(node, ast.ImportFrom) else [])
+            for name in names:
+                assert not (name == "warp" or name.startswith("warp.") or name.startswith("warpsph.kernels")
+                            or name.startswith("kernels")), (os.path.basename(path), name)
+
+
+def test_no_library_module_is_over_400_lines():
+    """The house stays one a newcomer can read: every module of warpsph/ and kernels/ within 400 lines."""
+    long = []
+    for top in ("warpsph", "kernels"):
+        for folder, _, files in os.walk(os.path.join(ROOT, top)):
+            for f in files:
+                if f.endswith(".py"):
+                    n = sum(1 for _ in open(os.path.join(folder, f)))
+                    if n > 400:
+                        long.append((os.path.relpath(os.path.join(folder, f), ROOT), n))
+    assert not long, long
+
+
+def test_method_map_names_kernels_and_funcs_that_exist():
+    """docs/method.md maps equations to `kernels/NAME.py` kernels and funcs: each name it gives for a kernel
+    module is defined in that module."""
+    text = open(os.path.join(ROOT, "docs", "method.md")).read()
+    rows = [r for r in text.splitlines() if r.startswith("|") and "kernels/" in r]
+    assert len(rows) >= 25
+    checked = 0
+    for row in rows:
+        where = row.rstrip("|").split("|")[-1]
+        for part in where.split(";"):  # "`kernels/m.py` `k1`, `k2` ...; stage `name`"
+            for chunk in part.split("`kernels/")[1:]:
+                mod, rest = chunk.split(".py`", 1)
+                src = open(os.path.join(ROOT, "kernels", f"{mod}.py")).read()
+                for name in re.findall(r"`(\w+)`", rest):
+                    assert re.search(rf"def {name}\(", src), (mod, name)
+                    checked += 1
+    assert checked >= 40, checked

@@ -1,0 +1,75 @@
+"""The features a scene may have, each in its own module: walls (ghost particles), open boundaries (inlet and
+outlets), driven boundaries (layers that carry a prescribed state) and adaptivity (split and merge).
+
+A feature object is built by the solver when the scene has the feature and gives the solver
+- its stages inside an evaluation (`evaluation_stages`) and after each step (`after_step_stages`), as
+  warpsph.stages.Stage entries;
+- its limit on the length of a chunk of steps (`chunk_limit(solver, chunk)`: the steps it allows, or the
+  chunk unchanged);
+- its pass between chunks (`chunk_pass(solver)`, or None where it has none);
+- its lines for the stage list (`chunk_notes`).
+The particle creation and removal that three of them share (prefix-sum compaction, larger arrays, fresh ids)
+is below.
+"""
+import numpy as np
+import warp as wp
+
+GROW = 1.1  # particle arrays are sized (and regrown) to this factor over the live count
+
+
+class Feature:
+    name = ""
+
+    def evaluation_stages(self):
+        return []
+
+    def after_step_stages(self):
+        return []
+
+    def chunk_limit(self, s, chunk):
+        return chunk
+
+    chunk_pass = None
+
+    def chunk_notes(self):
+        return []
+
+
+def flag_scan(s, flag):
+    """Exclusive prefix sum of an int32 flag per live particle, and the flags' total (one host read)."""
+    n = s.particles.n
+    scan = wp.empty(n, dtype=wp.int32, device=s.device)
+    wp.utils.array_scan(flag, scan, inclusive=False)
+    wp.launch(s.kc.count_kept, dim=1, inputs=[flag, scan, n, s._cnt], device=s.device)
+    return scan, int(s._cnt.numpy()[0])
+
+
+def compact(s, keep):
+    """Keep the particles whose flag is set, in order (prefix sum + gather). Returns the count."""
+    p, dev = s.particles, s.device
+    scan, kept = flag_scan(s, keep)
+    if kept < p.n:
+        idx = wp.empty(kept, dtype=wp.int32, device=dev)
+        wp.launch(s.kc.compact_index, dim=p.n, inputs=[keep, scan, idx], device=dev)
+        p.n = kept
+        p.n_dev.assign(np.array([kept], dtype=np.int32))
+        p.permute(idx, extra=s.carried())
+    return kept
+
+
+def grow(s, capacity):
+    """Larger particle arrays (inflow, splits): fields, neighbour lists and work arrays."""
+    from warpsph.state import alloc_work
+    p = s.particles
+    old_sprev = s.s_prev
+    p.grow(capacity)
+    s.nb.ensure(p.capacity)
+    alloc_work(s, p.capacity)  # fresh work arrays: a leapfrog run re-evaluates its rates
+    wp.copy(s.s_prev, old_sprev, count=old_sprev.shape[0])
+
+
+def make_room(s, new):
+    """Grow the arrays if `new` more particles do not fit."""
+    p = s.particles
+    if p.n + new > p.capacity:
+        grow(s, int((p.n + new) * GROW) + 64)

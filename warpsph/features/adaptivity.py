@@ -1,0 +1,165 @@
+"""Adaptivity: volume-based split and merge with local and shock-based reference spacing, and shock-limited
+shifting (kernels/adapt.py; the paper's sections II and II.A-B).
+
+Set-up: ds_max and ds_min (from the options, or the initial spacing), the graded band's passes, the lightest
+daughter a split may leave, and the geometry that local adaptivity refines next to. Stage after each step
+(with `shift`): the shock-limited shifting of positions. Pass every `adapt_every` steps: shock indicator ->
+body distance -> reference spacing and grading -> merge + compaction -> split. Chunk limit: a chunk ends at the
+next pass.
+"""
+import math
+
+import numpy as np
+import warp as wp
+
+from warpsph.errors import WarpsphError
+from warpsph.features import Feature, compact, flag_scan, make_room
+from warpsph.kernels.adapt import adapt_kernels, merge_factor, split_factor
+from warpsph.kernels.common import SUPPORT
+from warpsph.stages import Stage
+
+
+class AdaptFeature(Feature):
+    name = "adaptivity"
+
+    def __init__(self, s, P, n):
+        opts, dim = s.opts, s.dim
+        self.ka = adapt_kernels(dim, s.dtype, opts.kernel)
+        tag0 = np.asarray(P.get("tag", np.zeros(n, dtype=np.int32)))
+        vol0 = np.asarray(P["m"], dtype=np.float64)[tag0 == 0] / np.asarray(
+            P.get("rho", np.ones(n)), dtype=np.float64)[tag0 == 0]
+        spacing = float(np.median(vol0) ** (1.0 / dim))
+        self.ds_max = opts.ds_max or spacing
+        self.ds_min = opts.ds_min or 0.5 * self.ds_max
+        # the lightest daughter a split may leave (kernels/adapt.py): a particle at the merge threshold of
+        # ds_min in the thinnest gas at the start, or the lightest particle at the start if lighter
+        fl = (tag0 == 0) | (tag0 == 4)
+        rho0 = np.asarray(P.get("rho", np.ones(n)), dtype=np.float64)
+        m0 = np.asarray(P["m"], dtype=np.float64)
+        self.m_floor = 0.999 * min(merge_factor(opts.merge_factor) * float(rho0[fl].min()) * self.ds_min ** dim,
+                                   float(m0[fl].min())) if fl.any() else 0.0
+        if self.ds_min > self.ds_max:
+            raise WarpsphError(f"ds_min = {self.ds_min} exceeds ds_max = {self.ds_max}")
+        # the graded band is (ds_max - ds_min) / (c_r - 1) wide; a pass reaches at least the
+        # kernel support of the finest particles, 2 eta ds_min
+        band = (self.ds_max - self.ds_min) / (opts.c_r - 1.0)
+        self.grade_passes = int(math.ceil(band / (SUPPORT * opts.eta * self.ds_min))) + 1
+        self.dmin = wp.zeros(1, dtype=s.dtype, device=s.device)
+        s.stats.update({"splits": 0, "merges": 0})
+        self.ncrowd = wp.zeros(1, dtype=wp.int32, device=s.device)
+        self.last = 0  # the step of the last pass
+        s.particles.ds.fill_(s.dtype(self.ds_max))
+        # the walls that local adaptivity refines next to (a placeholder when it is off)
+        self.refine_geo, self.refine_dist = (wp.zeros(1, dtype=wp.vec4d, device=s.device), 0, wp.uint64(0), None), 0.0
+        if opts.body_distance and s.walls is not None:
+            self.refine_dist = float(opts.body_distance)
+            self.refine_geo = (s.walls.subset(opts.refine_bodies).device_data(s.device)
+                               if opts.refine_bodies else s.features["walls"].geo)
+        elif opts.refine_bodies:
+            raise WarpsphError(f"solver option refine_bodies={opts.refine_bodies!r}: the scene has no walls")
+        boxes = opts.boxes(dim)
+        self.nbox = len(boxes)
+        self.boxes = wp.array([c for b in boxes for c in b] if boxes else [[0.0] * dim], dtype=s.vec, device=s.device)
+        self.shifting = bool(opts.shift)
+        self.vshift = wp.zeros(s.particles.capacity if self.shifting else 1, dtype=s.vec, device=s.device)
+        self.notes = self.describe_pass(opts)
+
+    def after_step_stages(self):
+        return [Stage("shock-limited shifting", self.shift)] if self.shifting else []
+
+    def chunk_notes(self):
+        return self.notes
+
+    @staticmethod
+    def describe_pass(o):
+        parts = (["shock indicator"] if o.adapt_shock else []) + (
+            ["body distance" + (f" ({o.refine_bodies})" if o.refine_bodies else "")] if o.body_distance else []) \
+            + ["reference spacing + grading"] + (["merge + compaction"] if o.adapt_merge else []) + \
+            (["split"] if o.adapt_split else [])
+        return [f"| every {o.adapt_every} steps: " + " -> ".join(parts)]
+
+    def alloc(self, s, cap):
+        if self.shifting:
+            self.vshift = wp.zeros(cap, dtype=s.vec, device=s.device)
+
+    def shift(self, s, ev=None):
+        # positions only (after the step, from the last evaluation's lists): not conservative of
+        # anything but the particle order, so it is kept off near shocks
+        p, dev = s.particles, s.device
+        wp.launch(self.ka.shift_velocity, dim=p.n,
+                  inputs=[p.x, p.v, p.m, p.rho, p.h, p.tag, p.shock, s.dtype(s.opts.shock_threshold),
+                          s.nb.nbr, s.nb.count, s.period, self.vshift], device=dev)
+        wp.launch(self.ka.shift_apply, dim=p.n, inputs=[s.clock, self.vshift, s.lo, s.period, p.x], device=dev)
+
+    def chunk_limit(self, s, chunk):
+        return max(1, min(chunk, s.opts.adapt_every - (s.step_count - self.last)))
+
+    def chunk_pass(self, s):
+        if s.step_count - self.last >= s.opts.adapt_every:
+            self.run(s)
+
+    def run(self, s):
+        """Reference spacing, merge and split (device kernels; the host reads two counts)."""
+        p, ka, o, dev = s.particles, self.ka, s.opts, s.device
+        self.last = s.step_count
+        s._stale = True
+        n = p.n
+        nb = s.nb
+        # fresh lists at the current positions (an open pass may have compacted the arrays)
+        nb.ensure(p.capacity)
+        nb.update(p.x, p.h, n)
+        if o.adapt_shock:
+            self.dmin.zero_()
+            wp.launch(ka.min_div, dim=n, inputs=[p.div_v, p.tag, self.dmin], device=dev)
+            wp.launch(ka.indicator, dim=n, inputs=[p.div_v, p.tag, self.dmin, p.h, p.cs, s.dtype(1.0e-3),
+                                                   nb.nbr, nb.count, p.shock], device=dev)
+        seg, nseg, mesh, _ = self.refine_geo
+        wp.launch(ka.target, dim=n, inputs=[p.x, p.tag, p.shock, s.dtype(self.ds_min), s.dtype(self.ds_max),
+                                            s.dtype(o.shock_threshold), 1 if o.adapt_shock else 0,
+                                            s.dtype(self.refine_dist),
+                                            seg, nseg, mesh, self.boxes, self.nbox, p.ds], device=dev)
+        tmp = wp.empty_like(p.ds)
+        src, dst = p.ds, tmp
+        for _ in range(self.grade_passes):
+            wp.launch(ka.grade, dim=n, inputs=[p.x, p.tag, nb.nbr, nb.count, s.period, s.dtype(o.c_r), src, dst],
+                      device=dev)
+            src, dst = dst, src
+        p.ds = src
+        merged = 0
+        if o.adapt_merge:
+            partner = wp.empty(n, dtype=wp.int32, device=dev)
+            keep = wp.empty(n, dtype=wp.int32, device=dev)
+            wp.launch(ka.merge_partner, dim=n, inputs=[p.x, p.tag, p.m, p.rho, p.ds, nb.nbr, nb.count, s.period,
+                                                       1 if p.walls else 0, p.wd, p.wn,
+                                                       s.dtype(merge_factor(o.merge_factor)), partner], device=dev)
+            wp.launch(ka.merge_apply, dim=n, inputs=[partner, s.period, s.lo, s.s_prev, p.x, p.v, p.m,
+                                                     p.rho, p.h, p.e, p.alpha, p.id, keep], device=dev)
+            kept = compact(s, keep)
+            merged = n - kept
+            s.stats["merges"] += merged
+        if o.adapt_split:
+            n = p.n
+            flag = wp.empty(n, dtype=wp.int32, device=dev)
+            if o.split_crowd > 0 and merged:
+                nb.update(p.x, p.h, n)  # merges moved and compacted particles: the lists must follow
+            self.ncrowd.zero_()
+            wp.launch(ka.split_flags, dim=n, inputs=[p.tag, p.m, p.rho, p.ds, 1 if p.walls else 0, p.wd, p.x, p.h,
+                                                     s.dtype(o.eta), s.dtype(o.split_crowd),
+                                                     s.dtype(split_factor(s.dim, o.split_factor, o.merge_factor)),
+                                                     nb.nbr, nb.count, s.period, s.dtype(self.m_floor), flag,
+                                                     self.ncrowd],
+                      device=dev)
+            scan, ns = flag_scan(s, flag)
+            if ns:
+                new = ns * (ka.nd - 1)
+                make_room(s, new)
+                wp.launch(ka.split_apply, dim=n,
+                          inputs=[flag, scan, n, wp.int64(s.next_id), s.dtype(o.eta), s.period, s.lo, s.s_prev, p.x,
+                                  p.v, p.m, p.rho, p.h, p.e, p.p, p.cs, p.div_v, p.shock, p.ds, p.alpha, p.tag, p.id],
+                          device=dev)
+                s.next_id += new
+                p.n = n + new
+                p.n_dev.assign(np.array([p.n], dtype=np.int32))
+                s.stats["splits"] += ns
+            if o.split_crowd > 0:
+                s.stats["splits_deferred"] = s.stats.get("splits_deferred", 0) + int(self.ncrowd.numpy()[0])

@@ -1,0 +1,70 @@
+"""Driven boundaries: layers of particles (tag 5) that carry a prescribed state (warpsph.boundaries.
+DrivenBoundary), such as the exact post-shock state around the double Mach reflection.
+
+Stage in every evaluation: the scene's state function sets the layers' state. After each step (with a box):
+particles that leave the fluid's box become driven and driven ones that enter it become fluid. Pass between
+chunks (with refill): every driven particle is removed and the layers are laid down afresh at the current
+time. Chunk limit (with refill): the layers may not move farther than their travel between two refills.
+"""
+import numpy as np
+import warp as wp
+
+from warpsph.features import Feature, compact, make_room
+from warpsph.kernels.walls import FAR
+from warpsph.particles import TAG_DRIVEN
+from warpsph.stages import Stage
+
+
+class DrivenFeature(Feature):
+    name = "driven"
+
+    def __init__(self, s):
+        self.driven = d = s.scene.driven
+        if d.box is not None:
+            self.box_lo = s.vec(*[lo for lo, _ in d.box])
+            self.box_hi = s.vec(*[hi for _, hi in d.box])
+        self.refills = d.refill is not None
+        if self.refills:
+            s.stats.update({"refills": 0})
+            self.chunk_pass = self.refill
+
+    def evaluation_stages(self):
+        return [Stage("driven boundary", self.state)]
+
+    def after_step_stages(self):
+        return [Stage("driven layers <-> fluid", self.convert)] if self.driven.box is not None else []
+
+    def chunk_notes(self):
+        return ["| each chunk: lay the driven layers down afresh"] if self.refills else []
+
+    def state(self, s, ev=None):
+        self.driven.state(s)
+
+    def convert(self, s, ev=None):
+        p = s.particles
+        wp.launch(s.kc.driven_convert, dim=p.n, inputs=[p.x, self.box_lo, self.box_hi, p.m, p.rho, p.tag, p.vol],
+                  device=s.device)
+
+    def chunk_limit(self, s, chunk):
+        d = self.driven
+        if self.refills and d.speed > 0:
+            return max(1, min(chunk, int(d.travel / (d.speed * s.dt_last))))
+        return chunk
+
+    def refill(self, s):
+        """Remove every driven particle and lay the driven layers down afresh at the current time."""
+        p, dev = s.particles, s.device
+        s._stale = True
+        keep = wp.empty(p.n, dtype=wp.int32, device=dev)
+        wp.launch(s.kc.keep_untagged, dim=p.n, inputs=[p.tag, TAG_DRIVEN, keep], device=dev)
+        compact(s, keep)
+        new = dict(self.driven.refill(s.time))
+        k = len(np.asarray(new["m"]))
+        new.setdefault("tag", np.full(k, TAG_DRIVEN, dtype=np.int32))
+        new.setdefault("alpha", s.opts.alpha_min if s.opts.switch else s.opts.alpha_max)
+        new.setdefault("wd", FAR)
+        new["id"] = s.next_id + np.arange(k, dtype=np.int64)
+        s.next_id += k
+        make_room(s, k)
+        p.append_numpy(**new)
+        s.stats["refills"] += 1

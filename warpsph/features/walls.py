@@ -1,0 +1,56 @@
+"""Walls: ghost particles (tag 1) inside the bodies, which mirror the fluid next to them (kernels/walls.py).
+
+Set-up: the ghosts' wall distance (FAR for every other particle) and their volume, and the ghosts' h held to
+half the ghost layer's depth, so that no ghost reaches through a body. Stages: the ghost update in every
+evaluation (the mirrored state, the wall distance) and, with the shield on, the projection of any fluid
+particle that crossed a wall back into the fluid (after each drift or stage).
+"""
+import numpy as np
+import warp as wp
+
+from warpsph.features import Feature
+from warpsph.kernels.walls import FAR, wall_kernels
+from warpsph.stages import Stage
+
+
+class WallFeature(Feature):
+    name = "walls"
+
+    def __init__(self, walls, P, n, fields):
+        """Prepare the initial particle fields (before the particle arrays are made)."""
+        self.walls = walls
+        tag = np.asarray(P.get("tag", np.zeros(n, dtype=np.int32)))
+        wd = np.asarray(P.get("wd", np.zeros(n)), dtype=np.float64).copy()
+        wd[tag != 1] = FAR
+        fields["wd"] = wd
+        # the ghosts' h is held to half the ghost layer's depth (kernels/walls.py update)
+        deep = wd[tag == 1]
+        self.hmax = 0.5 * float(np.abs(deep).max()) if deep.size else FAR
+        fields.setdefault("vol", np.zeros(n))
+
+    def attach(self, s):
+        self.kw = wall_kernels(s.dim, s.dtype, s.opts.kernel)
+        self.geo = self.walls.device_data(s.device)
+        self.shielded = s.opts.shield > 0
+
+    def evaluation_stages(self):
+        return [Stage("walls (ghosts, wall distance)", self.update)]
+
+    def projection(self):
+        return Stage("wall projection", self.project) if self.shielded else None
+
+    def update(self, s, ev=None):
+        p, o = s.particles, s.opts
+        seg, nseg, mesh, _ = self.geo
+        wp.launch(self.kw.update, dim=p.n,
+                  inputs=[p.x, p.tag, s.nb.nbr, s.nb.count, s.period, s.dtype(s.scene.gamma - 1.0),
+                          0 if self.walls.slip else 1, s.hlim, s.dtype(o.skin), s.dtype(self.hmax),
+                          seg, nseg, mesh, s.clock,
+                          p.v, p.e, p.m, p.rho, p.h, p.vol, p.wn, p.wd, s.npen], device=s.device)
+
+    def project(self, s, ev=None):
+        p = s.particles
+        seg, nseg, mesh, _ = self.geo
+        wp.launch(self.kw.project, dim=p.n, inputs=[p.tag, p.wd, p.m, p.rho, p.h, seg, nseg, mesh,
+                                                    s.dtype(0.5 * s.opts.shield), s.clock, p.x, s.nproj],
+                  device=s.device)

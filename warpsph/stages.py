@@ -1,0 +1,134 @@
+"""The stages of an evaluation, one small function each, and the stage lists a solver builds once from its
+scene's features.
+
+An evaluation (the right-hand side at the current state) is
+  neighbours (cell sort + lists) -> density (Newton for h, summation density) [-> h envelope]
+  [-> driven boundary state] [-> walls: ghost state, wall distance] [-> prune lists]
+  -> gradients (MI1 C, dv, de; EOS; dissipation switch; Hessians when the reconstruction is quadratic)
+  -> forces (MI1 momentum and energy, dissipation, the dt limit).
+Each stage function takes the solver (which holds the arrays) and the evaluation's flags, `Eval`, and launches
+its kernels with their inputs and outputs named in order. `evaluation_stages(solver)` returns the list for a
+scene; `evaluate` runs it, and `--dry-run` prints the names of the same list, so the description cannot drift
+from what runs.
+"""
+from collections import namedtuple
+
+import warp as wp
+
+Stage = namedtuple("Stage", "name run")
+# the order in which the features' stages join: in an evaluation the driven boundary's state comes before the
+# ghosts (which read it); after a step, shifting moves particles before the open and driven boundaries retag
+# them; between chunks, outflow leaves and inflow enters before the driven layers and then adaptivity
+EVAL_ORDER = ("driven", "walls")
+AFTER_ORDER = ("adaptivity", "open", "driven")
+PASS_ORDER = ("open", "driven", "adaptivity")
+# want_dt: 0 none, 1 this evaluation sets the next dt, 2 the leapfrog's (see kernels/forces.py mi1);
+# switch: update the dissipation switch; rebuild: fresh neighbour lists; init_switch: the switch's first value
+Eval = namedtuple("Eval", "want_dt switch rebuild init_switch")
+
+
+def neighbours(s, ev):
+    if ev.rebuild:
+        p = s.particles
+        s.nb.update(p.x, p.h, p.n)
+
+
+def density(s, ev=None):
+    """Newton iterations for h on the number density (Hopkins), then the summation density at that h."""
+    p, o, dev = s.particles, s.opts, s.device
+    wp.launch(s.kd.copy_h, dim=p.n, inputs=[p.h, p.tag, s.hlim, s.conv], device=dev)
+    iters = o.h_iterations
+    count_ghost_volume = 1 if (o.ghost_volume_count and s.walls is not None) else 0
+    for it in range(iters):
+        final = 1 if (it == iters - 1) else 0
+        wp.launch(s.kd.newton, dim=p.n,
+                  inputs=[p.x, p.m, s.nb.nbr, s.nb.count, s.period, s.dtype(o.eta), s.hlim, s.dtype(o.skin),
+                          s.dtype(o.h_tol), final, s.clock, s.dtype(s.h_cap), s.ncap, count_ghost_volume, p.tag, p.vol,
+                          p.h, p.rho, s.numden, s.conv, s.nfail], device=dev)
+
+
+def h_envelope(s, ev=None):
+    """The upper envelope of h over the fluid neighbours, then the density at that h (kernels/density.py).
+    Not while the initial h is solved: the Newton passes there must converge from the envelope-free h."""
+    if not s._initialised:
+        return
+    p, o, dev = s.particles, s.opts, s.device
+    src, dst = p.h, s._h_env
+    for _ in range(o.h_envelope_passes):
+        wp.launch(s.kd.envelope, dim=p.n, inputs=[p.x, src, s.nb.nbr, s.nb.count, s.period, s.dtype(o.h_envelope),
+                                                  s.hlim, s.dtype(o.skin), s.dtype(s.h_cap), p.tag, dst], device=dev)
+        src, dst = dst, src
+    if src is not p.h:
+        wp.copy(p.h, src, count=p.n)
+    wp.launch(s.kd.rho_at_h, dim=p.n, inputs=[p.x, p.m, p.h, s.nb.nbr, s.nb.count, s.period, p.tag, p.rho, s.numden],
+              device=dev)
+
+
+def prune(s, ev):
+    p = s.particles
+    s.nb.prune(p.x, p.h, p.n)
+
+
+def gradients(s, ev):
+    """MI1's correction matrix C, the velocity and energy gradients, the EOS, the dissipation switch and (with
+    the quadratic reconstruction) the Hessian fit."""
+    p, o = s.particles, s.opts
+    do_sw = 2 if ev.init_switch else (1 if (ev.switch and o.switch) else 0)
+    wp.launch(s.kg.first, dim=p.n,
+              inputs=[p.x, p.v, p.e, p.m, p.rho, p.h, s.nb.nbr, s.nb.count, s.period, s.dtype(s.scene.gamma),
+                      s.C, s.dv, s.de, p.div_v, p.p, p.cs, s.ddv, s.dde, s.nsing,
+                      do_sw, s.clock, s.s_prev, p.alpha, s.dtype(o.alpha_min), s.dtype(o.alpha_max), s.dtype(o.l0),
+                      s.dtype(o.l1), s.dtype(o.decay)],
+              device=s.device)
+
+
+def forces(s, ev):
+    """MI1's momentum and energy rates with the reconstructed dissipation, and the next dt's limit."""
+    p, o = s.particles, s.opts
+    want_dt = ev.want_dt
+    if want_dt:
+        wp.launch(s.ki.reset_dt, dim=1, inputs=[s.dt_min, s.clock], device=s.device)
+    wp.launch(s.kf.mi1, dim=p.n,
+              inputs=[p.x, p.v, p.e, p.m, p.rho, p.h, p.p, p.cs, p.alpha, s.C, s.dv, s.de,
+                      s.ddv, s.dde, s.nb.nbr, s.nb.count, s.period,
+                      s.dtype(o.beta), s.dtype(o.alpha_u), s.dtype(o.eps), s.dtype(o.eta_crit),
+                      s.dtype(o.eta_fold), s.dtype(o.cfl), int(want_dt), s._total, s.clock,
+                      p.tag, s.acc, s.dedt, s.dt_min], device=s.device)
+
+
+def evaluation_stages(s):
+    """The evaluation's stages for this solver's scene, in launch order (built once)."""
+    st = [Stage("neighbours", neighbours), Stage("density", density)]
+    if s.opts.h_envelope > 0:
+        st.append(Stage("h envelope, density at it", h_envelope))
+    for name in EVAL_ORDER:
+        if name in s.features:
+            st += s.features[name].evaluation_stages()
+    if s.opts.prune:
+        st.append(Stage("prune lists", prune))
+    st += [Stage("gradients+hessian" if s.opts.reconstruction > 1 else "gradients", gradients),
+           Stage("forces", forces)]
+    return st
+
+
+def after_step_stages(s):
+    """What runs after each step's update, before the clock advances (the features' own stages)."""
+    st = []
+    for name in AFTER_ORDER:
+        if name in s.features:
+            st += s.features[name].after_step_stages()
+    return st
+
+
+def evaluate(s, want_dt, switch, rebuild=True, init_switch=False):
+    ev = Eval(want_dt, switch, rebuild, init_switch)
+    for stage in s.evaluation:
+        stage.run(s, ev)
+
+
+def reorder(s):
+    """Sort the particles by cell (memory order follows space), with the work arrays that travel along."""
+    p = s.particles
+    s.nb.sort(p.x, p.h, p.n)
+    p.permute(s.nb.idx, extra=s.carried())
+    s.nb.mark_sorted(p.n)

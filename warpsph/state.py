@@ -1,0 +1,154 @@
+"""What a run's state is and what a restart needs: the particles (warpsph.particles), the integrator's carried
+arrays (the leapfrog's pending rates, the dissipation switch's memory) and the clock; and the work arrays the
+stages fill in every evaluation.
+
+`state_numpy` / `restore` / `clock_state` are the round trip a snapshot makes (warpsph.io): nothing is
+re-evaluated on restore, since the snapshot holds every quantity the next step reads (h, rho, alpha, the
+switch memory, the pending dt), so a restarted run continues bit for bit.
+"""
+import numpy as np
+import warp as wp
+
+from warpsph.errors import WarpsphError
+from warpsph.kernels.common import sym_t, unpack_sym_numpy
+from warpsph.kernels.layout import DT_PREV, T
+
+
+def initial_fields(scene, opts):
+    """The scene's particles as the fields the particle arrays start from (h from rho where h is not given)."""
+    P, dim = scene.particles, scene.dim
+    n = len(np.asarray(P["m"]))
+    fields = {k: P[k] for k in ("x", "v", "m", "e", "id", "tag", "alpha", "ds", "wn", "wd", "vol") if k in P}
+    fields["x"] = np.asarray(P["x"], dtype=np.float64).reshape(n, dim)
+    fields["v"] = np.asarray(P["v"], dtype=np.float64).reshape(n, dim)
+    if "h" in P:
+        fields["h"] = P["h"]
+    elif "rho" in P:
+        fields["h"] = opts.eta * (np.asarray(P["m"]) / np.asarray(P["rho"])) ** (1.0 / dim)
+    else:
+        raise WarpsphError("initial particles need either h or rho to start the smoothing-length solve")
+    if "rho" in P:
+        fields["rho"] = P["rho"]
+    if "alpha" not in fields:
+        fields["alpha"] = opts.alpha_min if opts.switch else opts.alpha_max
+    return fields, n
+
+
+def alloc_work(s, cap):
+    """The work arrays of an evaluation (and the integrator's copies), for `cap` particles."""
+    from warpsph.integrators import alloc_stage_copies
+    dev, d, dt = s.device, s.dim, s.dtype
+    sym = sym_t(d, dt)  # symmetric matrices are kept packed (kernels/common.py sym_funcs)
+    s.C = wp.zeros(cap, dtype=sym, device=dev)
+    s.dv = wp.zeros(cap, dtype=s.mat, device=dev)
+    s.de = wp.zeros(cap, dtype=s.vec, device=dev)
+    order2 = s.opts.reconstruction > 1
+    s.ddv = wp.zeros((cap, d) if order2 else (1, d), dtype=sym, device=dev)
+    s.dde = wp.zeros(cap if order2 else 1, dtype=sym, device=dev)
+    s.acc = wp.zeros(cap, dtype=s.vec, device=dev)
+    s.dedt = wp.zeros(cap, dtype=dt, device=dev)
+    s.v0 = wp.zeros(cap, dtype=s.vec, device=dev)
+    s.e0 = wp.zeros(cap, dtype=dt, device=dev)
+    alloc_stage_copies(s, cap)
+    for f in s.features.values():
+        if hasattr(f, "alloc"):
+            f.alloc(s, cap)
+    s._stale = True  # kdk: acc/dedt do not hold the rates of the current state
+    s.numden = wp.zeros(cap, dtype=dt, device=dev)
+    s.hlim = wp.zeros(cap, dtype=dt, device=dev)
+    s._h_env = wp.zeros(cap if s.opts.h_envelope > 0 else 1, dtype=dt, device=dev)
+    s.conv = wp.zeros(cap, dtype=wp.int32, device=dev)
+    s.s_prev = wp.zeros(cap, dtype=dt, device=dev)
+
+
+def state_numpy(s):
+    p = s.particles
+    d = p.to_numpy()
+    d["entropy_prev"] = s.s_prev.numpy()[: p.n].copy()
+    if s.kdk and not s._stale:
+        # the leapfrog's pending rates (its next opening kick), for a bit-for-bit restart
+        d["acc"] = s.acc.numpy()[: p.n].copy()
+        d["dedt"] = s.dedt.numpy()[: p.n].copy()
+    return d
+
+
+def restore(s, data, clock):
+    """Restore a state written by warpsph.io (restart) or kept by the auto integrator; `clock` has the keys of
+    clock_state (a snapshot's attributes do)."""
+    time, step, dt_last = float(clock["time"]), int(clock["step"]), float(clock["dt"])
+    dt_prev, last_reorder, dt_next = float(clock["dt_prev"]), int(clock["last_reorder"]), float(clock["dt_next"])
+    p = s.particles
+    n = len(data["m"])
+    if n > p.capacity:
+        p.grow(int(n * 1.25) + 32)
+    fields = {k: data[k] for k in ("x", "v", "m", "rho", "h", "e", "p", "cs", "alpha", "id", "tag",
+                                     "div_v", "ds", "shock", "wn", "wd", "vol") if k in data}
+    p.set_numpy(n, **fields)
+    if s.next_id is not None:
+        s.next_id = int(np.max(np.asarray(data["id"]))) + 1
+    cap = p.capacity
+    s.nb.ensure(cap)
+    if s.C.shape[0] < cap:
+        alloc_work(s, cap)
+    if "entropy_prev" in data:
+        sp = s.s_prev.numpy()
+        sp[:n] = data["entropy_prev"]
+        s.s_prev.assign(sp)
+    s._stale = True
+    if s.kdk and "acc" in data and "dedt" in data:
+        for name in ("acc", "dedt"):
+            arr = getattr(s, name).numpy()
+            arr[:n] = np.asarray(data[name]).reshape(arr[:n].shape)
+            getattr(s, name).assign(arr)
+        s._stale = False
+    c = s.clock.numpy()
+    c[T] = time
+    c[DT_PREV] = dt_prev
+    s.clock.assign(c)
+    s.step_dev.assign(np.array([step], dtype=np.int64))
+    s.time, s.step_count, s.dt_last, s.last_reorder = time, step, dt_last, last_reorder
+    # the schedule of the passes between chunks, and the next new particle's id (outflow may have
+    # removed the largest ids): a restart continues bit for bit
+    if "chunk_cap" in clock:
+        s._chunk_cap = int(clock["chunk_cap"])
+    if "adaptivity" in s.features and "last_adapt" in clock:
+        s.features["adaptivity"].last = int(clock["last_adapt"])
+    if s.next_id is not None and int(clock.get("next_id", -1)) >= s.next_id:
+        s.next_id = int(clock["next_id"])
+    s.dt_min.assign(np.array([dt_next]))
+    s.nb.update(p.x, p.h, p.n)
+    s.check_lists()
+    s._initialised = True
+
+
+def clock_state(s):
+    c = s.clock.numpy()
+    return {"time": float(c[T]), "step": s.step_count, "dt": s.dt_last, "dt_prev": float(c[DT_PREV]),
+            "last_reorder": s.last_reorder, "dt_next": float(s.dt_min.numpy()[0]),
+            "chunk_cap": s._chunk_cap, "last_adapt": int(s.last_adapt),
+            "next_id": int(s.next_id if s.next_id is not None else -1)}
+
+
+def derivatives_numpy(s):
+    """MI1 correction matrices and the fitted Hessians of v and e as full matrices (host copies):
+    C (N, d, d), ddv (N, d, d, d), dde (N, d, d); ddv/dde are zero without the quadratic fit."""
+    n, d = s.particles.n, s.dim
+    out = {"C": unpack_sym_numpy(s.C.numpy()[:n], d)}
+    if s.opts.reconstruction > 1:
+        out["ddv"] = unpack_sym_numpy(s.ddv.numpy()[:n], d)
+        out["dde"] = unpack_sym_numpy(s.dde.numpy()[:n], d)
+    else:
+        out["ddv"] = np.zeros((n, d, d, d))
+        out["dde"] = np.zeros((n, d, d))
+    return out
+
+
+def totals(s):
+    """Mass, momentum and total energy of the fluid particles (float64 sums on the host)."""
+    d = s.particles.to_numpy(("m", "v", "e", "tag"))
+    f = d["tag"] == 0
+    m = d["m"][f].astype(np.float64)
+    v = d["v"][f].astype(np.float64)
+    e = d["e"][f].astype(np.float64)
+    return {"mass": m.sum(), "momentum": (m[:, None] * v).sum(axis=0),
+            "energy": float((m * (e + 0.5 * (v * v).sum(axis=1))).sum())}
