@@ -31,11 +31,12 @@ def _extent(bodies, dim):
 
 def body_in_stream(name, bodies, mach, dx, t_end=2.0, upstream=0.0, downstream=0.0, half_width=0.0, adapt=False,
                    body_distance=0.0, gamma=1.4, ghost_refine=2, ghost_layout="fitted", output_dt=0.0,
-                   options=None, notes=""):
+                   options=None, notes="", refine=2.0):
     """A Scene of `bodies` in a stream of Mach `mach` along +x at lattice spacing `dx` (see the module's
     text). ghost_layout: "fitted" (layers parallel to the surface; 2D polygons) or "lattice" (cut from a
     lattice ghost_refine times finer than the fluid at the wall; any body). body_distance: with adapt, the
-    refined zone's width next to the bodies (0: 5 dx). options: a SolverOptions to start from."""
+    refined zone's width next to the bodies (0: 5 dx); refine: with adapt, ds_max / ds_min (ds_max = dx).
+    options: a SolverOptions to start from."""
     bodies = list(bodies)
     if not bodies:
         raise WarpsphError(f"{name}: body_in_stream needs at least one body")
@@ -63,8 +64,14 @@ def body_in_stream(name, bodies, mach, dx, t_end=2.0, upstream=0.0, downstream=0
                            f"is {thin:g}); at least 4 are needed: dx <= {thin / 4:g}")
     opts = SolverOptions() if options is None else options
     if adapt:
+        try:
+            refine = float(refine)
+        except (TypeError, ValueError):
+            raise WarpsphError(f"{name}: refine = {refine!r} must be a number above 1") from None
+        if not (math.isfinite(refine) and refine > 1):
+            raise WarpsphError(f"{name}: refine = {refine!r} must exceed 1 (ds_min = dx / refine)")
         bd = float(body_distance) or 5.0 * dx
-        opts.update(adapt=True, ds_max=dx, ds_min=0.5 * dx, body_distance=bd)
+        opts.update(adapt=True, ds_max=dx, ds_min=dx / refine, body_distance=bd)
     eta = opts.eta
     rho0, p0 = 1.0, 1.0 / gamma
     e0 = p0 / ((gamma - 1.0) * rho0)
