@@ -78,7 +78,7 @@ def scene(mach=2.0, thickness=0.1, alpha=0.0, gamma=1.4, dx=0.02, t_end=2.0, hal
             raise WarpsphError(f"biconvex_airfoil: refined_inlet needs an integer refine, got {refine}")
         yb = refined_band_top(dx, dx / refine, float(body_distance), opts)
         band = (-yb, yb)
-        opts.update(refine_boxes=f"{lo[0] - dx} {-yb} 0 {yb}")
+        opts.update(refine_boxes=(((lo[0] - dx, -yb), (0.0, yb)),))
     pts, spc = banded_lattice(lo, hi, dx, refine, 1, band)
     depth = ghost_depth(dx, eta)
     fluid, _, _, _ = walls.split(pts, dx, depth)

@@ -256,7 +256,7 @@ def test_refine_boxes_split_what_lies_inside_and_nothing_else():
     P = {"x": x, "v": np.zeros((N, 2)), "m": np.full(N, dx * dx), "rho": np.ones(N), "e": np.full(N, 2.5)}
     boxes = ((0.2, 0.3, 0.45, 0.5), (0.7, 0.1, 0.9, 0.2))
     opts = SolverOptions(adapt=True, adapt_shock=False, adapt_merge=False, ds_max=dx, ds_min=0.5 * dx,
-                         refine_boxes="; ".join(" ".join(str(v) for v in b) for b in boxes))
+                         refine_boxes=tuple((b[:2], b[2:]) for b in boxes))
     sc = Scene(name="boxes", dim=2, particles=P, domain=((0.0, 1.0), (0.0, 1.0)), periodic=(True, True),
                t_end=1.0, options=opts)
     s = Solver(sc, device="cpu")
@@ -281,10 +281,22 @@ def test_refine_boxes_split_what_lies_inside_and_nothing_else():
 @pytest.mark.parametrize("text, match", [("0 0 1", "needs lo and hi corners"), ("0 0 1 x", "not a list of numbers"),
                                          ("0.5 0 0.4 1", "lo >= hi")])
 def test_refine_boxes_are_validated(text, match):
-    with pytest.raises(Exception, match=match):
-        SolverOptions(adapt=True, refine_boxes=text).validate()
-    with pytest.raises(Exception, match="needs lo and hi"):
-        SolverOptions(adapt=True, refine_boxes="0 0 0 1 1 1").boxes(2)
+    """Boxes are (lo, hi) pairs in the API; the command line's text is read by warpsph.params.parse_boxes. Bad
+    boxes, either way, end in an error that names them."""
+    from warpsph.errors import WarpsphError
+    from warpsph.params import parse_boxes
+    with pytest.raises(WarpsphError, match=match):
+        SolverOptions(adapt=True, refine_boxes=parse_boxes(text)).validate()
+    with pytest.raises(WarpsphError, match="needs lo and hi"):
+        SolverOptions(adapt=True, refine_boxes=parse_boxes("0 0 0 1 1 1")).boxes(2)
+    with pytest.raises(WarpsphError, match="pairs of corners"):
+        SolverOptions(adapt=True, refine_boxes="0 0 1 1").validate()
+    with pytest.raises(WarpsphError, match="pairs of corners"):
+        SolverOptions().update(adapt=True, refine_boxes="0 0 1 1")
+    with pytest.raises(WarpsphError, match="not a .lo, hi. pair"):
+        SolverOptions(adapt=True, refine_boxes=((0, 0, 1),)).validate()
+    assert parse_boxes("0 0 1 1; 2,2 3,3") == (((0.0, 0.0), (1.0, 1.0)), ((2.0, 2.0), (3.0, 3.0)))
+    assert parse_boxes((0, 0, 1, 1)) == (((0.0, 0.0), (1.0, 1.0)),)
 
 
 def test_splits_stop_at_the_mass_floor_in_a_rarefaction():

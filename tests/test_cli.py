@@ -37,7 +37,17 @@ BAD = [
     (["run", BOX, "--t-end", "-1"], "--t-end must be positive", None),
     (["run", BOX, "-o", "integrator=euler", "--dry-run"], "integrator='euler' must be 'rk2', 'kdk' or 'auto'", None),
     (["run", BOX, "-o", "cfll=0.2", "--dry-run"], "unknown solver option 'cfll'", None),
+    (["run", BOX, "-o", "adapt=true", "-o", "refine_boxes=0.1 0.1 0.5", "--dry-run"], "needs lo and hi corners", None),
+    (["run", BOX, "-o", "adapt=true", "-o", "refine_boxes=0.5 0.1 0.2 0.4", "--dry-run"], "has lo >= hi", None),
 ]
+
+
+def test_refine_boxes_on_the_command_line():
+    """-o refine_boxes takes text (boxes by ";", numbers by spaces or commas); the solver gets (lo, hi) pairs."""
+    rc, out, err = cli("run", BOX, "-o", "adapt=true", "-o", "refine_boxes=0.1 0.1 0.5 0.5; 0.6,0.6 0.9,0.9",
+                       "--dry-run")
+    assert rc == 0, err
+    assert "every 5 steps" in out
 
 
 @pytest.mark.parametrize("args,msg,msg2", BAD)

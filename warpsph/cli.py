@@ -163,7 +163,7 @@ def _run(args):
     if args.output_dt is not None and not args.output_dt > 0:
         raise WarpsphError(f"--output-dt must be positive, got {args.output_dt}")
     params = parse_params(args.param)
-    opts = parse_params(args.option) if args.option else {}
+    opts = parse_params(args.option, raw=("refine_boxes",)) if args.option else {}
     if args.restart:
         # a restart rebuilds the scene with the snapshot's parameters and solver options; -p and -o change
         # them only with --override
@@ -187,6 +187,9 @@ def _run(args):
         scene.output_dt = args.output_dt
         scene.params["output_dt"] = args.output_dt
     if opts:
+        if "refine_boxes" in opts:
+            from warpsph.params import parse_boxes
+            opts = dict(opts, refine_boxes=parse_boxes(opts["refine_boxes"]))
         scene.options.update(**opts)
         scene.params["solver_options"] = opts  # recorded in every snapshot with the scene's parameters
     out = args.out or (os.path.dirname(os.path.abspath(args.restart)) if args.restart else os.path.join("out", scene.name))

@@ -35,7 +35,8 @@ def _number(s):
         return v
 
 
-def parse_params(pairs):
+def parse_params(pairs, raw=()):
+    """{name: value} from name=value texts; the names in `raw` keep their text (parsed by their own reader)."""
     out = {}
     for item in pairs or []:
         if "=" not in item:
@@ -44,5 +45,30 @@ def parse_params(pairs):
         k = k.strip()
         if not k.isidentifier():
             raise WarpsphError(f"malformed parameter name {k!r} in {item!r}")
-        out[k] = parse_value(v)
+        out[k] = v.strip() if k in raw else parse_value(v)
     return out
+
+
+def parse_boxes(value):
+    """Boxes from the command line (-o refine_boxes=...): text "lo... hi...; lo... hi..." (numbers separated by
+    spaces or commas, boxes by ";"), or one box as the comma list of its 2 d numbers; as ((lo...), (hi...))
+    pairs (checked against the dimension by SolverOptions.boxes)."""
+    if isinstance(value, (tuple, list)) and all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                                  for v in value):
+        texts = [" ".join(str(v) for v in value)]
+    elif isinstance(value, str):
+        texts = [t for t in value.split(";") if t.strip()]
+    else:
+        raise WarpsphError(f"refine_boxes={value!r}: give the boxes as text, \"x0 y0 x1 y1; ...\"")
+    out = []
+    for text in texts:
+        try:
+            vals = [float(v) for v in text.replace(",", " ").split()]
+        except ValueError:
+            raise WarpsphError(f"solver option refine_boxes: box {text.strip()!r} is not a list of numbers") from None
+        if len(vals) % 2 or not vals:
+            raise WarpsphError(f"solver option refine_boxes: box {text.strip()!r} needs lo and hi corners "
+                               f"(2 x dim numbers)")
+        k = len(vals) // 2
+        out.append((tuple(vals[:k]), tuple(vals[k:])))
+    return tuple(out)

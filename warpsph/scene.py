@@ -59,8 +59,8 @@ class SolverOptions:
     adapt_shock: bool = True       # solution adaptivity at shocks
     body_distance: float = 0.0     # local adaptivity: ds = ds_min within this distance of walls (0: off)
     refine_bodies: str = ""        # local adaptivity: only near these bodies (comma-separated names; "": every body)
-    refine_boxes: str = ""         # local adaptivity: ds = ds_min inside these boxes, "lo..., hi...; ..." (e.g. a
-    #                                band refined from the inlet on, kept fine up to the body it feeds)
+    refine_boxes: tuple = ()       # local adaptivity: ds = ds_min inside these boxes, ((lo...), (hi...)) pairs (e.g.
+    #                                a band refined from the inlet on, kept fine up to the body it feeds)
     adapt_split: bool = True
     adapt_merge: bool = True
     split_factor: float = 0.0      # split above this V / V_ref (0: max(8/5, 1.1 * 2^d * 2/3), see kernels/adapt.py)
@@ -88,26 +88,37 @@ class SolverOptions:
                         raise WarpsphError(f"solver option {k}={v!r} must be true or false")
                     v = w
                 setattr(self, k, bool(v))
+            elif k == "refine_boxes":
+                if isinstance(v, str):
+                    raise WarpsphError(f"solver option refine_boxes={v!r}: give (lo, hi) pairs of corners; text is "
+                                       f"read on the command line (-o refine_boxes=\"x0 y0 x1 y1; ...\")")
+                try:
+                    setattr(self, k, tuple((tuple(lo), tuple(hi)) for lo, hi in v))
+                except (TypeError, ValueError):
+                    raise WarpsphError(f"solver option refine_boxes={v!r}: give (lo, hi) pairs of corners") from None
             else:
                 setattr(self, k, type(getattr(self, k))(v))
         self.validate()
         return self
 
     def boxes(self, dim=None):
-        """refine_boxes as a list of (lo, hi) tuples; dim checks each box's size."""
+        """refine_boxes as a list of (lo, hi) tuples of floats; dim checks each box's size."""
+        if isinstance(self.refine_boxes, str):
+            raise WarpsphError(f"solver option refine_boxes={self.refine_boxes!r}: give (lo, hi) pairs of corners; "
+                               f"text is read on the command line (-o refine_boxes=\"x0 y0 x1 y1; ...\")")
         out = []
-        for text in [t for t in self.refine_boxes.split(";") if t.strip()]:
+        for box in self.refine_boxes:
             try:
-                vals = [float(v) for v in text.replace(",", " ").split()]
-            except ValueError:
-                raise WarpsphError(f"solver option refine_boxes: box {text.strip()!r} is not a list of numbers") from None
-            if len(vals) % 2 or not vals or (dim is not None and len(vals) != 2 * dim):
-                raise WarpsphError(f"solver option refine_boxes: box {text.strip()!r} needs lo and hi corners "
-                                   f"({'2 x dim' if dim is None else 2 * dim} numbers)")
-            k = len(vals) // 2
-            lo, hi = tuple(vals[:k]), tuple(vals[k:])
+                lo, hi = box
+                lo, hi = tuple(float(v) for v in lo), tuple(float(v) for v in hi)
+            except (TypeError, ValueError):
+                raise WarpsphError(f"solver option refine_boxes: box {box!r} is not a (lo, hi) pair of corners "
+                                   f"given as numbers") from None
+            if len(lo) != len(hi) or not lo or (dim is not None and len(lo) != dim):
+                raise WarpsphError(f"solver option refine_boxes: box {box!r} needs lo and hi corners of "
+                                   f"{'one size' if dim is None else dim} coordinates")
             if not all(a < b for a, b in zip(lo, hi)):
-                raise WarpsphError(f"solver option refine_boxes: box {text.strip()!r} has lo >= hi")
+                raise WarpsphError(f"solver option refine_boxes: box {box!r} has lo >= hi")
             out.append((lo, hi))
         return out
 
