@@ -65,3 +65,47 @@ def test_bad_mode_is_refused():
     x, h, vol = two_level(2)
     with pytest.raises(WarpsphError, match="unknown interpolation 'cubic'"):
         interpolate(x, h, vol, np.ones(len(x)), points(2, 4), mode="cubic")
+
+
+def test_projection_matches_brute_force_sum_and_the_exact_column():
+    """project(): the gather over the 2D cell grid equals the brute-force sum over every particle of
+    V_b A_b F(R_b / h_b) / h_b^2 with the tabulated line-of-sight kernel; F is normalised (its plane integral is
+    1); through a slab of thickness 1 the column of a constant is the slab's thickness, and the column of
+    rho = 1 below z = 0.5 and 3 above is 2, both to the lattice's quadrature error; the mean along the
+    line of a constant is the constant to round-off."""
+    from warpsph.interp import column_table, project
+    x, h, vol = two_level(3, jitter=0.1)
+    rng = np.random.default_rng(5)
+    f = rng.uniform(0.5, 2.0, len(x))
+    P = np.vstack([points(2, 20, -0.05, 1.05), rng.uniform(-0.1, 1.1, (100, 2))])
+    for axis in (0, 2):
+        v, cover = project(x, h, vol, f, P, axis)
+        keep = [a for a in range(3) if a != axis]
+        F = column_table("cubic")
+        q = np.linalg.norm(P[:, None, :] - x[None, :, keep], axis=2) / h[None, :]
+        u = q / SUPPORT * (len(F) - 1)
+        j = np.floor(u).astype(int)
+        inside = j < len(F) - 1
+        jc = np.minimum(j, len(F) - 2)
+        Fq = np.where(inside, F[jc] * (1 - (u - jc)) + F[jc + 1] * (u - jc), 0.0)
+        w = vol[None, :] * Fq / (h[None, :] ** 2)
+        assert np.allclose(cover, w.sum(axis=1), rtol=1e-12, atol=1e-14)
+        some = w.sum(axis=1) > 0
+        assert np.allclose(v[some], (w @ f)[some], rtol=1e-12, atol=1e-14)
+        assert np.all(np.isnan(v[~some]))
+    qn = SUPPORT * np.arange(len(F)) / (len(F) - 1)
+    assert abs(np.trapezoid(2 * np.pi * qn * F, qn) - 1.0) < 1e-5
+    # physics: a lattice slab [0, 1]^3 (spacing 0.04, jittered) seen along z, away from its side edges
+    ax = np.arange(0.02, 1.0, 0.04)
+    x = np.stack(np.meshgrid(ax, ax, ax, indexing="ij"), -1).reshape(-1, 3)
+    x = x + 0.004 * rng.uniform(-1.0, 1.0, x.shape)
+    h, vol = np.full(len(x), 1.2 * 0.04), np.full(len(x), 0.04 ** 3)
+    Pin = points(2, 12, 0.25, 0.75)
+    one, _ = project(x, h, vol, np.ones(len(x)), Pin, 2)
+    assert np.max(np.abs(one - 1.0)) < 0.02
+    two, _ = project(x, h, vol, np.where(x[:, 2] < 0.5, 1.0, 3.0), Pin, 2)
+    assert np.mean(np.abs(two - 2.0)) < 0.02 and np.max(np.abs(two - 2.0)) < 0.1  # jitter carries mass across
+    mean, _ = project(x, h, vol, np.full(len(x), 2.5), Pin, 2, mode="mean")
+    assert np.max(np.abs(mean - 2.5)) < 1e-12
+    with pytest.raises(Exception, match="unknown projection"):
+        project(x, h, vol, f, Pin, 2, mode="sum")

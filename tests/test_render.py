@@ -105,12 +105,24 @@ def test_render_3d_slice_is_interpolated(tmp_path, capsys):
     capsys.readouterr()
     assert main(["render", out, "--slice", "z=9"]) == 2
     assert "outside the particles' extent along z" in capsys.readouterr().err
+    # the column density along z, with the sphere's silhouette over it, and the mean along the line of sight
+    png = str(tmp_path / "column.png")
+    assert main(["render", out, "--field", "rho", "--project", "z", "--out", png]) == 0
+    _png_ok(png)
+    assert main(["render", out, "--field", "p", "--project", "y:mean", "--out", png]) == 0
+    _png_ok(png)
+    capsys.readouterr()
+    for args, words in ((["--project", "w"], "must be AXIS or AXIS:mean"),
+                        (["--project", "z", "--slice", "z=0"], "exclude each other"),
+                        (["--project", "z", "--gif", str(tmp_path / "a.gif")], "needs --clim")):
+        assert main(["render", out] + args) == 2, args
+        assert words in capsys.readouterr().err, args
 
 
 def test_mesh_section_is_the_bodys_cut():
     """A sphere's mesh cut through its centre and off it: one closed loop, of the circle's area."""
     from warpsph.bodies import sphere
-    from warpsph.render import mesh_section
+    from warpsph.geometry import mesh_section
     s = sphere(center=(0.1, -0.2, 0.3), radius=0.5, subdivisions=4)
     for z, r in ((0.3, 0.5), (0.6, np.sqrt(0.5 ** 2 - 0.3 ** 2))):
         loops = mesh_section(s.vertices, s.faces, 2, z)

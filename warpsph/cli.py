@@ -48,6 +48,9 @@ def _parser():
     g.add_argument("--pixels", type=int, default=None, metavar="NX",
                    help="pixels across (default: about 2 per smallest particle spacing, 200 to 2000)")
     g.add_argument("--slice", default=None, metavar="AXIS=VALUE", help="3D: the plane to cut (default: z at the middle)")
+    g.add_argument("--project", default=None, metavar="AXIS[:mean]",
+                   help="3D: integrate the field along AXIS (x, y or z): its column integral (of rho: the column "
+                        "density), or with :mean its mean along the line of sight")
     g.add_argument("--interp", default="shepard", choices=("shepard", "linear", "plain"),
                    help="kernel interpolation onto the pixels (default shepard: normalised, never overshoots)")
     g.add_argument("--device", default="cpu", help="where the interpolation kernel runs (cpu, cuda)")
@@ -144,7 +147,7 @@ def _render(args):
     if args.pixels is not None and args.pixels < 2:
         raise WarpsphError(f"--pixels {args.pixels} must be at least 2")
     kw = dict(cmap=args.cmap, window=window, pixels=args.pixels, log=args.log, slice=args.slice, interp=args.interp,
-              device=args.device)
+              device=args.device, project=args.project)
     if args.gif:
         print(render.render_series(args.path, args.field, args.gif, args.all_tags, clim, **kw))
     else:

@@ -240,3 +240,45 @@ class Walls:
         fluid = d >= 0.0
         ghost = (d < 0.0) & (d > -depth)
         return fluid, ghost, d, n
+
+
+def mesh_section(vertices, faces, axis, value):
+    """The closed loops (in the plane's two other coordinates) where the plane x[axis] = value cuts a closed
+    triangle mesh."""
+    keep = [a for a in range(3) if a != axis]
+    tri = vertices[faces]
+    sd = tri[:, :, axis] - value
+    segs = []
+    for t, d in zip(tri, sd):
+        pts = []
+        for i, j in ((0, 1), (1, 2), (2, 0)):
+            if (d[i] < 0) != (d[j] < 0):
+                w = d[i] / (d[i] - d[j])
+                pts.append(t[i] + w * (t[j] - t[i]))
+        if len(pts) == 2:
+            segs.append((pts[0][keep], pts[1][keep]))
+    if not segs:
+        return []
+    scale = max(float(np.ptp(vertices)), 1e-300)
+    key = (lambda q: (round(q[0] / scale, 9), round(q[1] / scale, 9)))
+    ends = {}
+    for k, (a, b) in enumerate(segs):
+        ends.setdefault(key(a), []).append(k)
+        ends.setdefault(key(b), []).append(k)
+    used, loops = set(), []
+    for start in range(len(segs)):
+        if start in used:
+            continue
+        used.add(start)
+        loop = [segs[start][0], segs[start][1]]
+        while True:
+            nxt = [k for k in ends.get(key(loop[-1]), []) if k not in used]
+            if not nxt:
+                break
+            k = nxt[0]
+            used.add(k)
+            a, b = segs[k]
+            loop.append(b if key(a) == key(loop[-1]) else a)
+        if len(loop) > 3:
+            loops.append(np.asarray(loop))
+    return loops

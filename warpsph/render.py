@@ -1,12 +1,17 @@
 """Pictures of snapshots: kernel-interpolated fields on a pixel grid (on the device), drawn with matplotlib.
 
   warpsph render OUT [--field rho] [--time T] [--out PNG] [--gif GIF] [--clim LO,HI] [--cmap NAME] [--log]
-                     [--window X0,X1,Y0,Y1] [--pixels NX] [--slice z=0.5] [--interp shepard|linear|plain]
+                     [--window X0,X1,Y0,Y1] [--pixels NX] [--slice z=0.5 | --project z[:mean]]
+                     [--interp shepard|linear|plain]
 
 OUT is a snapshot file or a run folder (then the snapshot nearest to --time, by default the last).
 2D fields, and 3D slices through an axis-aligned plane, are interpolated with the SPH kernel onto pixels
 (warpsph.interp: A(X) = sum_b V_b A_b W(X - x_b, h_b) / sum_b V_b W, each particle with its own h), so an
 adaptive run, whose particles differ in size, is drawn as the continuum it stands for, without holes.
+A 3D snapshot can instead be integrated along an axis (`--project z`): the column integral
+sum_b V_b A_b F(R_b / h_b) / h_b^2 with F the kernel integrated along the line of sight (of rho: the column
+density), or with `z:mean` its mean along the line (divided by the column of ones); a body's silhouette is
+drawn over it.
 Pixels that no fluid particle's support reaches (bodies, voids) are light grey; the bodies of the run's
 scene are drawn over them with their outline when the run folder's run.json names a scene that can be
 rebuilt. matplotlib's imshow draws the picture: axes with coordinates, aspect ratio 1, a colour bar outside
@@ -26,6 +31,7 @@ import numpy as np
 
 from warpsph import io
 from warpsph.errors import WarpsphError
+from warpsph.geometry import mesh_section
 
 DERIVED = ("vx", "vy", "vz", "speed", "mach", "entropy", "schlieren")
 SCHLIEREN_K = 10.0
@@ -120,7 +126,7 @@ def _parse_slice(text, dim, lo, hi):
 
 def render(snapshot, field="rho", out=None, all_tags=False, clim=None, cmap="viridis", window=None,
            title=None, exact=None, pixels=None, log=False, slice=None, interp="shepard", device="cpu",
-           scene="auto"):
+           scene="auto", project=None):
     """Render one snapshot to a PNG; returns the PNG path. window: (x0, x1, y0, y1) in the picture's plane."""
     import matplotlib
     matplotlib.use("Agg")
@@ -150,7 +156,13 @@ def render(snapshot, field="rho", out=None, all_tags=False, clim=None, cmap="vir
     lo, hi = x.min(axis=0), x.max(axis=0)
     axes = [0, 1]
     plane = None
-    if dim == 3:
+    column = None
+    if project:
+        column = _parse_project(project, dim, slice)
+        k = column[0]
+        axes = [a for a in range(3) if a != k]
+        title += f", {'mean' if column[1] == 'mean' else 'column integral'} along {'xyz'[k]}"
+    elif dim == 3:
         k, val = _parse_slice(slice or f"z={0.5 * (lo[2] + hi[2])}", dim, lo, hi)
         axes = [a for a in range(3) if a != k]
         if abs(val) < 1e-9 * max(float(hi[k] - lo[k]), 1e-300):
@@ -179,13 +191,18 @@ def render(snapshot, field="rho", out=None, all_tags=False, clim=None, cmap="vir
     px = x0 + (np.arange(nx) + 0.5) * (x1 - x0) / nx
     py = y0 + (np.arange(ny) + 0.5) * (y1 - y0) / ny
     P, Q = np.meshgrid(px, py, indexing="ij")
-    pts = np.zeros((nx * ny, dim))
-    pts[:, a0], pts[:, a1] = P.ravel(), Q.ravel()
-    if plane is not None:
-        pts[:, plane[0]] = plane[1]
     from warpsph.interp import interpolate
-    img, _ = interpolate(x, sel["h"], np.asarray(sel["m"]) / np.asarray(sel["rho"]), vals, pts, mode=interp,
-                             device=device)
+    from warpsph.interp import project as column_of
+    V = np.asarray(sel["m"]) / np.asarray(sel["rho"])
+    if column is not None:
+        img, _ = column_of(x, sel["h"], V, vals, np.column_stack([P.ravel(), Q.ravel()]), column[0], mode=column[1],
+                           device=device)
+    else:
+        pts = np.zeros((nx * ny, dim))
+        pts[:, a0], pts[:, a1] = P.ravel(), Q.ravel()
+        if plane is not None:
+            pts[:, plane[0]] = plane[1]
+        img, _ = interpolate(x, sel["h"], V, vals, pts, mode=interp, device=device)
     img = img.reshape(nx, ny)
     if field == "schlieren":
         gx, gy = np.gradient(img, px, py)
@@ -214,10 +231,13 @@ def render(snapshot, field="rho", out=None, all_tags=False, clim=None, cmap="vir
     ax.set_xlabel("xyz"[a0])
     ax.set_ylabel("xyz"[a1])
     ax.set_title(title, fontsize=10)
-    _draw_bodies(ax, sc, plane, dim)
+    _draw_bodies(ax, sc, plane, dim, axes if column is not None else None)
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)
     label = {"schlieren": "schlieren exp(-k |grad rho| / max)", "entropy": "entropy p / rho^gamma"}.get(field, field)
+    if column is not None:
+        label = f"mean of {label} along {'xyz'[column[0]]}" if column[1] == "mean" else \
+            f"column integral of {label}, d{'xyz'[column[0]]}"
     if wide:
         fig.colorbar(im, ax=ax, orientation="horizontal", fraction=0.12, pad=0.25 if aspect < 0.15 else 0.18,
                      label=label)
@@ -228,8 +248,22 @@ def render(snapshot, field="rho", out=None, all_tags=False, clim=None, cmap="vir
     return out
 
 
-def _draw_bodies(ax, sc, plane, dim):
-    """The scene's bodies, filled grey with their outline: 2D polygons, or a 3D mesh's cut by the slice plane."""
+def _parse_project(text, dim, slice):
+    """--project AXIS or AXIS:mean -> (axis index, "integral" or "mean")."""
+    if dim != 3:
+        raise WarpsphError(f"--project {text!r} needs a 3D snapshot; this one is {dim}D")
+    if slice:
+        raise WarpsphError(f"--project and --slice exclude each other (got --project {text!r}, --slice {slice!r})")
+    axis, _, how = text.strip().partition(":")
+    how = how or "integral"
+    if axis not in ("x", "y", "z") or how not in ("integral", "mean"):
+        raise WarpsphError(f"--project {text!r} must be AXIS or AXIS:mean with AXIS one of x, y, z (e.g. z, z:mean)")
+    return "xyz".index(axis), how
+
+
+def _draw_bodies(ax, sc, plane, dim, project_axes=None):
+    """The scene's bodies, filled grey with their outline: 2D polygons, a 3D mesh's cut by the slice plane, or a 3D
+    mesh's silhouette in a projection (its triangles projected onto the picture's two axes)."""
     walls = getattr(sc, "walls", None) if sc is not None else None
     if walls is None:
         return
@@ -240,54 +274,17 @@ def _draw_bodies(ax, sc, plane, dim):
             continue
         if dim == 2:
             loops = [np.asarray(verts)[:, :2]]
+        elif project_axes is not None and hasattr(b, "faces"):
+            tri = np.asarray(verts)[np.asarray(b.faces)][:, :, project_axes]
+            for t in tri:
+                ax.add_patch(Patch(t, closed=True, facecolor="0.6", edgecolor="0.6", lw=0.3, zorder=3))
+            continue
         elif plane is not None and hasattr(b, "faces"):
             loops = mesh_section(np.asarray(verts), np.asarray(b.faces), *plane)
         else:
             continue
         for loop in loops:
             ax.add_patch(Patch(loop, closed=True, facecolor="0.6", edgecolor="black", lw=0.8, zorder=3))
-
-
-def mesh_section(vertices, faces, axis, value):
-    """The closed loops (in the plane's two other coordinates) where the plane x[axis] = value cuts a closed
-    triangle mesh."""
-    keep = [a for a in range(3) if a != axis]
-    tri = vertices[faces]
-    sd = tri[:, :, axis] - value
-    segs = []
-    for t, d in zip(tri, sd):
-        pts = []
-        for i, j in ((0, 1), (1, 2), (2, 0)):
-            if (d[i] < 0) != (d[j] < 0):
-                w = d[i] / (d[i] - d[j])
-                pts.append(t[i] + w * (t[j] - t[i]))
-        if len(pts) == 2:
-            segs.append((pts[0][keep], pts[1][keep]))
-    if not segs:
-        return []
-    scale = max(float(np.ptp(vertices)), 1e-300)
-    key = (lambda q: (round(q[0] / scale, 9), round(q[1] / scale, 9)))
-    ends = {}
-    for k, (a, b) in enumerate(segs):
-        ends.setdefault(key(a), []).append(k)
-        ends.setdefault(key(b), []).append(k)
-    used, loops = set(), []
-    for start in range(len(segs)):
-        if start in used:
-            continue
-        used.add(start)
-        loop = [segs[start][0], segs[start][1]]
-        while True:
-            nxt = [k for k in ends.get(key(loop[-1]), []) if k not in used]
-            if not nxt:
-                break
-            k = nxt[0]
-            used.add(k)
-            a, b = segs[k]
-            loop.append(b if key(a) == key(loop[-1]) else a)
-        if len(loop) > 3:
-            loops.append(np.asarray(loop))
-    return loops
 
 
 def _profile(x, vals, field, out, title, exact, t, view=None):
@@ -320,6 +317,9 @@ def render_series(path, field="rho", gif=None, all_tags=False, clim=None, fps=8,
     """A GIF of every snapshot of a run folder (colour range fixed over the series)."""
     files = snapshots(path)
     kw.setdefault("scene", run_scene_of(files[-1]))
+    if clim is None and kw.get("project") and not str(kw["project"]).endswith(":mean"):
+        raise WarpsphError(f"--gif with --project {kw['project']} needs --clim LO,HI: the column integrals' range is "
+                           f"not the particles' (render one snapshot first to see it)")
     if clim is None:
         clim = series_clim(files, field, all_tags)
     gif = gif or os.path.join(path if os.path.isdir(path) else os.path.dirname(path), f"{field}.gif")
@@ -355,20 +355,3 @@ def _write_gif(frames, gif, fps):
         imgs[0].save(gif, save_all=True, append_images=imgs[1:], duration=int(1000 / fps), loop=0)
         return
     imageio.mimsave(gif, [imageio.imread(f) for f in frames], duration=1.0 / fps, loop=0)
-
-
-def surface_table(snapshot, walls, band=2.0, gamma=None, p_inf=None, q_inf=None):
-    """Pressure along a body surface: for fluid particles within `band` spacings of the wall, the
-    nearest surface point's arc position is approximated by x (chord-wise); returns x, side (+1 upper,
-    -1 lower by the normal's y sign), p and, when p_inf and q_inf are given, Cp."""
-    d = _select(io.load(snapshot), False)
-    dist, nrm = walls.query(d["x"])
-    spacing = (d["m"] / d["rho"]) ** (1.0 / d["x"].shape[1])
-    near = dist < band * spacing
-    x = d["x"][near, 0]
-    side = np.sign(nrm[near, 1]) if d["x"].shape[1] > 1 else np.ones(near.sum())
-    p = d["p"][near]
-    out = {"x": x, "side": side, "p": p}
-    if p_inf is not None and q_inf:
-        out["cp"] = (p - p_inf) / q_inf
-    return out
