@@ -3,7 +3,8 @@
 A circle of radius `radius` at the origin in a stream of Mach `mach` (rho = 1, p = 1/gamma, sound speed 1)
 along +x, built by warpsph.setup.body_in_stream: a supersonic inlet `upstream` ahead of the body's front, an
 outlet `downstream` behind its back, a periodic cross-stream of half-width `half_width` (0: the builder's
-choices, 4, 4 and 5 radii). The whole domain starts as free stream, so the bow shock forms in front while
+choices, 4, 4 and 5 radii, or wider where the row of cylinders would choke the stream behind its bow shocks:
+7.5 radii at Mach 2, warpsph.setup.cascade_half_width). The whole domain starts as free stream, so the bow shock forms in front while
 the gas leaves the rear faster than it can fill the space behind it (a near-vacuum wake forms there first).
 With `adapt`, ds = dx / `refine` (2) within `body_distance` of the cylinder (0: 5 dx) and at shocks. The ghosts lie in
 layers parallel to the surface (`ghost_layout` "fitted"; "lattice" cuts them from a lattice), `ghost_refine`

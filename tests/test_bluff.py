@@ -30,6 +30,40 @@ def test_billig_and_normal_shock():
         billig_standoff(2.0, "wedge")
 
 
+def test_kantrowitz_limit_and_the_default_cascade_width(capsys):
+    """The starting limit of a channel (textbook values, gamma = 1.4: A/A* 1.6875 and p0_2/p0_1 0.7209 at Mach
+    2; the limit tends to 0.600 as Mach grows), and body_in_stream's default half_width, which keeps the periodic
+    row of bodies within three quarters of the blockage it allows: wider at low Mach (a cylinder of radius 0.2
+    at Mach 2 in a cross-stream of half-width 0.8 chokes and its bow shock runs upstream:
+    docs/decisions/cascade-width.md). A narrower half_width given by hand is used and warned about."""
+    from warpsph.exact.shocks import area_ratio, normal_shock_p0_ratio, unstart_open_fraction
+    from warpsph.setup import cascade_half_width, frontal_extent
+    assert area_ratio(2.0) == pytest.approx(1.6875, rel=1e-12)
+    assert normal_shock_p0_ratio(2.0) == pytest.approx(0.72087, rel=1e-4)
+    assert unstart_open_fraction(2.0) == pytest.approx(1 / (1.6875 * 0.72087), rel=1e-4)
+    assert unstart_open_fraction(1e4) == pytest.approx(0.6, abs=2e-3)
+    assert unstart_open_fraction(1.0 + 1e-9) == pytest.approx(1.0, abs=1e-6)
+    with pytest.raises(ValueError, match="supersonic"):
+        unstart_open_fraction(0.9)
+    c = circle((0.0, 0.0), 0.2, n=64)
+    assert frontal_extent([c], 2) == pytest.approx(0.4, rel=1e-3)
+    from warpsph.bodies import sphere
+    assert frontal_extent([sphere((0, 0, 0), 0.1, 3)], 3) == pytest.approx(math.pi * 0.01, rel=0.01)
+    for M in (1.5, 2.0, 3.0, 6.0):
+        sc = body_in_stream("c", [c], M, 0.05)
+        W = sc.domain[1][1]
+        blocked = 0.4 / (2 * W)
+        assert blocked <= 0.75 * (1 - unstart_open_fraction(M)) + 0.05 / (2 * W), (M, W)
+        assert W >= 2.5 * 0.4 - 0.05
+    assert cascade_half_width([c], 2, 2.0) == pytest.approx(0.2 / (0.75 * (1 - unstart_open_fraction(2.0))))
+    capsys.readouterr()
+    body_in_stream("c", [c], 2.0, 0.05, half_width=0.8)
+    err = capsys.readouterr().err
+    assert "warning: c: half_width = 0.8" in err and "Kantrowitz" in err and "25%" in err
+    body_in_stream("c", [c], 2.0, 0.05, half_width=1.5)
+    assert "warning" not in capsys.readouterr().err
+
+
 def _synthetic(mach, radius, x_shock, p0, dx=0.01, jitter=0.0, seed=0):
     """Fluid on a lattice around a circle of `radius`: free stream upstream of x_shock, the normal shock's p2
     behind it, and p = p0 (1 - 0.3 theta^2) in the layer next to the surface (theta from the stagnation line)."""

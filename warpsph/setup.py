@@ -7,8 +7,12 @@ bodies far apart), with local adaptivity next to the bodies and at shocks when `
 rho = 1, p = 1/gamma (sound speed 1), so its speed is `mach`. The region is sized from the bodies' extent,
 unless given: `upstream` (inlet to the bodies' front, default twice the extent across the stream, at
 least 8 spacings: room for a blunt body's bow shock down to Mach 1.5), `downstream` (bodies' back to the
-outlet, default the larger of twice the extent across the stream and the extent along it) and `half_width` (centre line to the periodic edge,
-default 2.5 times the extent across the stream).
+outlet, default the larger of twice the extent across the stream and the extent along it) and `half_width`
+(centre line to the periodic edge, default 2.5 times the extent across the stream, or wider where the stream
+needs it: the periodic cross-stream makes a cascade of bodies, and a gap narrower than Kantrowitz's starting
+limit chokes the flow behind the bow shock, which then travels upstream without end; the default leaves the
+bodies at most three quarters of the blockage that limit allows, `cascade_half_width`). A half_width given
+narrower than the limit is used, with a warning.
 Every part of it is checked: a body that leaves less than a kernel support to the inlet, the outlet or the
 periodic edge, a Mach number at or below 1, or a spacing that puts fewer than 4 spacings across a body, is
 refused with the value named (WarpsphError).
@@ -27,6 +31,32 @@ from warpsph.scene import Scene, SolverOptions
 def _extent(bodies, dim):
     pts = np.vstack([b.vertices for b in bodies])
     return pts.min(axis=0), pts.max(axis=0)
+
+
+def frontal_extent(bodies, dim):
+    """What the bodies block of the stream (along x): the sum of their extents across it in 2D, of their
+    projected areas in 3D (half the sum of |n_x| times the triangles' areas for a mesh: exact for a convex body,
+    more for others)."""
+    total = 0.0
+    for b in bodies:
+        V = np.asarray(b.vertices, dtype=np.float64)
+        if dim == 2 or not hasattr(b, "faces"):
+            ext = V.max(axis=0) - V.min(axis=0)
+            total += float(ext[1]) if dim == 2 else float(np.prod(ext[1:]))
+        else:
+            T = V[np.asarray(b.faces)]
+            n = np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0])  # twice the area times the normal
+            total += 0.25 * float(np.abs(n[:, 0]).sum())
+    return total
+
+
+def cascade_half_width(bodies, dim, mach, gamma=1.4, margin=0.75):
+    """The half-width of a periodic cross-stream at which the bodies block `margin` of the blockage that
+    Kantrowitz's starting limit allows at Mach `mach` (warpsph.exact.shocks.unstart_open_fraction)."""
+    from warpsph.exact.shocks import unstart_open_fraction
+    allowed = margin * (1.0 - unstart_open_fraction(mach, gamma))
+    F = frontal_extent(bodies, dim)
+    return 0.5 * F / allowed if dim == 2 else 0.5 * math.sqrt(F / allowed)
 
 
 def body_in_stream(name, bodies, mach, dx, t_end=2.0, upstream=0.0, downstream=0.0, half_width=0.0, adapt=False,
@@ -80,7 +110,16 @@ def body_in_stream(name, bodies, mach, dx, t_end=2.0, upstream=0.0, downstream=0
     across = float(size[1:].max())
     up = float(upstream) or max(2.0 * across, 8.0 * dx)
     down = float(downstream) or max(2.0 * across, float(size[0]))
-    W = float(half_width) or 2.5 * across
+    W = float(half_width) or max(2.5 * across, cascade_half_width(bodies, dim, mach, gamma))
+    if half_width and W < cascade_half_width(bodies, dim, mach, gamma, margin=1.0):
+        import sys
+        from warpsph.exact.shocks import unstart_open_fraction
+        blocked = frontal_extent(bodies, dim) / ((2.0 * W) ** (dim - 1))
+        limit = 1.0 - unstart_open_fraction(mach, gamma)
+        print(f"warpsph: warning: {name}: half_width = {W:g} makes the periodic row of bodies block {blocked:.0%} of "
+              f"the stream; at Mach {mach:g} the flow behind a bow shock passes a blockage of {limit:.0%} at most "
+              f"(Kantrowitz's limit): the gap may choke and the bow shock travel upstream. The default half_width "
+              f"is {cascade_half_width(bodies, dim, mach, gamma):.3g}", file=sys.stderr)
     x_in, x_out = float(lo_b[0]) - up, float(hi_b[0]) + down
     n_w = int(round(2 * W / dx))
     W = 0.5 * n_w * dx

@@ -178,3 +178,29 @@ def normal_shock_p_ratio(mach, gamma=1.4):
     """p2 / p1 across a normal shock of upstream Mach number `mach`."""
     M, g = float(mach), float(gamma)
     return 1.0 + 2.0 * g / (g + 1.0) * (M * M - 1.0)
+
+
+def area_ratio(mach, gamma=1.4):
+    """A / A*: the isentropic area ratio at Mach `mach`."""
+    M, g = float(mach), float(gamma)
+    return (1.0 / M) * ((2.0 / (g + 1.0)) * (1.0 + 0.5 * (g - 1.0) * M * M)) ** ((g + 1.0) / (2.0 * (g - 1.0)))
+
+
+def normal_shock_p0_ratio(mach, gamma=1.4):
+    """p0_2 / p0_1, the total-pressure ratio across a normal shock of upstream Mach number `mach`."""
+    M, g = float(mach), float(gamma)
+    a = ((g + 1.0) * M * M / ((g - 1.0) * M * M + 2.0)) ** (g / (g - 1.0))
+    b = ((g + 1.0) / (2.0 * g * M * M - (g - 1.0))) ** (1.0 / (g - 1.0))
+    return a * b
+
+
+def unstart_open_fraction(mach, gamma=1.4):
+    """The smallest open fraction A_gap / A of a channel (or of a periodic array of bodies, a cascade) that a
+    stream of Mach `mach` passes with a normal shock standing in front of the gap (Kantrowitz's starting
+    limit): A_gap / A = (A* / A)(M) / (p0_2 / p0_1)(M). A narrower gap chokes the flow behind the bow shock,
+    and the shock travels upstream without end. 1 at Mach 1; 0.822 at Mach 2, 0.719 at Mach 3, 0.600 as Mach
+    grows without bound (gamma = 1.4)."""
+    M = float(mach)
+    if not M > 1:
+        raise ValueError(f"unstart_open_fraction needs supersonic flow, got Mach {M}")
+    return 1.0 / (area_ratio(M, gamma) * normal_shock_p0_ratio(M, gamma))
