@@ -16,6 +16,7 @@ from warpsph.boundaries import Inlet, OpenBoundaries, open_lengths
 from warpsph.errors import WarpsphError
 from warpsph.exact.shocks import rayleigh_pitot
 from warpsph.scene import Scene, SolverOptions
+from warpsph.setup import warn_if_choked
 
 
 def scene(mach=2.0, radius=0.1, dx=0.025, t_end=0.4, upstream=0.3, downstream=0.4, half_width=0.25,
@@ -34,6 +35,7 @@ def scene(mach=2.0, radius=0.1, dx=0.025, t_end=0.4, upstream=0.3, downstream=0.
     e0 = p0 / ((gamma - 1.0) * rho0)
     walls = Walls([sphere((0.0, 0.0, 0.0), radius, int(subdivisions))], 3)
     W = float(half_width)
+    warn_if_choked("sphere3d", walls.bodies, 3, mach, gamma, W)
     n_w = int(round(2 * W / dx))
     W = 0.5 * n_w * dx
     _, travel, buffer, remove_after = open_lengths(dx, eta, opts.skin)

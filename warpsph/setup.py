@@ -59,6 +59,21 @@ def cascade_half_width(bodies, dim, mach, gamma=1.4, margin=0.75):
     return 0.5 * F / allowed if dim == 2 else 0.5 * math.sqrt(F / allowed)
 
 
+def warn_if_choked(name, bodies, dim, mach, gamma, half_width):
+    """Warn (stderr) where a periodic cross-stream of this half-width is narrower than Kantrowitz's limit."""
+    W = float(half_width)
+    if W >= cascade_half_width(bodies, dim, mach, gamma, margin=1.0):
+        return
+    import sys
+    from warpsph.exact.shocks import unstart_open_fraction
+    blocked = frontal_extent(bodies, dim) / ((2.0 * W) ** (dim - 1))
+    limit = 1.0 - unstart_open_fraction(mach, gamma)
+    print(f"warpsph: warning: {name}: half_width = {W:g} makes the periodic row of bodies block {blocked:.0%} of "
+          f"the stream; at Mach {mach:g} the flow behind a bow shock passes a blockage of {limit:.0%} at most "
+          f"(Kantrowitz's limit): the gap may choke and the bow shock travel upstream; half_width >= "
+          f"{cascade_half_width(bodies, dim, mach, gamma):.3g} keeps within three quarters of it", file=sys.stderr)
+
+
 def body_in_stream(name, bodies, mach, dx, t_end=2.0, upstream=0.0, downstream=0.0, half_width=0.0, adapt=False,
                    body_distance=0.0, gamma=1.4, ghost_refine=2, ghost_layout="fitted", output_dt=0.0,
                    options=None, notes="", refine=2.0):
@@ -111,15 +126,8 @@ def body_in_stream(name, bodies, mach, dx, t_end=2.0, upstream=0.0, downstream=0
     up = float(upstream) or max(2.0 * across, 8.0 * dx)
     down = float(downstream) or max(2.0 * across, float(size[0]))
     W = float(half_width) or max(2.5 * across, cascade_half_width(bodies, dim, mach, gamma))
-    if half_width and W < cascade_half_width(bodies, dim, mach, gamma, margin=1.0):
-        import sys
-        from warpsph.exact.shocks import unstart_open_fraction
-        blocked = frontal_extent(bodies, dim) / ((2.0 * W) ** (dim - 1))
-        limit = 1.0 - unstart_open_fraction(mach, gamma)
-        print(f"warpsph: warning: {name}: half_width = {W:g} makes the periodic row of bodies block {blocked:.0%} of "
-              f"the stream; at Mach {mach:g} the flow behind a bow shock passes a blockage of {limit:.0%} at most "
-              f"(Kantrowitz's limit): the gap may choke and the bow shock travel upstream. The default half_width "
-              f"is {cascade_half_width(bodies, dim, mach, gamma):.3g}", file=sys.stderr)
+    if half_width:
+        warn_if_choked(name, bodies, dim, mach, gamma, W)
     x_in, x_out = float(lo_b[0]) - up, float(hi_b[0]) + down
     n_w = int(round(2 * W / dx))
     W = 0.5 * n_w * dx
