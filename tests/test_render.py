@@ -132,3 +132,28 @@ def test_mesh_section_is_the_bodys_cut():
         assert area == pytest.approx(np.pi * r * r, rel=0.02), (z, area)
         assert np.allclose(np.hypot(x - 0.1, y + 0.2), r, rtol=0.02)
     assert mesh_section(s.vertices, s.faces, 2, 2.0) == []
+
+
+def test_radial_profile_of_a_blast_and_the_radial_velocity(tmp_path, capsys):
+    """--radial draws a 2D Sedov run's particles against r with the exact solution; vr is the velocity along
+    the radius: -1 everywhere in Noh's initial state (gas falling in at unit speed)."""
+    from warpsph import io
+    from warpsph.render import field_values
+    out = str(tmp_path / "sedov")
+    assert main(["run", "sedov", "-p", "n=24", "--t-end", "0.02", "--out", out, "--device", "cpu", "--quiet"]) == 0
+    for field in ("rho", "p", "vr"):
+        png = str(tmp_path / f"radial_{field}.png")
+        assert main(["render", out, "--field", field, "--radial", "--out", png]) == 0
+        _png_ok(png)
+    noh = str(tmp_path / "noh")
+    assert main(["run", "noh", "-p", "n=16", "--t-end", "0.01", "--output-dt", "0.01", "--out", noh, "--device",
+                 "cpu", "--quiet"]) == 0
+    d = io.load(os.path.join(noh, "noh_00000.h5"))
+    assert np.allclose(field_values(d, "vr"), -1.0, atol=1e-12)
+    capsys.readouterr()
+    tube = str(tmp_path / "tube")
+    assert main(["run", "shock_tube", "-p", "nx=50", "--t-end", "0.01", "--out", tube, "--device", "cpu",
+                 "--quiet"]) == 0
+    capsys.readouterr()
+    assert main(["render", tube, "--radial"]) == 2
+    assert "--radial needs a 2D or 3D snapshot" in capsys.readouterr().err

@@ -51,6 +51,9 @@ def _parser():
     g.add_argument("--project", default=None, metavar="AXIS[:mean]",
                    help="3D: integrate the field along AXIS (x, y or z): its column integral (of rho: the column "
                         "density), or with :mean its mean along the line of sight")
+    g.add_argument("--radial", action="store_true",
+                   help="2D/3D: every particle's value against its distance from the origin, with the scene's exact "
+                        "radial solution (Sedov, Noh)")
     g.add_argument("--interp", default="shepard", choices=("shepard", "linear", "plain"),
                    help="kernel interpolation onto the pixels (default shepard: normalised, never overshoots)")
     g.add_argument("--device", default="cpu", help="where the interpolation kernel runs (cpu, cuda)")
@@ -147,7 +150,7 @@ def _render(args):
     if args.pixels is not None and args.pixels < 2:
         raise WarpsphError(f"--pixels {args.pixels} must be at least 2")
     kw = dict(cmap=args.cmap, window=window, pixels=args.pixels, log=args.log, slice=args.slice, interp=args.interp,
-              device=args.device, project=args.project)
+              device=args.device, project=args.project, radial=args.radial)
     if args.gif:
         print(render.render_series(args.path, args.field, args.gif, args.all_tags, clim, **kw))
     else:

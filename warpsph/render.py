@@ -1,7 +1,7 @@
 """Pictures of snapshots: kernel-interpolated fields on a pixel grid (on the device), drawn with matplotlib.
 
   warpsph render OUT [--field rho] [--time T] [--out PNG] [--gif GIF] [--clim LO,HI] [--cmap NAME] [--log]
-                     [--window X0,X1,Y0,Y1] [--pixels NX] [--slice z=0.5 | --project z[:mean]]
+                     [--window X0,X1,Y0,Y1] [--pixels NX] [--slice z=0.5 | --project z[:mean] | --radial]
                      [--interp shepard|linear|plain]
 
 OUT is a snapshot file or a run folder (then the snapshot nearest to --time, by default the last).
@@ -18,8 +18,10 @@ rebuilt. matplotlib's imshow draws the picture: axes with coordinates, aspect ra
 the field, the title above it (PyVista's screenshots have neither axes nor a free layout).
 1D snapshots are drawn as a profile of the fluid, over the scene's region of interest, with the scene's
 exact solution over it when it has one.
+`--radial` plots a 2D or 3D run's particles against their distance from the origin with the scene's exact
+radial solution (warpsph.profiles).
 Fields: any stored scalar (rho, p, e, h, m, alpha, cs, div_v, shock, ds), vx, vy, vz (the components the
-snapshot has), speed, mach (|v| / cs), entropy (p / rho^gamma) and schlieren (exp(-k |grad rho| / max |grad rho|)
+snapshot has), vr (along the radius from the origin), speed, mach (|v| / cs), entropy (p / rho^gamma) and schlieren (exp(-k |grad rho| / max |grad rho|)
 on the pixel grid, k = 10).
 """
 import glob
@@ -33,7 +35,7 @@ from warpsph import io
 from warpsph.errors import WarpsphError
 from warpsph.geometry import mesh_section
 
-DERIVED = ("vx", "vy", "vz", "speed", "mach", "entropy", "schlieren")
+DERIVED = ("vx", "vy", "vz", "vr", "speed", "mach", "entropy", "schlieren")
 SCHLIEREN_K = 10.0
 
 
@@ -43,6 +45,11 @@ def field_values(d, field):
         if d["v"].shape[1] <= k:
             raise WarpsphError(f"field {field!r} does not exist in a {d['v'].shape[1]}D snapshot")
         return d["v"][:, k]
+    if field == "vr":
+        # the velocity along the radius from the origin (the centre of the blast and implosion scenes)
+        x = np.asarray(d["x"], dtype=np.float64)
+        r = np.linalg.norm(x, axis=1)
+        return np.einsum("ij,ij->i", np.asarray(d["v"], dtype=np.float64), x) / np.maximum(r, 1e-300)
     if field == "speed":
         return np.linalg.norm(d["v"], axis=1)
     if field == "mach":
@@ -126,7 +133,7 @@ def _parse_slice(text, dim, lo, hi):
 
 def render(snapshot, field="rho", out=None, all_tags=False, clim=None, cmap="viridis", window=None,
            title=None, exact=None, pixels=None, log=False, slice=None, interp="shepard", device="cpu",
-           scene="auto", project=None):
+           scene="auto", project=None, radial=False):
     """Render one snapshot to a PNG; returns the PNG path. window: (x0, x1, y0, y1) in the picture's plane."""
     import matplotlib
     matplotlib.use("Agg")
@@ -147,11 +154,18 @@ def render(snapshot, field="rho", out=None, all_tags=False, clim=None, cmap="vir
     sc = run_scene_of(snapshot) if scene == "auto" else scene
     t = float(attrs["time"])
     title = title or f"{attrs.get('scene', '')}: {field}, t = {t:.4g}, N = {len(vals)}"
+    if radial:
+        from warpsph.profiles import radial_profile
+        if dim == 1:
+            raise WarpsphError("--radial needs a 2D or 3D snapshot; a 1D one is drawn as a profile already")
+        return radial_profile(sel["x"], vals, field, out, title, sc.exact if (exact is None and sc is not None)
+                              else exact, t)
     if dim == 1:
         if exact is None and sc is not None:
             exact = sc.exact
         view = getattr(sc, "view", None) if sc is not None else None
-        return _profile(sel["x"][:, 0], vals, field, out, title, exact, t, view)
+        from warpsph.profiles import profile
+        return profile(sel["x"][:, 0], vals, field, out, title, exact, t, view)
     x = np.asarray(sel["x"], dtype=np.float64)
     lo, hi = x.min(axis=0), x.max(axis=0)
     axes = [0, 1]
@@ -285,32 +299,6 @@ def _draw_bodies(ax, sc, plane, dim, project_axes=None):
             continue
         for loop in loops:
             ax.add_patch(Patch(loop, closed=True, facecolor="0.6", edgecolor="black", lw=0.8, zorder=3))
-
-
-def _profile(x, vals, field, out, title, exact, t, view=None):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    if view is not None:
-        keep = (x >= view[0][0]) & (x <= view[0][1])
-        x, vals = x[keep], vals[keep]
-    o = np.argsort(x)
-    fig, ax = plt.subplots(figsize=(7, 4))
-    ax.plot(x[o], vals[o], ".", ms=3, label="warpsph")
-    key = {"rho": "rho", "p": "p", "vx": "u"}.get(field)
-    if exact is not None and key is not None:
-        xs = np.linspace(x.min(), x.max(), 2000)
-        ex = exact(xs, t)
-        if key in ex:
-            ax.plot(xs, ex[key], "k-", lw=1, label="exact")
-    ax.set_xlabel("x")
-    ax.set_ylabel(field)
-    ax.set_title(title, fontsize=9)
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
-    return out
 
 
 def render_series(path, field="rho", gif=None, all_tags=False, clim=None, fps=8, **kw):
