@@ -40,6 +40,12 @@ def test_render_2d_field_and_gif(tmp_path, capsys):
     assert series_clim(files, "rho") == (float(rho.min()), float(rho.max()))
     assert series_clim(files, "schlieren") == (float(np.exp(-SCHLIEREN_K)), 1.0)
     assert main(["render", out, "--field", "schlieren", "--gif", str(tmp_path / "s.gif")]) == 0
+    # a video of the series: as many frames as snapshots, every frame the same size
+    import imageio.v2 as imageio
+    mp4 = str(tmp_path / "rho.mp4")
+    assert main(["render", out, "--gif", mp4]) == 0
+    frames = [f for f in imageio.get_reader(mp4, format="FFMPEG")]  # its len() is inf: no list()
+    assert len(frames) == 3 and len({f.shape for f in frames}) == 1 and frames[0].shape[0] > 100
 
 
 def test_render_1d_profile_and_bad_field(tmp_path, capsys):

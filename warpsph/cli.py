@@ -39,7 +39,8 @@ def _parser():
     g.add_argument("--field", default="rho", help="rho, p, e, h, mach, speed, vx, vy, div_v, ds, shock, ...")
     g.add_argument("--time", type=float, default=None, help="snapshot nearest to this time (default: last)")
     g.add_argument("--out", default=None, help="PNG path (default: next to the snapshot)")
-    g.add_argument("--gif", default=None, metavar="GIF", help="write a GIF of every snapshot instead")
+    g.add_argument("--gif", default=None, metavar="GIF",
+                   help="write a GIF of every snapshot instead (a path ending in .mp4: a video, with imageio-ffmpeg)")
     g.add_argument("--clim", default=None, metavar="LO,HI", help="colour range")
     g.add_argument("--all-tags", action="store_true", help="draw ghosts and buffers too")
     g.add_argument("--cmap", default="viridis", help="a matplotlib colour map (default viridis; schlieren: gray)")

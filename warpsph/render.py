@@ -302,7 +302,8 @@ def _draw_bodies(ax, sc, plane, dim, project_axes=None):
 
 
 def render_series(path, field="rho", gif=None, all_tags=False, clim=None, fps=8, **kw):
-    """A GIF of every snapshot of a run folder (colour range fixed over the series)."""
+    """A GIF, or with a path ending in .mp4 a video (needs imageio-ffmpeg), of every snapshot of a run folder
+    (colour range fixed over the series)."""
     files = snapshots(path)
     kw.setdefault("scene", run_scene_of(files[-1]))
     if clim is None and kw.get("project") and not str(kw["project"]).endswith(":mean"):
@@ -311,12 +312,19 @@ def render_series(path, field="rho", gif=None, all_tags=False, clim=None, fps=8,
     if clim is None:
         clim = series_clim(files, field, all_tags)
     gif = gif or os.path.join(path if os.path.isdir(path) else os.path.dirname(path), f"{field}.gif")
+    video = gif.lower().endswith(".mp4")
+    if video:
+        try:
+            import imageio_ffmpeg  # noqa: F401
+        except ImportError:
+            raise WarpsphError(f"{gif!r}: an .mp4 needs imageio-ffmpeg (pip install imageio imageio-ffmpeg); "
+                               f"a .gif needs nothing more") from None
     frames = []
     import tempfile
     with tempfile.TemporaryDirectory() as tmp:
         for k, f in enumerate(files):
             frames.append(render(f, field, os.path.join(tmp, f"frame{k:05d}.png"), all_tags, clim, **kw))
-        _write_gif(frames, gif, fps)
+        (_write_mp4 if video else _write_gif)(frames, gif, fps)
     return gif
 
 
@@ -334,12 +342,23 @@ def series_clim(files, field, all_tags=False):
     return (lo, hi)
 
 
+def _write_mp4(frames, path, fps):
+    """An H.264 video of the frames, each padded with white to the largest frame's size (rounded up to 16, the
+    codec's macro block), so that no frame is rescaled."""
+    import imageio.v2 as imageio
+    from PIL import Image
+    imgs = [Image.open(f).convert("RGB") for f in frames]
+    w = max(i.size[0] for i in imgs)
+    h = max(i.size[1] for i in imgs)
+    w, h = -(-w // 16) * 16, -(-h // 16) * 16
+    with imageio.get_writer(path, fps=fps, codec="libx264", quality=8, macro_block_size=16) as out:
+        for i in imgs:
+            canvas = Image.new("RGB", (w, h), "white")
+            canvas.paste(i, (0, 0))
+            out.append_data(np.asarray(canvas))
+
+
 def _write_gif(frames, gif, fps):
-    try:
-        import imageio.v2 as imageio
-    except ImportError:
-        from PIL import Image
-        imgs = [Image.open(f).convert("P", palette=Image.ADAPTIVE) for f in frames]
-        imgs[0].save(gif, save_all=True, append_images=imgs[1:], duration=int(1000 / fps), loop=0)
-        return
-    imageio.mimsave(gif, [imageio.imread(f) for f in frames], duration=1.0 / fps, loop=0)
+    from PIL import Image
+    imgs = [Image.open(f).convert("P", palette=Image.ADAPTIVE) for f in frames]
+    imgs[0].save(gif, save_all=True, append_images=imgs[1:], duration=int(1000 / fps), loop=0)
