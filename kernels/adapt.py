@@ -141,6 +141,8 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
 
     @wp.func
     def vol_ratio(m: dtype, rho: dtype, ds: dtype):
+        """V / V_ref with V = m / rho: the particle's own volume (rho its density), or with the mass-based measure
+        its volume at the reference density (rho = rho_ref, adapt_measure = "mass")."""
         return (m / rho) / wp.pow(ds, dtype(dim))
 
     @wp.func
@@ -168,10 +170,10 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
     def merge_partner(x: wp.array(dtype=vec), tag: wp.array(dtype=wp.int32), m: wp.array(dtype=dtype),
                       rho: wp.array(dtype=dtype), ds: wp.array(dtype=dtype), nbr: wp.array2d(dtype=wp.int32),
                       count: wp.array(dtype=wp.int32), period: vec, walls: int, wd: wp.array(dtype=dtype),
-                      wn: wp.array(dtype=vec), merge_v: dtype, partner: wp.array(dtype=wp.int32)):
+                      wn: wp.array(dtype=vec), merge_v: dtype, rho_ref: dtype, partner: wp.array(dtype=wp.int32)):
         a = wp.tid()
         partner[a] = -1
-        if tag[a] != FLUID or vol_ratio(m[a], rho[a], ds[a]) >= merge_v:
+        if tag[a] != FLUID or vol_ratio(m[a], wp.where(rho_ref > dtype(0.0), rho_ref, rho[a]), ds[a]) >= merge_v:
             return
         best = dtype(FAR)
         pb = int(-1)
@@ -187,7 +189,7 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
         # the nearest fluid neighbour must qualify too: a pair with a third particle between them
         # would put the merged particle on top of it
         if pb >= 0:
-            if vol_ratio(m[pb], rho[pb], ds[pb]) >= merge_v:
+            if vol_ratio(m[pb], wp.where(rho_ref > dtype(0.0), rho_ref, rho[pb]), ds[pb]) >= merge_v:
                 pb = -1
         # next to a wall the merged particle must stay clear of it (the same test from both sides)
         if pb >= 0 and walls != 0:
@@ -245,10 +247,11 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
                     ds: wp.array(dtype=dtype), walls: int, wd: wp.array(dtype=dtype),
                     x: wp.array(dtype=vec), h: wp.array(dtype=dtype), eta: dtype, crowd: dtype, split_f: dtype,
                     nbr: wp.array2d(dtype=wp.int32), count: wp.array(dtype=wp.int32), period: vec,
-                    m_floor: dtype, flag: wp.array(dtype=wp.int32), ncrowd: wp.array(dtype=wp.int32)):
+                    m_floor: dtype, rho_ref: dtype, flag: wp.array(dtype=wp.int32), ncrowd: wp.array(dtype=wp.int32)):
         a = wp.tid()
         f = int(0)
-        if tag[a] == FLUID and vol_ratio(m[a], rho[a], ds[a]) > split_f and m[a] * dtype(inv_nd) >= m_floor:
+        ra = wp.where(rho_ref > dtype(0.0), rho_ref, rho[a])
+        if tag[a] == FLUID and vol_ratio(m[a], ra, ds[a]) > split_f and m[a] * dtype(inv_nd) >= m_floor:
             if not too_close_to_split(walls, wd, m, rho, a):
                 f = 1
                 if crowd > dtype(0.0):

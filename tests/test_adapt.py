@@ -318,3 +318,43 @@ def test_splits_stop_at_the_mass_floor_in_a_rarefaction():
     s.adaptivity.m_floor = 0.0
     s.adapt_pass()
     assert s.stats["splits"] > 256
+
+
+def test_mass_measure_refines_compressed_gas_and_leaves_rarefied_gas():
+    """adapt_measure "mass": split and merge compare m / rho_ref (rho_ref the initial fluid's median density)
+    with ds^d instead of the particle's volume m / rho. Gas compressed 4-fold at ds = ds_max / 2 holds V = V_ref
+    by volume and does not split; by mass V = 4 V_ref and it splits. Rarefied 4-fold at ds = ds_max (by volume
+    4 V_ref: a split, without the mass floor) it stays whole by mass; and by mass a compressed daughter (V = V_ref / 4 by volume, below
+    the merge bound) does not merge."""
+    for measure, splits_compressed, splits_rarefied in (("volume", 0, 256), ("mass", 256, 0)):
+        sc = _lattice_box(0.05, 0.05, ds_scale=0.5)
+        sc.options.update(adapt_measure=measure)
+        s = Solver(sc, device="cpu")
+        s.initialise()
+        p = s.particles
+        rho = p.rho.numpy()[: p.n].copy()
+        p.set_numpy(p.n, rho=4.0 * rho)
+        s.adapt_pass()
+        assert s.stats["splits"] == splits_compressed, measure
+        sc = _lattice_box(0.05, 0.05, ds_scale=1.0)
+        sc.options.update(adapt_measure=measure)
+        s = Solver(sc, device="cpu")
+        s.initialise()
+        p = s.particles
+        p.set_numpy(p.n, rho=0.25 * p.rho.numpy()[: p.n].copy())
+        s.adaptivity.m_floor = 0.0  # the measure itself, not the rarefaction's mass floor
+        s.adapt_pass()
+        assert s.stats["splits"] == splits_rarefied, measure
+    # by mass, compressed daughters stay: no merge where the volume measure would merge them
+    sc = _lattice_box(0.05, 0.05, ds_scale=0.5)
+    sc.options.update(adapt_measure="mass", adapt_merge=True)
+    s = Solver(sc, device="cpu")
+    s.initialise()
+    s.adapt_pass()
+    assert s.stats["splits"] == 256
+    p = s.particles
+    p.set_numpy(p.n, rho=4.0 * p.rho.numpy()[: p.n].copy())
+    s.adapt_pass()
+    assert s.stats["merges"] == 0 and p.n == 1024
+    with pytest.raises(Exception, match="adapt_measure='area' must be"):
+        SolverOptions(adapt=True, adapt_measure="area").validate()

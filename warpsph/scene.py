@@ -61,6 +61,8 @@ class SolverOptions:
     refine_bodies: str = ""        # local adaptivity: only near these bodies (comma-separated names; "": every body)
     refine_boxes: tuple = ()       # local adaptivity: ds = ds_min inside these boxes, ((lo...), (hi...)) pairs (e.g.
     #                                a band refined from the inlet on, kept fine up to the body it feeds)
+    adapt_measure: str = "volume"  # split/merge on V = m / rho ("volume", the paper's) or m / rho_ref ("mass",
+    #                                rho_ref the initial fluid's median density: compressed gas refines in mass too)
     adapt_split: bool = True
     adapt_merge: bool = True
     split_factor: float = 0.0      # split above this V / V_ref (0: max(8/5, 1.1 * 2^d * 2/3), see kernels/adapt.py)
@@ -158,6 +160,8 @@ class SolverOptions:
             if self.refine_bodies and not self.body_distance:
                 raise WarpsphError(f"solver option refine_bodies={self.refine_bodies!r} needs body_distance > 0")
             self.boxes()
+            if self.adapt_measure not in ("volume", "mass"):
+                raise WarpsphError(f"adapt_measure={self.adapt_measure!r} must be 'volume' or 'mass'")
             if not 0 < self.shock_threshold < 1:
                 raise WarpsphError(f"shock_threshold={self.shock_threshold!r} must lie in (0, 1)")
         if not (isinstance(self.fallback_steps, int) and self.fallback_steps >= 1):

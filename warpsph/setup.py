@@ -76,11 +76,12 @@ def warn_if_choked(name, bodies, dim, mach, gamma, half_width):
 
 def body_in_stream(name, bodies, mach, dx, t_end=2.0, upstream=0.0, downstream=0.0, half_width=0.0, adapt=False,
                    body_distance=0.0, gamma=1.4, ghost_refine=2, ghost_layout="fitted", output_dt=0.0,
-                   options=None, notes="", refine=2.0):
+                   options=None, notes="", refine=2.0, adapt_measure="volume"):
     """A Scene of `bodies` in a stream of Mach `mach` along +x at lattice spacing `dx` (see the module's
     text). ghost_layout: "fitted" (layers parallel to the surface; 2D polygons) or "lattice" (cut from a
     lattice ghost_refine times finer than the fluid at the wall; any body). body_distance: with adapt, the
-    refined zone's width next to the bodies (0: 5 dx); refine: with adapt, ds_max / ds_min (ds_max = dx).
+    refined zone's width next to the bodies (0: 5 dx); refine: with adapt, ds_max / ds_min (ds_max = dx);
+    adapt_measure: with adapt, split and merge by "volume" (m / rho, the paper's) or "mass" (SolverOptions).
     options: a SolverOptions to start from."""
     bodies = list(bodies)
     if not bodies:
@@ -116,7 +117,7 @@ def body_in_stream(name, bodies, mach, dx, t_end=2.0, upstream=0.0, downstream=0
         if not (math.isfinite(refine) and refine > 1):
             raise WarpsphError(f"{name}: refine = {refine!r} must exceed 1 (ds_min = dx / refine)")
         bd = float(body_distance) or 5.0 * dx
-        opts.update(adapt=True, ds_max=dx, ds_min=dx / refine, body_distance=bd)
+        opts.update(adapt=True, ds_max=dx, ds_min=dx / refine, body_distance=bd, adapt_measure=adapt_measure)
     eta = opts.eta
     rho0, p0 = 1.0, 1.0 / gamma
     e0 = p0 / ((gamma - 1.0) * rho0)

@@ -38,6 +38,10 @@ class AdaptFeature(Feature):
         m0 = np.asarray(P["m"], dtype=np.float64)
         self.m_floor = 0.999 * min(merge_factor(opts.merge_factor) * float(rho0[fl].min()) * self.ds_min ** dim,
                                    float(m0[fl].min())) if fl.any() else 0.0
+        # the measure split and merge compare with V_ref = ds^d: the particle's volume m / rho (the paper's), or
+        # with adapt_measure "mass" m / rho_ref, rho_ref the initial fluid's median density: a compressed layer is
+        # then refined in mass, not only in volume, and an expanded one is not refined for its volume
+        self.rho_ref = float(np.median(rho0[tag0 == 0])) if opts.adapt_measure == "mass" else 0.0
         if self.ds_min > self.ds_max:
             raise WarpsphError(f"ds_min = {self.ds_min} exceeds ds_max = {self.ds_max}")
         # the graded band is (ds_max - ds_min) / (c_r - 1) wide; a pass reaches at least the
@@ -131,7 +135,8 @@ class AdaptFeature(Feature):
             keep = wp.empty(n, dtype=wp.int32, device=dev)
             wp.launch(ka.merge_partner, dim=n, inputs=[p.x, p.tag, p.m, p.rho, p.ds, nb.nbr, nb.count, s.period,
                                                        1 if p.walls else 0, p.wd, p.wn,
-                                                       s.dtype(merge_factor(o.merge_factor)), partner], device=dev)
+                                                       s.dtype(merge_factor(o.merge_factor)), s.dtype(self.rho_ref),
+                                                       partner], device=dev)
             wp.launch(ka.merge_apply, dim=n, inputs=[partner, s.period, s.lo, s.s_prev, p.x, p.v, p.m,
                                                      p.rho, p.h, p.e, p.alpha, p.id, keep], device=dev)
             kept = compact(s, keep)
@@ -146,8 +151,8 @@ class AdaptFeature(Feature):
             wp.launch(ka.split_flags, dim=n, inputs=[p.tag, p.m, p.rho, p.ds, 1 if p.walls else 0, p.wd, p.x, p.h,
                                                      s.dtype(o.eta), s.dtype(o.split_crowd),
                                                      s.dtype(split_factor(s.dim, o.split_factor, o.merge_factor)),
-                                                     nb.nbr, nb.count, s.period, s.dtype(self.m_floor), flag,
-                                                     self.ncrowd],
+                                                     nb.nbr, nb.count, s.period, s.dtype(self.m_floor),
+                                                     s.dtype(self.rho_ref), flag, self.ncrowd],
                       device=dev)
             scan, ns = flag_scan(s, flag)
             if ns:
