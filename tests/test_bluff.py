@@ -64,11 +64,11 @@ def test_kantrowitz_limit_and_the_default_cascade_width(capsys):
     assert "warning" not in capsys.readouterr().err
 
 
-def _synthetic(mach, radius, x_shock, p0, dx=0.01, jitter=0.0, seed=0):
+def _synthetic(mach, radius, x_shock, p0, dx=0.01, jitter=0.0, seed=0, x_lo=-1.0):
     """Fluid on a lattice around a circle of `radius`: free stream upstream of x_shock, the normal shock's p2
     behind it, and p = p0 (1 - 0.3 theta^2) in the layer next to the surface (theta from the stagnation line)."""
     rng = np.random.default_rng(seed)
-    gx = np.arange(-1.0, 0.5, dx) + 0.5 * dx
+    gx = np.arange(x_lo, 0.5, dx) + 0.5 * dx
     gy = np.arange(-0.5, 0.5, dx) + 0.5 * dx
     X, Y = np.meshgrid(gx, gy, indexing="ij")
     x = np.column_stack([X.ravel(), Y.ravel()]) + jitter * dx * rng.uniform(-1, 1, (X.size, 2))
@@ -95,6 +95,11 @@ def test_bow_shock_measure_finds_the_shock_and_the_nose(jitter):
     assert out["standoff_error"] == pytest.approx(0.1, abs=0.01 / (billig_standoff(M) * R))
     assert out["nose"] == pytest.approx(12.0, rel=1e-9)
     assert out["spacings"] == pytest.approx(-(x_shock + R) / 0.01, abs=1.0)
+    # the spacings are counted in the free stream's spacing, not the compressed layer's: the same answer when the
+    # gas behind the shock is 4 times denser (its particles half as far apart)
+    d = _synthetic(M, R, x_shock, p0=12.0, jitter=jitter, x_lo=-0.42)  # more shocked gas ahead than free stream
+    d["rho"] = np.where(d["x"][:, 0] > x_shock, 4.0, 1.0)
+    assert bow_shock(d, M, R)["spacings"] == pytest.approx(-(x_shock + R) / 0.01, abs=1.0)
 
 
 def test_body_in_stream_refuses_bad_input():

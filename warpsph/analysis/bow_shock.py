@@ -19,7 +19,7 @@ def bow_shock(data, mach, radius, center=None, gamma=1.4, p_inf=None, body=None)
     plain mean over the window would read low); p0 is returned.
     Returns a dict with the measured `standoff` (Delta / R), `standoff_exact` (Billig), their relative error
     `standoff_error`, `nose` (p0 / p_inf), `nose_exact` (pitot / p_inf), `nose_error`, and the spacings across
-    the measured stand-off (`spacings`)."""
+    the measured stand-off (`spacings`, in the free stream's particle spacing)."""
     x = np.asarray(data["x"], dtype=np.float64)
     dim = x.shape[1]
     body = body or ("cylinder" if dim == 2 else "sphere")
@@ -32,9 +32,12 @@ def bow_shock(data, mach, radius, center=None, gamma=1.4, p_inf=None, body=None)
     perp = np.linalg.norm(x[:, 1:], axis=1)
     p2 = normal_shock_p_ratio(mach, gamma) * p_inf
     p_mid = 0.5 * (p_inf + p2)
-    # the free stream's spacing sets the bins (the stagnation line ahead of the shock is undisturbed)
+    # the free stream's spacing sets the bins and counts the spacings across the stand-off: the unshocked gas
+    # ahead of the body (p below the shock's mid value), not the compressed layer behind the shock
     ahead = (x[:, 0] < -radius) & (perp < 3.0 * radius)
-    ds = float(np.median(spacing[ahead])) if np.any(ahead) else float(np.median(spacing))
+    free = ahead & (p < p_mid)
+    ds = float(np.median(spacing[free])) if np.any(free) else (
+        float(np.median(spacing[ahead])) if np.any(ahead) else float(np.median(spacing)))
     line = (x[:, 0] < -radius) & (perp < 1.5 * ds)
     standoff = math.nan
     if np.count_nonzero(line) > 4:
