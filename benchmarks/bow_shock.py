@@ -68,6 +68,12 @@ def run_one(scene, mach, dx, adapt, device, t_end, samples=8, extra=None):
     return out
 
 
+def across(c):
+    """Spacings across the stand-off, in the free stream's spacing dx (the lattice the scene is built on)."""
+    radius = c["params"].get("radius", 0.2 if c["scene"] == "cylinder" else 0.1)
+    return c["standoff"] * radius / c["dx"]
+
+
 def table(cases):
     lines = ["| scene | Mach | dx | mode | fluid N | spacings across | stand-off / R (Billig) | error | "
              "nose p / p_inf (pitot) | error | steps | wall s | fallback |",
@@ -79,7 +85,7 @@ def table(cases):
             continue
         lines.append(
             f"| {c['scene']} | {c['mach']:g} | {c['dx']:g} | {'adaptive' if c['adapt'] else 'uniform'} | {c['N']:.0f} | "
-            f"{c['spacings']:.1f} | {c['standoff']:.3f} ({c['standoff_exact']:.3f}) | {100 * c['standoff_error']:+.1f} % | "
+            f"{across(c):.1f} | {c['standoff']:.3f} ({c['standoff_exact']:.3f}) | {100 * c['standoff_error']:+.1f} % | "
             f"{c['nose']:.3f} ({c['nose_exact']:.3f}) | {100 * c['nose_error']:+.2f} % | {c['steps']} | "
             f"{c['wall']:.0f} | {'yes' if c['fallback'] else 'no'} |")
     return "\n".join(lines)
