@@ -118,6 +118,20 @@ def test_render_3d_slice_is_interpolated(tmp_path, capsys):
     assert main(["render", out, "--field", "p", "--project", "y:mean", "--out", png]) == 0
     _png_ok(png)
     capsys.readouterr()
+    # the sphere's surface coloured by p: higher at the nose than at the back after the impulsive start
+    from warpsph import io
+    from warpsph.render import pick, run_scene_of
+    from warpsph.surface import surface_values
+    png = str(tmp_path / "surface.png")
+    assert main(["render", out, "--surface", "--field", "p", "--out", png]) == 0
+    _png_ok(png, min_colours=50)
+    snap = pick(out)
+    body = run_scene_of(snap).walls.bodies[0]
+    pv = surface_values(io.load(snap), body, "p")
+    assert np.all(np.isfinite(pv))
+    x = np.asarray(body.vertices)[:, 0]
+    assert pv[np.argmin(x)] > pv[np.argmax(x)]
+    capsys.readouterr()
     for args, words in ((["--project", "w"], "must be AXIS or AXIS:mean"),
                         (["--project", "z", "--slice", "z=0"], "exclude each other"),
                         (["--project", "z", "--gif", str(tmp_path / "a.gif")], "needs --clim")):
@@ -163,3 +177,5 @@ def test_radial_profile_of_a_blast_and_the_radial_velocity(tmp_path, capsys):
     capsys.readouterr()
     assert main(["render", tube, "--radial"]) == 2
     assert "--radial needs a 2D or 3D snapshot" in capsys.readouterr().err
+    assert main(["render", tube, "--surface"]) == 2
+    assert "--surface draws a 3D body's surface" in capsys.readouterr().err

@@ -52,6 +52,8 @@ def _parser():
     g.add_argument("--project", default=None, metavar="AXIS[:mean]",
                    help="3D: integrate the field along AXIS (x, y or z): its column integral (of rho: the column "
                         "density), or with :mean its mean along the line of sight")
+    g.add_argument("--surface", action="store_true",
+                   help="3D: the run's body surfaces coloured by the field of the fluid next to them (PyVista)")
     g.add_argument("--radial", action="store_true",
                    help="2D/3D: every particle's value against its distance from the origin, with the scene's exact "
                         "radial solution (Sedov, Noh)")
@@ -152,7 +154,11 @@ def _render(args):
         raise WarpsphError(f"--pixels {args.pixels} must be at least 2")
     kw = dict(cmap=args.cmap, window=window, pixels=args.pixels, log=args.log, slice=args.slice, interp=args.interp,
               device=args.device, project=args.project, radial=args.radial)
-    if args.gif:
+    if args.surface:
+        from warpsph.surface import render_surface
+        snap = render.pick(args.path, args.time)
+        print(render_surface(snap, args.field, args.out, render.run_scene_of(snap), clim, args.cmap, args.device))
+    elif args.gif:
         print(render.render_series(args.path, args.field, args.gif, args.all_tags, clim, **kw))
     else:
         print(render.render(render.pick(args.path, args.time), args.field, args.out, args.all_tags, clim, **kw))
