@@ -338,6 +338,29 @@ def test_a_run_larger_than_free_memory_is_refused_before_allocating(tmp_path, mo
     assert not out.exists()
 
 
+def test_the_size_estimate_is_skipped_where_memory_plainly_suffices(tmp_path, monkeypatch):
+    """A run far below the free memory (8 kB a particle of capacity, four times over) starts without building the
+    estimate's two small solvers; one near the limit builds them (and here, with 4 kB free, is refused)."""
+    import warpsph.estimate
+    from warpsph.cli import main
+    calls = []
+    real = warpsph.estimate.estimate
+
+    def counted(*a, **k):
+        calls.append(1)
+        return real(*a, **k)
+    monkeypatch.setattr(warpsph.estimate, "estimate", counted)
+    assert main(["run", TUBE, "-p", "nx=50", "--t-end", "0.01", "--device", "cpu", "--quiet", "--out",
+                 str(tmp_path / "a")]) == 0
+    assert calls == []
+    monkeypatch.setattr(warpsph.estimate, "free_memory", lambda device: 4000)
+    assert main(["run", TUBE, "-p", "nx=50", "--t-end", "0.01", "--device", "cpu", "--quiet", "--out",
+                 str(tmp_path / "b")]) == 2
+    assert calls == [1]
+    assert main(["run", TUBE, "-p", "nx=50", "--device", "cpu", "--dry-run"]) == 0  # --dry-run always estimates
+    assert calls == [1, 1]
+
+
 class _Stub:
     """Stands in for the estimate's small solver (test_a_run_larger_than_free_memory_is_refused_before_allocating)."""
     kdk = False

@@ -162,6 +162,23 @@ def _size(b):
     return f"{b:.0f} B"
 
 
+# a ceiling on a run's memory per particle of array capacity, device and host together: 3D float64 with
+# adaptivity and walls measures about 1 kB on the device, plus the auto integrator's host copies
+PLAIN_CEILING = 8192
+
+
+def plainly_fits(scene, device):
+    """True where the run fits the device's free memory with a wide margin even at PLAIN_CEILING bytes a
+    particle: the size estimate (two small solvers built on the CPU) can then be skipped at the start of a run.
+    --dry-run always estimates."""
+    from warpsph.solver import initial_capacity
+    free = free_memory(device)
+    if free is None:
+        return False
+    n = len(np.asarray(scene.particles["m"]))
+    return 4 * initial_capacity(scene, n) * PLAIN_CEILING < free
+
+
 def check_fits(est, device):
     """Refuse (WarpsphError, both figures named) a run whose estimate exceeds the device's free memory. On
     the CPU the device memory is host memory, so both estimates count."""

@@ -135,19 +135,20 @@ def run_scene(scene, out_dir, device=None, precision=None, restart=None, dry_run
 
     stream = sys.stderr if stream is None else stream  # looked up per call: the stream of the moment
 
-    from warpsph.estimate import check_fits, describe, estimate
+    from warpsph.estimate import check_fits, describe, estimate, plainly_fits
     from warpsph.solver import resolve_device
 
     dev = resolve_device(device)
-    try:
-        est = estimate(scene, dev, precision)  # built on small subsets of the particles, on the CPU
-    except (RuntimeError, MemoryError) as exc:
-        _out_of_memory(exc, scene, "estimating the run's size")
-    if dry_run:
-        print(est["solver"].describe(particles=est["n"], device=dev))
-        print("\n".join(describe(est, dev)))
-        return est["solver"]
-    check_fits(est, dev)
+    if dry_run or not plainly_fits(scene, dev):
+        try:
+            est = estimate(scene, dev, precision)  # built on small subsets of the particles, on the CPU
+        except (RuntimeError, MemoryError) as exc:
+            _out_of_memory(exc, scene, "estimating the run's size")
+        if dry_run:
+            print(est["solver"].describe(particles=est["n"], device=dev))
+            print("\n".join(describe(est, dev)))
+            return est["solver"]
+        check_fits(est, dev)
     try:
         solver = Solver(scene, device=dev, precision=precision)
     except (RuntimeError, MemoryError) as exc:
