@@ -23,6 +23,7 @@ import os
 import numpy as np
 
 from warpsph.errors import WarpsphError
+from warpsph.state import initial_fields
 
 # particle-steps per second, default integrator, by (device kind, dim, precision): CPU 2D and 3D from
 # benchmarks/results/throughput.md (one Warp thread, 10k particles, warp 1.20.1), 1D from the Sod rows of
@@ -119,12 +120,11 @@ def _steps(scene):
     e = np.asarray(P["e"], dtype=np.float64)[fl]
     g = float(scene.gamma)
     c = np.sqrt(np.maximum(g * (g - 1.0) * e, 0.0))
-    if "h" in P:
-        h = np.asarray(P["h"], dtype=np.float64)[fl]
-    elif "rho" in P:
-        h = scene.options.eta * (np.asarray(P["m"], dtype=np.float64)[fl] / np.asarray(P["rho"])[fl]) ** (1 / scene.dim)
-    else:
+    try:
+        fields, _ = initial_fields(scene, scene.options)  # the solver's own starting h
+    except WarpsphError:
         return None
+    h = np.asarray(fields["h"], dtype=np.float64)[fl]
     cmax = float(c.max())
     if not cmax > 0:
         return None
