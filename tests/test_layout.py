@@ -4,6 +4,7 @@ import os
 import re
 
 import numpy as np
+import pytest
 
 from benchmarks.fingerprint import compare, fingerprint
 from tests.conftest import ROOT, SCENES
@@ -118,3 +119,32 @@ def test_method_map_names_kernels_and_funcs_that_exist():
                     assert re.search(rf"def {name}\(", src), (mod, name)
                     checked += 1
     assert checked >= 40, checked
+
+
+def test_feature_options_live_with_their_features_and_answer_to_flat_names():
+    """SolverOptions keeps what every run has; adaptivity's and walls' options are AdaptOptions and WallOptions
+    (in their feature modules), set and read by their flat names too (SolverOptions(ds_min=...), opts.shield,
+    -o c_r=...), validated by their own dataclass, and recorded nested (run.json's options)."""
+    import copy
+    import dataclasses
+
+    from warpsph.errors import WarpsphError
+    from warpsph.features.adaptivity import AdaptOptions
+    from warpsph.features.walls import WallOptions
+    from warpsph.scene import SolverOptions
+    core = {f.name for f in dataclasses.fields(SolverOptions)}
+    assert not core & {f.name for f in dataclasses.fields(AdaptOptions)}
+    assert not core & {f.name for f in dataclasses.fields(WallOptions)}
+    o = SolverOptions(adapt=True, ds_min=0.01, shield=0.3)
+    assert o.adaptivity.ds_min == o.ds_min == 0.01 and o.walls.shield == o.shield == 0.3
+    o.update(c_r=1.3, ghost_volume_count="false")
+    assert o.adaptivity.c_r == 1.3 and o.walls.ghost_volume_count is False
+    d = dataclasses.asdict(o)
+    assert d["adaptivity"]["c_r"] == 1.3 and d["walls"]["shield"] == 0.3 and "c_r" not in d
+    assert copy.deepcopy(o) == o
+    for bad, words in (({"c_r": 0.5}, "c_r=0.5 must exceed 1"), ({"shield": -1.0}, "shield=-1.0 must be >= 0"),
+                       ({"cfll": 1}, "unknown solver option 'cfll'")):
+        with pytest.raises(WarpsphError, match=words):
+            SolverOptions(adapt=True).update(**bad)
+    with pytest.raises(WarpsphError, match="unknown solver option 'foo'"):
+        SolverOptions(foo=1)

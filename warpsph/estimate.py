@@ -169,14 +169,15 @@ PLAIN_CEILING = 8192
 
 def plainly_fits(scene, device):
     """True where the run fits the device's free memory with a wide margin even at PLAIN_CEILING bytes a
-    particle: the size estimate (two small solvers built on the CPU) can then be skipped at the start of a run.
+    particle (plus its neighbour lists where their width is set, kmax): the size estimate (two small solvers built on the CPU) can then be skipped at the start of a run.
     --dry-run always estimates."""
     from warpsph.solver import initial_capacity
     free = free_memory(device)
     if free is None:
         return False
     n = len(np.asarray(scene.particles["m"]))
-    return 4 * initial_capacity(scene, n) * PLAIN_CEILING < free
+    per = PLAIN_CEILING + 8 * int(scene.options.kmax or 0)  # neighbour lists of a width set by hand
+    return 4 * initial_capacity(scene, n) * per < free
 
 
 def check_fits(est, device):

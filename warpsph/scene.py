@@ -1,18 +1,19 @@
 """Scene: everything a run needs (domain, gas, initial particles, times, solver options)."""
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import MISSING, dataclass, field, fields
 
 import numpy as np
 
 from warpsph.errors import WarpsphError
-from warpsph.kernels.adapt import merge_factor
+from warpsph.features.adaptivity import AdaptOptions
+from warpsph.features.walls import WallOptions
 from warpsph.kernels.common import KERNEL_NAMES
 
 # eta that keeps the summation-density bias on lattices below 0.5 % in 1D-3D (tests/test_density.py)
 DEFAULT_ETA = {"cubic": 1.2, "wendland2": 1.6, "wendland4": 1.5}
 
 
-@dataclass
+@dataclass(init=False)
 class SolverOptions:
     """Numerical parameters; defaults are MAGMA2's (Rosswog 2020) where MAGMA2 has one."""
     kernel: str = "cubic"          # cubic | wendland2 | wendland4 (support 2h for all)
@@ -48,37 +49,42 @@ class SolverOptions:
     kmax: int = 0                  # neighbours per particle stored (0: chosen from dim)
     reorder_every: int = 10        # steps between reordering particle data by cell
     prune: bool = False            # after the density pass, cut the lists to the kernel support
-    ghost_volume_count: bool = True   # ghosts count in the number density by their volume (kernels/density.py)
-    shield: float = 0.25           # walls: closest approach to a wall, in local spacings (0: no shield)
+    # the options of the features live with them (warpsph.features): walls.WallOptions (shield,
+    # ghost_volume_count) and adaptivity.AdaptOptions (ds_min, ds_max, c_r, ...); SolverOptions takes and gives
+    # them by their flat names as well (opts.ds_min, SolverOptions(ds_min=...), -o ds_min=...)
+    walls: WallOptions = field(default_factory=WallOptions)
     # adaptive resolution (off unless adapt = True); what is off is not launched
     adapt: bool = False
-    ds_min: float = 0.0            # finest reference spacing (0: half the initial spacing)
-    ds_max: float = 0.0            # coarsest reference spacing (0: the initial spacing)
-    c_r: float = 1.15              # growth of ds per neighbour ring away from refined zones
-    shock_threshold: float = 0.6   # widened shock indicator above which ds = ds_min
-    adapt_shock: bool = True       # solution adaptivity at shocks
-    body_distance: float = 0.0     # local adaptivity: ds = ds_min within this distance of walls (0: off)
-    refine_bodies: str = ""        # local adaptivity: only near these bodies (comma-separated names; "": every body)
-    refine_boxes: tuple = ()       # local adaptivity: ds = ds_min inside these boxes, ((lo...), (hi...)) pairs (e.g.
-    #                                a band refined from the inlet on, kept fine up to the body it feeds)
-    adapt_measure: str = "volume"  # split/merge on V = m / rho ("volume", the paper's) or m / rho_ref ("mass",
-    #                                rho_ref the initial fluid's median density: compressed gas refines in mass too)
-    adapt_split: bool = True
-    adapt_merge: bool = True
-    split_factor: float = 0.0      # split above this V / V_ref (0: max(8/5, 1.1 * 2^d * 2/3), see kernels/adapt.py)
-    merge_factor: float = 0.0      # merge below this V / V_ref (0: 2/3, Sun et al. 2021)
-    split_crowd: float = 0.75      # no split while a neighbour is closer than this many cell sides (0: off)
-    adapt_every: int = 5           # steps between adaptivity passes
-    shift: bool = False            # shock-limited particle shifting (paper eq. 4-6), needs adapt
+    adaptivity: AdaptOptions = field(default_factory=AdaptOptions)
     precision: str = "float64"
     fast_math: bool = False        # CUDA float32 only: approximate division, sqrt and exp in the pair passes
 
-    def __post_init__(self):
+    def __init__(self, **kw):
+        for f in fields(self):
+            object.__setattr__(self, f.name, f.default_factory() if f.default_factory is not MISSING else f.default)
+        for k, v in kw.items():
+            if k not in _CORE and k not in _FEATURE:
+                raise WarpsphError(f"unknown solver option {k!r}; options are {sorted(_CORE | set(_FEATURE))}")
+            setattr(self, k, v)
         if self.eta == 0 and self.kernel in KERNEL_NAMES:
             self.eta = DEFAULT_ETA[self.kernel]
 
+    def __getattr__(self, name):
+        # only for names not found on the object itself: a feature's option by its flat name
+        group = _FEATURE.get(name)
+        if group is None or group not in self.__dict__:
+            raise AttributeError(f"SolverOptions has no option {name!r}")
+        return getattr(self.__dict__[group], name)
+
+    def __setattr__(self, name, value):
+        group = _FEATURE.get(name)
+        if group is not None:
+            setattr(self.__dict__[group], name, value)
+        else:
+            object.__setattr__(self, name, value)
+
     def update(self, **kw):
-        names = {f.name for f in fields(self)}
+        names = (_CORE | set(_FEATURE)) - set(_GROUPS)
         for k, v in kw.items():
             if k not in names:
                 raise WarpsphError(f"unknown solver option {k!r}; options are {sorted(names)}")
@@ -104,25 +110,8 @@ class SolverOptions:
         return self
 
     def boxes(self, dim=None):
-        """refine_boxes as a list of (lo, hi) tuples of floats; dim checks each box's size."""
-        if isinstance(self.refine_boxes, str):
-            raise WarpsphError(f"solver option refine_boxes={self.refine_boxes!r}: give (lo, hi) pairs of corners; "
-                               f"text is read on the command line (-o refine_boxes=\"x0 y0 x1 y1; ...\")")
-        out = []
-        for box in self.refine_boxes:
-            try:
-                lo, hi = box
-                lo, hi = tuple(float(v) for v in lo), tuple(float(v) for v in hi)
-            except (TypeError, ValueError):
-                raise WarpsphError(f"solver option refine_boxes: box {box!r} is not a (lo, hi) pair of corners "
-                                   f"given as numbers") from None
-            if len(lo) != len(hi) or not lo or (dim is not None and len(lo) != dim):
-                raise WarpsphError(f"solver option refine_boxes: box {box!r} needs lo and hi corners of "
-                                   f"{'one size' if dim is None else dim} coordinates")
-            if not all(a < b for a, b in zip(lo, hi)):
-                raise WarpsphError(f"solver option refine_boxes: box {box!r} has lo >= hi")
-            out.append((lo, hi))
-        return out
+        """refine_boxes as a list of (lo, hi) tuples of floats (AdaptOptions.boxes)."""
+        return self.adaptivity.boxes(dim)
 
     def validate(self):
         if self.kernel not in KERNEL_NAMES:
@@ -131,8 +120,6 @@ class SolverOptions:
             self.eta = DEFAULT_ETA[self.kernel]
         if self.precision not in ("float32", "float64"):
             raise WarpsphError(f"precision={self.precision!r}: use float32 or float64")
-        if not self.shield >= 0:
-            raise WarpsphError(f"solver option shield={self.shield!r} must be >= 0")
         for name in ("eta", "cfl", "h_tol", "skin", "beta", "decay"):
             if not getattr(self, name) > 0:
                 raise WarpsphError(f"solver option {name}={getattr(self, name)!r} must be positive")
@@ -142,28 +129,9 @@ class SolverOptions:
             raise WarpsphError(f"energy={self.energy!r} must be 'total' or 'internal'")
         if self.reconstruction not in (0, 1, 2):
             raise WarpsphError(f"reconstruction={self.reconstruction!r} must be 0, 1 or 2")
+        self.walls.validate()
         if self.adapt:
-            if not self.c_r > 1:
-                raise WarpsphError(f"solver option c_r={self.c_r!r} must exceed 1")
-            if self.adapt_every < 1:
-                raise WarpsphError(f"adapt_every={self.adapt_every!r} must be at least 1")
-            if self.ds_min < 0 or self.ds_max < 0 or (self.ds_min and self.ds_max and self.ds_min > self.ds_max):
-                raise WarpsphError(f"need 0 < ds_min ({self.ds_min}) <= ds_max ({self.ds_max})")
-            if not (self.merge_factor == 0 or 0 < self.merge_factor < 1):
-                raise WarpsphError(f"merge_factor={self.merge_factor!r} must lie in (0, 1) (0: the default 2/3)")
-            mf = merge_factor(self.merge_factor)
-            if self.split_factor and self.split_factor < 2 * mf:
-                raise WarpsphError(f"split_factor={self.split_factor!r} must be at least twice merge_factor "
-                                   f"({mf:g}): a merged pair would split again")
-            if self.body_distance < 0:
-                raise WarpsphError(f"solver option body_distance={self.body_distance!r} must be >= 0")
-            if self.refine_bodies and not self.body_distance:
-                raise WarpsphError(f"solver option refine_bodies={self.refine_bodies!r} needs body_distance > 0")
-            self.boxes()
-            if self.adapt_measure not in ("volume", "mass"):
-                raise WarpsphError(f"adapt_measure={self.adapt_measure!r} must be 'volume' or 'mass'")
-            if not 0 < self.shock_threshold < 1:
-                raise WarpsphError(f"shock_threshold={self.shock_threshold!r} must lie in (0, 1)")
+            self.adaptivity.validate()
         if not (isinstance(self.fallback_steps, int) and self.fallback_steps >= 1):
             raise WarpsphError(f"fallback_steps={self.fallback_steps!r} must be a positive integer")
         if not 0 <= self.h_envelope < 1:
@@ -175,6 +143,11 @@ class SolverOptions:
             raise WarpsphError(f"h_iterations={self.h_iterations!r} must be at least 1")
         if not (0 <= self.alpha_min <= self.alpha_max):
             raise WarpsphError(f"need 0 <= alpha_min ({self.alpha_min}) <= alpha_max ({self.alpha_max})")
+
+
+_GROUPS = ("walls", "adaptivity")
+_CORE = {f.name for f in fields(SolverOptions)}
+_FEATURE = {f.name: "walls" for f in fields(WallOptions)} | {f.name: "adaptivity" for f in fields(AdaptOptions)}
 
 
 @dataclass

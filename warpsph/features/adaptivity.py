@@ -8,6 +8,7 @@ body distance -> reference spacing and grading -> merge + compaction -> split. C
 next pass.
 """
 import math
+from dataclasses import dataclass
 
 import numpy as np
 import warp as wp
@@ -17,6 +18,73 @@ from warpsph.features import Feature, compact, flag_scan, make_room
 from warpsph.kernels.adapt import adapt_kernels, merge_factor, split_factor
 from warpsph.kernels.common import SUPPORT
 from warpsph.stages import Stage
+
+
+@dataclass
+class AdaptOptions:
+    """The options of adaptivity (SolverOptions.adaptivity; also by their flat names, SolverOptions.ds_min)."""
+    ds_min: float = 0.0            # finest reference spacing (0: half the initial spacing)
+    ds_max: float = 0.0            # coarsest reference spacing (0: the initial spacing)
+    c_r: float = 1.15              # growth of ds per neighbour ring away from refined zones
+    shock_threshold: float = 0.6   # widened shock indicator above which ds = ds_min
+    adapt_shock: bool = True       # solution adaptivity at shocks
+    body_distance: float = 0.0     # local adaptivity: ds = ds_min within this distance of walls (0: off)
+    refine_bodies: str = ""        # local adaptivity: only near these bodies (comma-separated names; "": every body)
+    refine_boxes: tuple = ()       # local adaptivity: ds = ds_min inside these boxes, ((lo...), (hi...)) pairs (e.g.
+    #                                a band refined from the inlet on, kept fine up to the body it feeds)
+    adapt_measure: str = "volume"  # split/merge on V = m / rho ("volume", the paper's) or m / rho_ref ("mass",
+    #                                rho_ref the initial fluid's median density: compressed gas refines in mass too)
+    adapt_split: bool = True
+    adapt_merge: bool = True
+    split_factor: float = 0.0      # split above this V / V_ref (0: max(8/5, 1.1 * 2^d * 2/3), see kernels/adapt.py)
+    merge_factor: float = 0.0      # merge below this V / V_ref (0: 2/3, Sun et al. 2021)
+    split_crowd: float = 0.75      # no split while a neighbour is closer than this many cell sides (0: off)
+    adapt_every: int = 5           # steps between adaptivity passes
+    shift: bool = False            # shock-limited particle shifting (paper eq. 4-6), needs adapt
+
+    def boxes(self, dim=None):
+        """refine_boxes as a list of (lo, hi) tuples of floats; dim checks each box's size."""
+        if isinstance(self.refine_boxes, str):
+            raise WarpsphError(f"solver option refine_boxes={self.refine_boxes!r}: give (lo, hi) pairs of corners; "
+                               f"text is read on the command line (-o refine_boxes=\"x0 y0 x1 y1; ...\")")
+        out = []
+        for box in self.refine_boxes:
+            try:
+                lo, hi = box
+                lo, hi = tuple(float(v) for v in lo), tuple(float(v) for v in hi)
+            except (TypeError, ValueError):
+                raise WarpsphError(f"solver option refine_boxes: box {box!r} is not a (lo, hi) pair of corners "
+                                   f"given as numbers") from None
+            if len(lo) != len(hi) or not lo or (dim is not None and len(lo) != dim):
+                raise WarpsphError(f"solver option refine_boxes: box {box!r} needs lo and hi corners of "
+                                   f"{'one size' if dim is None else dim} coordinates")
+            if not all(a < b for a, b in zip(lo, hi)):
+                raise WarpsphError(f"solver option refine_boxes: box {box!r} has lo >= hi")
+            out.append((lo, hi))
+        return out
+
+    def validate(self):
+        if not self.c_r > 1:
+            raise WarpsphError(f"solver option c_r={self.c_r!r} must exceed 1")
+        if self.adapt_every < 1:
+            raise WarpsphError(f"adapt_every={self.adapt_every!r} must be at least 1")
+        if self.ds_min < 0 or self.ds_max < 0 or (self.ds_min and self.ds_max and self.ds_min > self.ds_max):
+            raise WarpsphError(f"need 0 < ds_min ({self.ds_min}) <= ds_max ({self.ds_max})")
+        if not (self.merge_factor == 0 or 0 < self.merge_factor < 1):
+            raise WarpsphError(f"merge_factor={self.merge_factor!r} must lie in (0, 1) (0: the default 2/3)")
+        mf = merge_factor(self.merge_factor)
+        if self.split_factor and self.split_factor < 2 * mf:
+            raise WarpsphError(f"split_factor={self.split_factor!r} must be at least twice merge_factor "
+                               f"({mf:g}): a merged pair would split again")
+        if self.body_distance < 0:
+            raise WarpsphError(f"solver option body_distance={self.body_distance!r} must be >= 0")
+        if self.refine_bodies and not self.body_distance:
+            raise WarpsphError(f"solver option refine_bodies={self.refine_bodies!r} needs body_distance > 0")
+        self.boxes()
+        if self.adapt_measure not in ("volume", "mass"):
+            raise WarpsphError(f"adapt_measure={self.adapt_measure!r} must be 'volume' or 'mass'")
+        if not 0 < self.shock_threshold < 1:
+            raise WarpsphError(f"shock_threshold={self.shock_threshold!r} must lie in (0, 1)")
 
 
 class AdaptFeature(Feature):

@@ -5,12 +5,27 @@ half the ghost layer's depth, so that no ghost reaches through a body. Stages: t
 evaluation (the mirrored state, the wall distance) and, with the shield on, the projection of any fluid
 particle that crossed a wall back into the fluid (after each drift or stage).
 """
+from dataclasses import dataclass
+
 import numpy as np
 import warp as wp
+
+from warpsph.errors import WarpsphError
 
 from warpsph.features import Feature
 from warpsph.kernels.walls import FAR, wall_kernels
 from warpsph.stages import Stage
+
+
+@dataclass
+class WallOptions:
+    """The options of walls (SolverOptions.walls; also by their flat names, SolverOptions.shield)."""
+    ghost_volume_count: bool = True   # ghosts count in the number density by their volume (kernels/density.py)
+    shield: float = 0.25           # closest approach to a wall, in local spacings (0: no shield)
+
+    def validate(self):
+        if not self.shield >= 0:
+            raise WarpsphError(f"solver option shield={self.shield!r} must be >= 0")
 
 
 class WallFeature(Feature):
