@@ -13,6 +13,11 @@ radius, `sub = 1`): the 3^d cells around X's cell.
   about X) it falls back to Shepard.
 Points that no particle's support covers get NaN (drawn as background, never as a value).
 `cover` receives sum_b V_b W_b (about 1 inside the fluid).
+
+The column projection (`projection_kernel`) is the same gather in the plane, over the particles' in-plane
+positions, with the kernel integrated along the line of sight for W: F(R_b / h_b) / h_b^2, F(q) =
+h^3 int W(sqrt(q^2 + s^2) h, h) ds tabulated on [0, SUPPORT] by warpsph.interp (linear between the nodes);
+mode 0 gives the column integral, 1 the column's mean.
 """
 import functools
 
@@ -23,10 +28,22 @@ from warpsph.kernels.common import SUPPORT, geometry, module_name, sph_kernel, v
 
 @functools.lru_cache(maxsize=None)
 def interp_kernels(dim, dtype, kernel="cubic"):
+    """The gather with the kernel W itself (its `table` input is not read)."""
+    return _gather(dim, dtype, kernel, False)
+
+
+@functools.lru_cache(maxsize=None)
+def projection_kernel(dtype):
+    """The gather in the plane with the line-of-sight kernel F(R / h) / h^2 read from `table`."""
+    return _gather(2, dtype, "cubic", True)
+
+
+def _gather(dim, dtype, kernel, column):
     vec = vec_t(dim, dtype)
     K = sph_kernel(kernel, dim, dtype)
     sep = geometry(dim, dtype).separation
-    mod = module_name(f"warpsph_interp_{dim}d_{kernel}_{wp.types.type_repr(dtype)}")
+    what = "project" if column else f"interp_{dim}d_{kernel}"
+    mod = module_name(f"warpsph_{what}_{wp.types.type_repr(dtype)}")
     W = K.W
     n1 = dim + 1
     mat = wp.types.matrix(shape=(n1, n1), dtype=dtype)
@@ -39,9 +56,26 @@ def interp_kernels(dim, dtype, kernel="cubic"):
             m = m + d
         return m
 
+    if column:
+        @wp.func
+        def weight(r: dtype, hb: dtype, table: wp.array(dtype=dtype)):
+            n = table.shape[0] - 1
+            u = r / hb / dtype(SUPPORT) * dtype(n)
+            j = int(wp.floor(u))
+            w = dtype(0.0)
+            if j < n:
+                t = u - dtype(j)
+                w = (table[j] * (dtype(1.0) - t) + table[j + 1] * t) / (hb * hb)
+            return w
+    else:
+        @wp.func
+        def weight(r: dtype, hb: dtype, table: wp.array(dtype=dtype)):
+            return W(r, hb)
+
     @wp.kernel(module=mod)
     def gather(X: wp.array(dtype=vec), x: wp.array(dtype=vec), h: wp.array(dtype=dtype),
-               vol: wp.array(dtype=dtype), f: wp.array(dtype=dtype), period: vec, origin: vec,
+               vol: wp.array(dtype=dtype), f: wp.array(dtype=dtype), table: wp.array(dtype=dtype), period: vec,
+               origin: vec,
                width: wp.array(dtype=vec), dims: wp.array(dtype=wp.vec3i), start: wp.array(dtype=wp.int32),
                end: wp.array(dtype=wp.int32), idx: wp.array(dtype=wp.int32), mode: int,
                out: wp.array(dtype=dtype), cover: wp.array(dtype=dtype)):
@@ -77,7 +111,7 @@ def interp_kernels(dim, dtype, kernel="cubic"):
                         dx = sep(x[b], xi, period)
                         q = wp.length(dx)
                         if q < dtype(SUPPORT) * h[b]:
-                            wb = vol[b] * W(q, h[b])
+                            wb = vol[b] * weight(q, h[b], table)
                             s0 += wb
                             s1 += wb * f[b]
                             if mode == 2:
@@ -109,77 +143,3 @@ def interp_kernels(dim, dtype, kernel="cubic"):
         out[i] = val
 
     return gather
-
-
-@functools.lru_cache(maxsize=None)
-def projection_kernel(dtype):
-    """Column integrals of 3D particles onto points of a plane: A_col(X) = sum_b V_b A_b F(R_b / h_b) / h_b^2, R_b
-    the in-plane distance from X to particle b and F(q) = h^3 int W(sqrt(q^2 + s^2) h, h) ds the kernel integrated
-    along the line of sight (tabulated on [0, SUPPORT] by warpsph.interp, linear between the nodes). The particles
-    are given by their in-plane coordinates (2D), found through a 2D cell grid of one cell per support.
-    mode 0: the column integral; 1: divided by the column of ones, sum_b V_b F_b / h_b^2 (the column's mean)."""
-    vec = vec_t(2, dtype)
-    sep = geometry(2, dtype).separation
-    mod = module_name(f"warpsph_project_{wp.types.type_repr(dtype)}")
-
-    @wp.func
-    def wrap(c: int, d: int):
-        m = c % d
-        if m < 0:
-            m = m + d
-        return m
-
-    @wp.func
-    def column_weight(q: dtype, table: wp.array(dtype=dtype)):
-        n = table.shape[0] - 1
-        u = q / dtype(SUPPORT) * dtype(n)
-        j = int(wp.floor(u))
-        w = dtype(0.0)
-        if j < n:
-            f = u - dtype(j)
-            w = table[j] * (dtype(1.0) - f) + table[j + 1] * f
-        return w
-
-    @wp.kernel(module=mod)
-    def project(X: wp.array(dtype=vec), x: wp.array(dtype=vec), h: wp.array(dtype=dtype),
-                vol: wp.array(dtype=dtype), f: wp.array(dtype=dtype), table: wp.array(dtype=dtype), period: vec,
-                origin: vec, width: wp.array(dtype=vec), dims: wp.array(dtype=wp.vec3i),
-                start: wp.array(dtype=wp.int32), end: wp.array(dtype=wp.int32), idx: wp.array(dtype=wp.int32),
-                mode: int, out: wp.array(dtype=dtype), cover: wp.array(dtype=dtype)):
-        i = wp.tid()
-        xi = X[i]
-        d = dims[0]
-        w = width[0]
-        c = wp.vec3i(0, 0, 0)
-        for k in range(2):
-            c[k] = int(wp.floor((xi[k] - origin[k]) / w[k]))
-        n0 = wp.min(3, d[0])
-        n1 = wp.min(3, d[1])
-        s0 = dtype(0.0)
-        s1 = dtype(0.0)
-        for o1 in range(n1):
-            cc1 = o1
-            if d[1] >= 3:
-                cc1 = wrap(c[1] + o1 - 1, d[1])
-            for o0 in range(n0):
-                cc0 = o0
-                if d[0] >= 3:
-                    cc0 = wrap(c[0] + o0 - 1, d[0])
-                cell = cc1 * d[0] + cc0
-                for s in range(start[cell], end[cell]):
-                    b = idx[s]
-                    hb = h[b]
-                    q = wp.length(sep(x[b], xi, period)) / hb
-                    if q < dtype(SUPPORT):
-                        wb = vol[b] * column_weight(q, table) / (hb * hb)
-                        s0 += wb
-                        s1 += wb * f[b]
-        cover[i] = s0
-        if s0 <= dtype(0.0):
-            out[i] = dtype(wp.nan)
-        elif mode == 1:
-            out[i] = s1 / s0
-        else:
-            out[i] = s1
-
-    return project

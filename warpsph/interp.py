@@ -54,6 +54,7 @@ def interpolate(x, h, vol, values, points, mode="shepard", kernel="cubic", devic
               inputs=[wp.array(points, dtype=vec, device=dev), xa, ha,
                       wp.array(np.asarray(vol, dtype=np.float64), dtype=dtype, device=dev),
                       wp.array(np.asarray(values, dtype=np.float64), dtype=dtype, device=dev),
+                      wp.zeros(1, dtype=dtype, device=dev),  # the table of a projection (not read here)
                       nb.period, nb.origin, nb.width, nb.dims, nb.start, nb.end, nb.idx, MODES[mode], out, cover],
               device=dev)
     return out.numpy(), cover.numpy()
