@@ -51,8 +51,7 @@ def alloc_work(s, cap):
     s.e0 = wp.zeros(cap, dtype=dt, device=dev)
     alloc_stage_copies(s, cap)
     for f in s.features.values():
-        if hasattr(f, "alloc"):
-            f.alloc(s, cap)
+        f.alloc(s, cap)
     s._stale = True  # kdk: acc/dedt do not hold the rates of the current state
     s.numden = wp.zeros(cap, dtype=dt, device=dev)
     s.hlim = wp.zeros(cap, dtype=dt, device=dev)

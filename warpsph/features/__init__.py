@@ -7,7 +7,8 @@ A feature object is built by the solver when the scene has the feature and gives
 - its limit on the length of a chunk of steps (`chunk_limit(solver, chunk)`: the steps it allows, or the
   chunk unchanged);
 - its pass between chunks (`chunk_pass(solver)`, or None where it has none);
-- its lines for the stage list (`chunk_notes`).
+- its lines for the stage list (`chunk_notes`);
+- its own work arrays, sized with the solver's (`alloc`).
 The particle creation and removal that three of them share (prefix-sum compaction, larger arrays, fresh ids)
 is below.
 """
@@ -30,6 +31,9 @@ class Feature:
         return chunk
 
     chunk_pass = None
+
+    def alloc(self, s, cap):
+        """Size the feature's own per-particle work arrays for `cap` particles (with the solver's)."""
 
     def chunk_notes(self):
         return []
