@@ -169,8 +169,8 @@ PLAIN_CEILING = 8192
 
 def plainly_fits(scene, device):
     """True where the run fits the device's free memory with a wide margin even at PLAIN_CEILING bytes a
-    particle (plus its neighbour lists where their width is set, kmax): the size estimate (two small solvers built on the CPU) can then be skipped at the start of a run.
-    --dry-run always estimates."""
+    particle (plus its neighbour lists where their width is set, kmax): the size estimate (two small solvers
+    built on the CPU) can then be skipped at the start of a run. --dry-run always estimates."""
     from warpsph.solver import initial_capacity
     free = free_memory(device)
     if free is None:
