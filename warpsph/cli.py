@@ -73,6 +73,8 @@ def main(argv=None):
             print(f"warpsph: error: {exc}", file=sys.stderr)
             return 2
     args = _parser().parse_args(argv)
+    from warpsph.mpi import fail_all, world
+    comm = None
     try:
         if args.cmd == "info":
             return _info()
@@ -80,13 +82,22 @@ def main(argv=None):
             return _scenes()
         if args.cmd == "render":
             return _render(args)
+        comm = world()
         return _run(args)
     except WarpsphError as exc:
+        if comm is not None:
+            fail_all(comm, exc)  # every rank stops, none waits in a collective
         print(f"warpsph: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("warpsph: interrupted; snapshots written so far are complete", file=sys.stderr)
         return 130
+    except Exception:
+        if comm is None:
+            raise
+        import traceback
+        traceback.print_exc()
+        fail_all(comm, "the run stopped on the error above", code=1)
 
 
 def _info():
@@ -97,6 +108,8 @@ def _info():
     print(f"warp {wp.__version__}")
     for d in wp.get_devices():
         print(f"device {d}: {d.name}")
+    from warpsph.mpi import library_text
+    print(library_text())
     return 0
 
 

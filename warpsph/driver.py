@@ -15,6 +15,7 @@ import time as _time
 import numpy as np
 import warp as wp
 
+from warpsph.domains import clear_halo, migrate
 from warpsph.errors import SimulationFailure
 from warpsph.integrators import fall_back, safe_point, step
 from warpsph.kernels.integrate import FAIL_DT, FAIL_E, FAIL_NAN, FAIL_RHO
@@ -40,7 +41,8 @@ def chunk_length(s, t_target):
 
 def chunk_cap_limit(s):
     work = CHUNK_WORK["cuda" if s.device.is_cuda else "cpu"]
-    return int(max(8, min(MAX_CHUNK, work / max(1, s.particles.n))))
+    # all ranks' particles: every rank runs the same chunks, and as many steps in them as one rank alone would
+    return int(max(8, min(MAX_CHUNK, work / max(1, s.n_global if s.comm is not None else s.particles.n))))
 
 
 def advance_to(s, t_target, progress=None):
@@ -51,6 +53,9 @@ def advance_to(s, t_target, progress=None):
     c[T_TARGET] = t_target
     s.clock.assign(c)
     while s.time < t_target:
+        if s.comm is not None:
+            # particles that left their rank's cells move to their owner (the cut is redone where unbalanced)
+            s.imbalance = migrate(s)
         if s.step_count - s.last_reorder >= s.opts.reorder_every:
             reorder(s)
             s.last_reorder = s.step_count
@@ -72,10 +77,13 @@ def advance_to(s, t_target, progress=None):
                     raise
                 break
             if synced:
-                s.stats["particle_steps"] = s.stats.get("particle_steps", 0) + chunk * s.particles.n
+                s.stats["particle_steps"] = s.stats.get("particle_steps", 0) + chunk * (
+                    s.n_global if s.comm is not None else s.particles.n)
                 # about one host round trip per second of work: the cap doubles up to CHUNK_WORK / N
                 if chunk >= s._chunk_cap:
                     s._chunk_cap = max(s._chunk_cap, min(chunk_cap_limit(s), 2 * s._chunk_cap))
+                if s.comm is not None:
+                    clear_halo(s)
                 for name in PASS_ORDER:
                     f = s.features.get(name)
                     if f is not None and f.chunk_pass is not None:
@@ -114,7 +122,11 @@ def rollback(s):
 def sync(s, progress):
     """Read the clock and health flags (one host round trip per chunk). Returns False when a
     neighbour list overflowed during the chunk (its lists are grown; the caller rolls back)."""
-    if s.check_lists():
+    over = s.check_lists()
+    comm = s.comm
+    if comm is not None:
+        over = comm.any(over)  # every rank redoes the chunk where one rank's lists overflowed
+    if over:
         return False
     c = s.clock.numpy()
     s.time = float(c[T])
@@ -126,18 +138,29 @@ def sync(s, progress):
     s.step_count = step_now
     fail = s.fail.numpy()
     ns = s.nsing.numpy()
-    s.stats["nsing"] = int(ns[0])
-    s.stats["nfit"] = int(ns[1])
-    s.stats["h_capped"] = max(s.stats["h_capped"], int(s.ncap.numpy()[0]))
+    counts = np.array([int(ns[0]), int(ns[1]), int(s.ncap.numpy()[0]), int(s.nfail.numpy()[0]),
+                       int(s.npen.numpy()[0]), int(s.nproj.numpy()[0])], dtype=np.int64)
+    if comm is not None:
+        counts = comm.sum(counts)
+    s.stats["nsing"] = int(counts[0])
+    s.stats["nfit"] = int(counts[1])
+    s.stats["h_capped"] = max(s.stats["h_capped"], int(counts[2]))
     if s.walls is not None:
-        s.stats["penetrations"] = int(s.npen.numpy()[0])
-        s.stats["wall_projections"] = int(s.nproj.numpy()[0])
+        s.stats["penetrations"] = int(counts[4])
+        s.stats["wall_projections"] = int(counts[5])
     s.ncap.zero_()
-    nf = int(s.nfail.numpy()[0])
+    nf = int(counts[3])
     if nf:
         s.stats["h_unconverged"] += nf
         s.nfail.zero_()
-    if fail[0]:
+    if comm is not None:
+        # a failure on any rank stops them all, with the message of the earliest (the failed rank's own words)
+        got = comm.allgather((int(fail[1]), str(failure(s, fail))) if fail[0] else None)
+        bad = [(g[0], r, g[1]) for r, g in enumerate(got) if g is not None]
+        if bad:
+            at, r, msg = min(bad)
+            raise SimulationFailure(f"{msg} (on rank {r} of {comm.size})")
+    elif fail[0]:
         raise failure(s, fail)
     if progress is not None:
         progress(s)
@@ -179,7 +202,8 @@ def failure_context(s, idx, d):
     a = s.acc.numpy()[idx].reshape(-1)
     v = d["v"][idx].reshape(-1)
     dedt = float(s.dedt.numpy()[idx]) - (float(np.dot(v, a)) if s._total else 0.0)
-    dt = s.dt_last
+    # the steps after a failure in its chunk are no-ops (dt = 0): the ratios take the last real step's dt
+    dt = s.dt_last or getattr(s, "dt_shown", 0.0)
     gamma = s.scene.gamma
     cs = math.sqrt(max(gamma * (gamma - 1.0) * abs(float(d["e"][idx])), 0.0))
     ra = dt * float(np.linalg.norm(a)) / max(cs, 1e-300)
@@ -217,9 +241,12 @@ def progress_printer(stream=None, every=2.0):
             extra += f"  in {st['inflow']} out {st['outflow']}"
         if st.get("penetrations"):
             extra += f"  WALL PENETRATIONS {st['penetrations']}"
+        comm = getattr(solver, "comm", None)
+        if comm is not None:
+            extra += f"  ranks {comm.size} imbalance {solver.imbalance:.2f}"
         eta_text = f"ETA {eta:.1f} s" if math.isfinite(eta) else "ETA -"
         stream.write(f"t = {t:.5g} / {tend:g}  step {solver.step_count}  dt {getattr(solver, 'dt_shown', solver.dt_last):.3e}  "
-                     f"N {solver.particles.n}{extra}  wall {wall:.1f} s  {eta_text}\n")
+                     f"N {solver.n_global if comm is not None else solver.particles.n}{extra}  wall {wall:.1f} s  {eta_text}\n")
         stream.flush()
 
     return cb

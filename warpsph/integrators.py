@@ -12,6 +12,7 @@ import sys
 
 import warp as wp
 
+from warpsph.domains import global_dt
 from warpsph.stages import evaluate
 
 
@@ -41,6 +42,8 @@ def kdk_step(s):
         # (host-side flag, set only between chunks; never inside a captured chunk)
         evaluate(s, want_dt=True, switch=False)
         s._stale = False
+    if s.comm is not None:
+        global_dt(s)
     wp.launch(k.choose_dt, dim=1, inputs=[s.dt_min, s.clock, s.fail, s.step_dev, 1], device=dev)
     wp.launch(k.kdk_drift, dim=p.n, inputs=[s.clock, s.lo, s.period, p.tag, s.acc, s.dedt, s._total, dual] + sh +
               [s.v0, s.e0, s.e1, p.x, p.v, p.e], device=dev)
@@ -54,6 +57,8 @@ def rk2_step(s):
     p, k, dev = s.particles, s.ki, s.device
     sh = [s._shield, p.wn, p.wd, p.m, p.rho]
     dual = s.dtype(s.opts.dual_energy)
+    if s.comm is not None:
+        global_dt(s)
     wp.launch(k.choose_dt, dim=1, inputs=[s.dt_min, s.clock, s.fail, s.step_dev, 0], device=dev)
     wp.launch(k.save, dim=p.n, inputs=[p.x, p.v, p.e, s._total, s.x0, s.v0, s.e0], device=dev)
     evaluate(s, want_dt=False, switch=True)

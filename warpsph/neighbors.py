@@ -114,8 +114,10 @@ class NeighborSearch:
         """Drop the listed pairs outside the kernel support at the current x and h."""
         wp.launch(self.k.prune, dim=n, inputs=[x, h, self.period, self.nbr, self.count], device=self.device)
 
-    def update(self, x, h, n):
-        self.sort(x, h, n)
+    def update(self, x, h, n, halo=0):
+        """Lists for the first n particles among the first n + halo (a rank's halo follows its own particles:
+        warpsph.domains)."""
+        self.sort(x, h, n + halo)
         self.build(x, h, n)
 
     def check(self):

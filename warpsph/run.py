@@ -135,11 +135,20 @@ def run_scene(scene, out_dir, device=None, precision=None, restart=None, dry_run
 
     stream = sys.stderr if stream is None else stream  # looked up per call: the stream of the moment
 
+    from warpsph import domains
     from warpsph.estimate import check_fits, describe, estimate, plainly_fits
+    from warpsph.mpi import rank_device, world
     from warpsph.solver import resolve_device
 
-    dev = resolve_device(device)
-    if dry_run or not plainly_fits(scene, dev):
+    comm = world()  # several ranks (mpirun): rank 0 writes the outputs and the lines
+    lead = comm is None or comm.rank == 0
+    if not lead:
+        stream, progress = open(os.devnull, "w"), False
+        if dry_run:
+            return None
+    dev = resolve_device(rank_device(device, comm))
+    # on several ranks each holds its part: the one-device size check does not apply
+    if dry_run or (comm is None and not plainly_fits(scene, dev)):
         try:
             est = estimate(scene, dev, precision)  # built on small subsets of the particles, on the CPU
         except (RuntimeError, MemoryError) as exc:
@@ -150,10 +159,17 @@ def run_scene(scene, out_dir, device=None, precision=None, restart=None, dry_run
             return est["solver"]
         check_fits(est, dev)
     try:
-        solver = Solver(scene, device=dev, precision=precision)
+        if comm is not None:
+            domains.refuse_unsupported(scene, comm)
+            scene.validate()  # whole, on every rank: a rank's part may hold no ghosts
+            local, dec = domains.split_scene(scene, comm)
+            solver = Solver(local, device=dev, precision=precision, comm=comm, decomposition=dec)
+        else:
+            solver = Solver(scene, device=dev, precision=precision)
     except (RuntimeError, MemoryError) as exc:
         _out_of_memory(exc, scene, "setting the solver up")
-    io.ensure_writable(out_dir)
+    if lead:
+        io.ensure_writable(out_dir)
     times = scene.output_times()
     entries = []
     index = 0
@@ -177,14 +193,18 @@ def run_scene(scene, out_dir, device=None, precision=None, restart=None, dry_run
             # an "auto" run that had left the leapfrog goes on with TVD-RK2
             solver.use_rk2()
             solver.fallback = (int(a.get("fallback_step", a["step"])), float(a["time"]), "before the restart")
-        solver.restore(snap, a)
+        solver.restore(domains.local_snapshot(solver, snap) if comm is not None else snap, a)
         # keep the series: previous snapshots of this run that exist on disk
         m = SNAPSHOT.match(os.path.basename(restart))
         index = int(m.group("index")) + 1 if m else 1
-        if os.path.abspath(os.path.dirname(restart)) == os.path.abspath(out_dir):
+        if not lead:
+            pass
+        elif os.path.abspath(os.path.dirname(restart)) == os.path.abspath(out_dir):
             prepare_output(out_dir, restart_index=index - 1)
         else:
             prepare_output(out_dir, overwrite=overwrite)
+        if comm is not None:
+            comm.barrier()  # rank 0 has cleared the folder
         for k in range(index):
             pth = io.snapshot_path(out_dir, scene.name, k)
             if os.path.exists(pth):
@@ -192,7 +212,10 @@ def run_scene(scene, out_dir, device=None, precision=None, restart=None, dry_run
                 entries.append((os.path.basename(pth), float(sn["attrs"]["time"]), len(sn["m"])))
         times = [t for t in times if t > a["time"] * (1 + 1e-12)]
     else:
-        prepare_output(out_dir, overwrite=overwrite)
+        if lead:
+            prepare_output(out_dir, overwrite=overwrite)
+        if comm is not None:
+            comm.barrier()  # rank 0 has cleared the folder
         if progress:
             stream.write("initialising: density and h of the initial particles (the first run of a scene compiles "
                          "its kernels, a few seconds)\n")
@@ -240,6 +263,12 @@ def run_scene(scene, out_dir, device=None, precision=None, restart=None, dry_run
                      f"(wall projections: {st.get('wall_projections', 0)})\n")
     if "splits" in st:
         stream.write(f"adaptivity: {st['splits']} splits, {st['merges']} merges; {solver.particles.n} particles\n")
+    if solver.comm is not None:
+        c = solver.comm
+        stream.write(f"ranks: {c.size}; imbalance {solver.imbalance:.3f} (largest rank over the mean), "
+                     f"{st.get('recuts', 0)} re-cut(s); halo of rank 0 up to {c.stats['halo']} particles, "
+                     f"{c.stats['exchange_s']:.2f} s of its wall time in {c.stats['exchanges']} exchanges and "
+                     f"{c.stats['plan_s']:.2f} s planning them\n")
     if "inflow" in st:
         stream.write(f"open boundaries: {st['inflow']} particles in, {st['outflow']} out\n")
     if solver.stats["h_unconverged"]:
@@ -255,10 +284,13 @@ def _run_record(solver, scene, out_dir, status, wall, restart, message=""):
     from dataclasses import asdict
 
     from warpsph import __version__
+    if solver.comm is not None and solver.comm.rank != 0:
+        return
     rec = {"status": status, "command": " ".join(sys.argv), "scene": scene.name, "params": scene.params,
            "options": asdict(solver.opts), "version": __version__, "device": str(solver.device),
            "precision": solver.opts.precision, "restart": restart, "time": solver.time, "t_end": scene.t_end,
-           "steps": solver.step_count, "wall_s": round(wall, 3), "particles": solver.particles.n,
+           "steps": solver.step_count, "wall_s": round(wall, 3), "particles": _count(solver),
+           "ranks": solver.comm.size if solver.comm is not None else 1,
            "fallbacks": [{"failed_step": f, "redone_from": r, "reason": why} for f, r, why in solver.fallback_log],
            "message": message}
     path = os.path.join(out_dir, "run.json")
@@ -267,9 +299,22 @@ def _run_record(solver, scene, out_dir, status, wall, restart, message=""):
     os.replace(path + ".part", path)
 
 
+def _count(solver):
+    return solver.n_global if solver.comm is not None else solver.particles.n
+
+
 def _write(solver, scene, out_dir, index, entries):
+    """The snapshot of now; on several ranks their parts are joined (in id order) and rank 0 writes it, so that
+    a snapshot restarts on any number of ranks."""
+    from warpsph.domains import gather_state
     path = io.snapshot_path(out_dir, scene.name, index)
-    io.write_snapshot(path, solver.state_numpy(), io.snapshot_attrs(solver, scene.params))
-    entries.append((os.path.basename(path), solver.time, solver.particles.n))
-    io.write_xdmf(out_dir, scene.name, entries, scene.dim, solver.opts.precision)
+    data = solver.state_numpy()
+    attrs = io.snapshot_attrs(solver, scene.params)  # on every rank: it reduces the next dt over them
+    if solver.comm is not None:
+        data = gather_state(solver, data)
+        attrs["ranks"] = solver.comm.size
+    entries.append((os.path.basename(path), solver.time, _count(solver)))
+    if data is not None:
+        io.write_snapshot(path, data, attrs)
+        io.write_xdmf(out_dir, scene.name, entries, scene.dim, solver.opts.precision)
     return path

@@ -55,13 +55,16 @@ def resolve_device(device):
 
 
 class Solver:
-    def __init__(self, scene, device=None, precision=None):
+    def __init__(self, scene, device=None, precision=None, comm=None, decomposition=None):
         from warpsph.features.adaptivity import AdaptFeature
         from warpsph.features.driven import DrivenFeature
         from warpsph.features.open import OpenFeature
         from warpsph.features.walls import WallFeature
 
-        scene.validate()
+        if comm is None:
+            scene.validate()
+        else:
+            scene.options.validate()  # a rank's part of a scene the caller validated whole
         self.scene = scene
         self.opts = opts = scene.options
         if precision is not None:
@@ -75,12 +78,18 @@ class Solver:
         self._redo = None     # "auto": (level, first failed step, step redone from) after a fall-back
         self.fallback_log = []  # "auto": one (failed step, step redone from, reason) per fall-back, for the summary
         self.features = {}    # name -> feature object (warpsph.features), for the scene's features only
+        # several ranks (warpsph.mpi): this rank's particles are the first particles.n, its halo the next n_halo
+        self.comm, self.decomposition, self.n_halo, self.imbalance = comm, decomposition, 0, 1.0
+        if comm is not None:
+            from warpsph.domains import Halo, refuse_unsupported
+            refuse_unsupported(scene, comm)
+            self.halo = Halo(comm, scene.dim, scene.domain, scene.periodic)
         P = scene.particles
         fields, n = state.initial_fields(scene, opts)
         cap = initial_capacity(scene, n)
         self.walls, self.open, self.driven = scene.walls, scene.open, scene.driven
         if self.walls is not None:
-            self.features["walls"] = WallFeature(self.walls, P, n, fields)
+            self.features["walls"] = WallFeature(self.walls, P, n, fields, comm)
         self.particles = Particles.from_numpy(dim, opts.precision, self.device, capacity=cap,
                                               walls=self.walls is not None, **fields)
         self.dtype = self.particles.dtype
@@ -116,6 +125,8 @@ class Solver:
             self.kc = open_kernels(dim, self.dtype)
             self._cnt = wp.zeros(1, dtype=wp.int32, device=self.device)
             self.next_id = int(np.max(self.particles.id.numpy()[:n])) + 1
+            if comm is not None:
+                self.next_id = int(comm.max(self.next_id))  # the next id of all ranks' particles
         state.alloc_work(self, cap)
         self.clock = wp.zeros(7, dtype=wp.float64, device=self.device)
         self.step_dev = wp.zeros(1, dtype=wp.int64, device=self.device)
@@ -136,6 +147,7 @@ class Solver:
         c[T] = scene.t_start
         self.clock.assign(c)
         self.time = float(scene.t_start)
+        self.n_global = int(comm.sum(n)) if comm is not None else n
         self.step_count = 0
         self.last_reorder = -10 ** 9
         self.dt_last = 0.0
@@ -205,14 +217,19 @@ class Solver:
     # ------------------------------------------------------------------ set-up
     def initialise(self, max_outer=40):
         """Converge h and density on the initial particles, evaluate EOS, derivatives and dt."""
-        p = self.particles
+        comm = self.comm
         for _outer in range(max_outer):
-            self.nb.update(p.x, p.h, p.n)
+            if comm is not None:
+                stages.halo_state(self, None)
+            self.update_lists()
             while self.check_lists():  # never work on truncated lists
                 pass
             self.nfail.zero_()
             self._density()
-            if int(self.nfail.numpy()[0]) == 0:
+            if comm is not None:
+                stages.halo_density(self, None)
+            nfail = int(self.nfail.numpy()[0])
+            if (comm.sum(nfail) if comm is not None else nfail) == 0:
                 break
         else:
             raise WarpsphError(f"smoothing length did not converge on the initial particles "
@@ -254,7 +271,7 @@ class Solver:
         fit = int(mc * LIST_FIT) + 8
         if fit < self.nb.kmax:
             self.nb.ensure(self.particles.capacity, kmax=fit)
-            self.nb.update(self.particles.x, self.particles.h, self.particles.n)
+            self.update_lists()
 
     def check_lists(self):
         """Grow the neighbour lists where a count overflowed them; True when they were grown (the caller
@@ -266,6 +283,11 @@ class Solver:
             # grow the lists and rebuild; this is rare (set-up or strong compression). At most 2x per
             # retry: once a list has overflowed, later counts in that chunk come from a corrupted state
             self.nb.ensure(self.particles.capacity, kmax=int(min(mc, 2 * self.nb.kmax) * 1.2) + 8)
-            self.nb.update(self.particles.x, self.particles.h, self.particles.n)
+            self.update_lists()
             return True
         return False
+
+    def update_lists(self):
+        """Sort into cells and list the neighbours of this rank's particles (its halo among them)."""
+        p = self.particles
+        self.nb.update(p.x, p.h, p.n, halo=self.n_halo)

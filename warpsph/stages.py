@@ -29,8 +29,46 @@ Eval = namedtuple("Eval", "want_dt switch rebuild init_switch")
 
 def neighbours(s, ev):
     if ev.rebuild:
-        p = s.particles
-        s.nb.update(p.x, p.h, p.n)
+        s.update_lists()
+
+
+def halo_state(s, ev):
+    """Several ranks: the halo afresh (where the lists are rebuilt) and its particles' state."""
+    from warpsph.domains import Reserve, plan_halo
+    p = s.particles
+    names = [(p, f) for f in p.state_fields]
+    reserve = None
+    if ev is None or ev.rebuild:
+        plan_halo(s)
+        reserve = Reserve(s, names)
+    s.halo.exchange([getattr(o, f) for o, f in names], p.n, reserve)
+
+
+def halo_density(s, ev):
+    """Several ranks: the halo's h and density, as their owners solved them."""
+    p = s.particles
+    s.halo.exchange([p.h, p.rho, s.numden], p.n)
+
+
+def halo_driven(s, ev):
+    """Several ranks: the halo's driven layers in the state their owners set (rho, v, e, m)."""
+    p = s.particles
+    s.halo.exchange([p.v, p.e, p.rho, p.m], p.n)
+
+
+def halo_ghosts(s, ev):
+    """Several ranks: the halo's ghosts as their owners mirrored them, and the fluid's wall distances."""
+    p = s.particles
+    s.halo.exchange([p.v, p.e, p.m, p.rho, p.h, p.vol, p.wn, p.wd], p.n)
+
+
+def halo_gradients(s, ev):
+    """Several ranks: the halo's correction matrices, gradients, EOS and switch, as their owners found them."""
+    p = s.particles
+    arrays = [s.C, s.dv, s.de, p.div_v, p.p, p.cs, p.alpha]
+    if s.opts.reconstruction > 1:
+        arrays += [s.ddv, s.dde]
+    s.halo.exchange(arrays, p.n)
 
 
 def density(s, ev=None):
@@ -54,7 +92,9 @@ def h_envelope(s, ev=None):
         return
     p, o, dev = s.particles, s.opts, s.device
     src, dst = p.h, s._h_env
-    for _ in range(o.h_envelope_passes):
+    for k in range(o.h_envelope_passes):
+        if k and s.comm is not None:
+            s.halo.exchange([src], p.n)  # the halo's envelope of the pass before, as its owners found it
         wp.launch(s.kd.envelope, dim=p.n, inputs=[p.x, src, s.nb.nbr, s.nb.count, s.period, s.dtype(o.h_envelope),
                                                   s.hlim, s.dtype(o.skin), s.dtype(s.h_cap), p.tag, dst], device=dev)
         src, dst = dst, src
@@ -62,6 +102,8 @@ def h_envelope(s, ev=None):
         wp.copy(p.h, src, count=p.n)
     wp.launch(s.kd.rho_at_h, dim=p.n, inputs=[p.x, p.m, p.h, s.nb.nbr, s.nb.count, s.period, p.tag, p.rho, s.numden],
               device=dev)
+    if s.comm is not None:
+        halo_density(s, ev)
 
 
 def prune(s, ev):
@@ -98,16 +140,27 @@ def forces(s, ev):
 
 def evaluation_stages(s):
     """The evaluation's stages for this solver's scene, in launch order (built once)."""
-    st = [Stage("neighbours", neighbours), Stage("density", density)]
+    halo = s.comm is not None
+    st = ([Stage("halo: plan, state", halo_state)] if halo else []) + [
+        Stage("neighbours", neighbours), Stage("density", density)]
+    if halo:
+        st.append(Stage("halo: h, rho", halo_density))
     if s.opts.h_envelope > 0:
         st.append(Stage("h envelope, density at it", h_envelope))
     for name in EVAL_ORDER:
         if name in s.features:
             st += s.features[name].evaluation_stages()
+    if halo and "driven" in s.features:
+        st.insert(st.index(next(x for x in st if x.name == "driven boundary")) + 1,
+                  Stage("halo: driven layers", halo_driven))
+    if halo and "walls" in s.features:
+        st.append(Stage("halo: ghosts", halo_ghosts))
     if s.opts.prune:
         st.append(Stage("prune lists", prune))
-    st += [Stage("gradients+hessian" if s.opts.reconstruction > 1 else "gradients", gradients),
-           Stage("forces", forces)]
+    st.append(Stage("gradients+hessian" if s.opts.reconstruction > 1 else "gradients", gradients))
+    if halo:
+        st.append(Stage("halo: gradients", halo_gradients))
+    st.append(Stage("forces", forces))
     return st
 
 
@@ -132,3 +185,4 @@ def reorder(s):
     s.nb.sort(p.x, p.h, p.n)
     p.permute(s.nb.idx, extra=s.carried())
     s.nb.mark_sorted(p.n)
+    s.n_halo = 0  # the slots after the live ones were cleared: the next evaluation plans the halo afresh

@@ -115,15 +115,22 @@ def restore(s, data, clock):
     if s.next_id is not None and int(clock.get("next_id", -1)) >= s.next_id:
         s.next_id = int(clock["next_id"])
     s.dt_min.assign(np.array([dt_next]))
-    s.nb.update(p.x, p.h, p.n)
+    s.n_halo = 0  # a rank's halo is planned afresh by the next evaluation
+    if s.comm is not None:
+        s.n_global = int(s.comm.sum(p.n))
+    s.update_lists()
     s.check_lists()
     s._initialised = True
 
 
 def clock_state(s):
+    """The clock and the schedule a restart needs (on several ranks a collective: the next dt is all ranks')."""
     c = s.clock.numpy()
+    dt_next = float(s.dt_min.numpy()[0])
+    if s.comm is not None:
+        dt_next = s.comm.min(dt_next)
     return {"time": float(c[T]), "step": s.step_count, "dt": s.dt_last, "dt_prev": float(c[DT_PREV]),
-            "last_reorder": s.last_reorder, "dt_next": float(s.dt_min.numpy()[0]),
+            "last_reorder": s.last_reorder, "dt_next": dt_next,
             "chunk_cap": s._chunk_cap, "last_adapt": int(s.last_adapt),
             "next_id": int(s.next_id if s.next_id is not None else -1)}
 
@@ -143,11 +150,16 @@ def derivatives_numpy(s):
 
 
 def totals(s):
-    """Mass, momentum and total energy of the fluid particles (float64 sums on the host)."""
+    """Mass, momentum and total energy of the fluid particles (float64 sums on the host; over every rank)."""
     d = s.particles.to_numpy(("m", "v", "e", "tag"))
     f = d["tag"] == 0
     m = d["m"][f].astype(np.float64)
     v = d["v"][f].astype(np.float64)
     e = d["e"][f].astype(np.float64)
-    return {"mass": m.sum(), "momentum": (m[:, None] * v).sum(axis=0),
-            "energy": float((m * (e + 0.5 * (v * v).sum(axis=1))).sum())}
+    out = {"mass": m.sum(), "momentum": (m[:, None] * v).sum(axis=0),
+           "energy": float((m * (e + 0.5 * (v * v).sum(axis=1))).sum())}
+    if s.comm is not None:
+        # the ranks' sums joined in rank order (every rank gets the same figures)
+        parts = s.comm.allgather(out)
+        out = {k: sum(q[k] for q in parts) for k in out}
+    return out

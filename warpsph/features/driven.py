@@ -65,6 +65,12 @@ class DrivenFeature(Feature):
         new.setdefault("wd", FAR)
         new["id"] = s.next_id + np.arange(k, dtype=np.int64)
         s.next_id += k
+        if s.comm is not None:
+            # every rank laid down the same layers with the same ids: each keeps those in its cells
+            from warpsph.domains import local_particles
+            x = np.asarray(new["x"], dtype=np.float64).reshape(k, s.dim)
+            new = local_particles(new, s.decomposition.owners(x), s.comm.rank)
+            k = len(np.asarray(new["id"]))
         make_room(s, k)
         p.append_numpy(**new)
         s.stats["refills"] += 1

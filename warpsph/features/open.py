@@ -63,13 +63,16 @@ class OpenFeature(Feature):
             n = p.n
             keep = wp.empty(n, dtype=wp.int32, device=dev)
             wp.launch(ko.keep_flags, dim=n, inputs=[p.x, p.tag, self.rm_lo, self.rm_hi, keep], device=dev)
-            s.stats["outflow"] += n - compact(s, keep)
+            gone = n - compact(s, keep)
+            s.stats["outflow"] += s.comm.sum(gone) if s.comm is not None else gone
         inl = o.inlet
         if inl is None:
             return
         self.tail.fill_(s.dtype(1e30))
         wp.launch(ko.inlet_tail, dim=p.n, inputs=[p.x, p.tag, self.tail], device=dev)
         tail = float(self.tail.numpy()[0])
+        if s.comm is not None:
+            tail = s.comm.min(tail)  # the inlet's last layer on any rank: every rank emits the same layers
         if tail >= 1e29:
             tail = inl.x  # the buffer ran empty (cannot happen with the chunk limit): refill from the plane
         else:
@@ -91,3 +94,8 @@ class OpenFeature(Feature):
         s.stats["inflow"] += new
         p.n += new
         p.n_dev.assign(np.array([p.n], dtype=np.int32))
+        if s.comm is not None:
+            # every rank made the same layers with the same ids (those one process gives them): each keeps the
+            # particles in its cells
+            from warpsph.domains import keep_owned
+            keep_owned(s, p.n - new)

@@ -31,8 +31,9 @@ class WallOptions:
 class WallFeature(Feature):
     name = "walls"
 
-    def __init__(self, walls, P, n, fields):
-        """Prepare the initial particle fields (before the particle arrays are made)."""
+    def __init__(self, walls, P, n, fields, comm=None):
+        """Prepare the initial particle fields (before the particle arrays are made); on several ranks the
+        ghost layer's depth is all ranks'."""
         self.walls = walls
         tag = np.asarray(P.get("tag", np.zeros(n, dtype=np.int32)))
         wd = np.asarray(P.get("wd", np.zeros(n)), dtype=np.float64).copy()
@@ -40,7 +41,10 @@ class WallFeature(Feature):
         fields["wd"] = wd
         # the ghosts' h is held to half the ghost layer's depth (kernels/walls.py update)
         deep = wd[tag == 1]
-        self.hmax = 0.5 * float(np.abs(deep).max()) if deep.size else FAR
+        depth = float(np.abs(deep).max()) if deep.size else 0.0
+        if comm is not None:
+            depth = comm.max(depth)
+        self.hmax = 0.5 * depth if depth > 0 else FAR
         fields.setdefault("vol", np.zeros(n))
 
     def attach(self, s):

@@ -1,0 +1,232 @@
+"""Runs on several ranks (`mpirun -n R warpsph run ...`, warpsph.mpi and warpsph.domains) against one process.
+
+The R-rank answer is the one-process answer to round-off: the ranks sum a particle's neighbours in another
+order, so equality is to 1e-10 relative (float64, 100 steps and more, matched by id; where a scene's own
+arithmetic amplifies round-off more, as next to a wall, to ten times what reordering one process's particles
+moves), and the totals are conserved to round-off as on one process. Oversubscribed on the 2-core CI machine (3 ranks run too).
+"""
+import importlib.util
+import json
+import os
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from warpsph import io
+from warpsph.domains import Decomposition
+from warpsph.errors import WarpsphError
+from warpsph.mpi import SIZE_VARS
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+MPIEXEC = shutil.which("mpiexec") or shutil.which("mpirun")
+HAVE_MPI = MPIEXEC is not None and importlib.util.find_spec("mpi4py") is not None
+needs_mpi = pytest.mark.skipif(not HAVE_MPI, reason="the MPI extra is not installed (pip install -e '.[mpi]')")
+STATE = ("x", "v", "rho", "e", "p", "h")
+
+
+def _env():
+    env = {k: v for k, v in os.environ.items() if k not in SIZE_VARS and not k.startswith(("PMI_", "OMPI_"))}
+    return env
+
+
+def run(args, ranks, out, expect=0):
+    cmd = ([MPIEXEC, "-n", str(ranks)] if ranks > 1 else []) + [sys.executable, "-m", "warpsph", "run"] + \
+        [str(a) for a in args] + ["--out", str(out), "--overwrite", "--quiet"]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=_env())
+    assert r.returncode == expect, f"{' '.join(cmd)}: rc {r.returncode}\n{r.stderr[-3000:]}"
+    return r
+
+
+def by_id(path):
+    d = io.load(path)
+    o = np.argsort(d["id"], kind="stable")
+    return {k: (np.asarray(v)[o] if k != "attrs" else v) for k, v in d.items()}
+
+
+def rel_diff(a, b, fields=STATE):
+    assert np.array_equal(a["id"], b["id"]), "the runs hold different particles"
+    return {k: float(np.max(np.abs(a[k] - b[k])) / max(np.max(np.abs(a[k])), 1e-300)) for k in fields}
+
+
+def totals(d):
+    f = d["tag"] == 0
+    m, v, e = d["m"][f], d["v"][f], d["e"][f]
+    return np.array([m.sum(), *(m[:, None] * v).sum(axis=0), (m * (e + 0.5 * (v * v).sum(axis=1))).sum()])
+
+
+def snaps(out, name):
+    return sorted(p for p in os.listdir(out) if p.startswith(name + "_") and p.endswith(".h5"))
+
+
+def reordered_diff(name, params, t_end):
+    """How far one process's answer moves when its particles are given in another order (the summation order
+    changes, as between decompositions): the round-off floor a scene's own arithmetic sets."""
+    from warpsph.run import build_scene
+    from warpsph.solver import Solver
+    out = []
+    for seed in (None, 1):
+        sc = build_scene(name, dict(params))
+        P = sc.particles
+        n = len(P["m"])
+        P["id"] = np.arange(n)
+        if seed is not None:
+            perm = np.random.default_rng(seed).permutation(n)
+            for k in list(P):
+                a = np.asarray(P[k])
+                if a.ndim >= 1 and a.shape[0] == n:
+                    P[k] = a[perm]
+        s = Solver(sc, device="cpu")
+        s.initialise()
+        s.advance_to(t_end)
+        d = s.particles.to_numpy()
+        o = np.argsort(d["id"])
+        out.append({k: d[k][o] for k in ("id",) + STATE})
+    return max(rel_diff(out[0], out[1]).values())
+
+
+CASES = {
+    # scene, parameters, t_end (100+ steps), closed (the totals are conserved), bound (None: 10 x the scene's
+    # own reordering floor, for a scene whose arithmetic amplifies round-off beyond 1e-10)
+    "sedov": ("sedov", {"n": 40}, 0.032, True, 1e-10),
+    "sod 2D": ("shock_tube", {"dim": 2, "nx": 100}, 0.15, False, 1e-10),
+    # the reflected shock next to the wall: reordering one process moves v by 1e-9
+    "wall shock 2D": ("wall_shock", {"dim": 2, "nx": 60}, 0.3, False, None),
+    # walls, an inlet and an outlet (particles made on every rank, each keeping its own): reordering one
+    # process moves the state by 3e-7 here
+    "compression corner": ("compression_corner", {"dx": 0.05}, 0.33, False, None),
+    # driven layers laid down afresh on every rank, each keeping its own (the double Mach reflection)
+    "double Mach reflection": ("double_mach", {"ny": 20}, 0.035, False, 1e-10),
+    # the h envelope's passes, each reading the halo's envelope of the pass before (the airfoil)
+    "biconvex airfoil": ("biconvex_airfoil", {"dx": 0.05}, 0.45, False, None),
+}
+
+
+@needs_mpi
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_ranks_give_the_one_process_answer(case, tmp_path):
+    name, params, t_end, closed, bound = CASES[case]
+    args = [name, "--t-end", t_end] + [a for k, v in params.items() for a in ("-p", f"{k}={v}")]
+    run(args, 1, tmp_path / "r1")
+    one = by_id(tmp_path / "r1" / snaps(tmp_path / "r1", name)[-1])
+    assert one["attrs"]["step"] >= 100
+    if bound is None:
+        floor = reordered_diff(name, params, t_end)
+        assert 0 < floor < 1e-6, floor
+        bound = 10 * floor
+    for ranks in (2, 3):
+        out = tmp_path / f"r{ranks}"
+        run(args, ranks, out)
+        files = snaps(out, name)
+        last = by_id(out / files[-1])
+        assert last["attrs"]["step"] == one["attrs"]["step"] and last["attrs"]["ranks"] == ranks
+        diff = rel_diff(one, last)
+        assert max(diff.values()) < bound, (ranks, diff, bound)
+        first = by_id(out / files[0])
+        t0, t1 = totals(first), totals(last)
+        # the same mass as one process (an open scene's changes by its flux), and conserved where closed
+        assert abs(t1[0] - totals(one)[0]) <= 1e-13 * t1[0]
+        if closed:
+            assert abs(t1[0] - t0[0]) <= 1e-13 * t0[0]
+            scale = max(np.sqrt(t0[0] * t0[-1]), 1e-300)
+            assert np.all(np.abs(t1[1:-1] - t0[1:-1]) <= 1e-12 * scale), (t0, t1)
+            assert abs(t1[-1] - t0[-1]) <= 1e-12 * abs(t0[-1])
+
+
+@needs_mpi
+def test_a_snapshot_restarts_on_any_number_of_ranks(tmp_path):
+    """Written on 2 ranks, it goes on on 3 and on 1; written on 1, on 2: each time the answer of one process
+    run through."""
+    args = ["sedov", "-p", "n=40", "--t-end", "0.03", "--output-dt", "0.015"]
+    run(args, 1, tmp_path / "one")
+    ref = by_id(tmp_path / "one" / "sedov_00002.h5")
+    run(args, 2, tmp_path / "two")
+    for src, ranks in (("two", 3), ("two", 1), ("one", 2)):
+        out = tmp_path / f"{src}_on_{ranks}"
+        run(["sedov", "--restart", tmp_path / src / "sedov_00001.h5"], ranks, out)
+        got = by_id(out / "sedov_00002.h5")
+        assert got["attrs"]["step"] == ref["attrs"]["step"]
+        diff = rel_diff(ref, got)
+        assert max(diff.values()) < 1e-10, (src, ranks, diff)
+
+
+@needs_mpi
+def test_moving_load_is_cut_afresh(tmp_path):
+    """The dense half of a carried contact moves into the other rank's cells: the cut is redone (the summary
+    says how often), no particle is lost or doubled, the totals hold, and the answer is one process's. This
+    flow is uniform, so the viscosity's switch on approaching pairs and the conductivity's square root of a
+    pressure jump act on round-off: one process with its particles in another order moves by 1e-7, and the
+    bound is ten times that."""
+    scene = os.path.join(HERE, "mpi", "contact.py")
+    run([scene], 1, tmp_path / "r1")
+    r = run([scene], 2, tmp_path / "r2")
+    summary = [ln for ln in r.stderr.splitlines() if ln.startswith("ranks: 2")]
+    assert summary, r.stderr
+    recuts = int(summary[0].split(" re-cut")[0].rsplit(" ", 1)[-1])
+    assert recuts >= 1, summary
+    one, two = by_id(tmp_path / "r1" / "contact_00001.h5"), by_id(tmp_path / "r2" / "contact_00001.h5")
+    assert len(np.unique(two["id"])) == len(two["id"]) == len(one["id"])
+    floor = reordered_diff(scene, {}, 0.2)
+    assert 0 < floor < 1e-5, floor
+    assert max(rel_diff(one, two).values()) < 10 * floor
+    t0, t1 = totals(by_id(tmp_path / "r2" / "contact_00000.h5")), totals(two)
+    assert abs(t1[0] - t0[0]) <= 1e-13 * t0[0] and abs(t1[-1] - t0[-1]) <= 1e-12 * t0[-1]
+    assert np.all(np.abs(t1[1:-1] - t0[1:-1]) <= 1e-12 * np.sqrt(t0[0] * t0[-1]))
+    rec = json.load(open(tmp_path / "r2" / "run.json"))
+    assert rec["ranks"] == 2 and rec["particles"] == len(one["id"])
+
+
+@needs_mpi
+@pytest.mark.parametrize("ranks", [2, 3])
+def test_halo_holds_every_neighbour_a_brute_force_search_finds(ranks):
+    r = subprocess.run([MPIEXEC, "-n", str(ranks), sys.executable, os.path.join(HERE, "mpi", "halo_check.py")],
+                       capture_output=True, text=True, timeout=300, env=_env())
+    assert r.returncode == 0, r.stdout + r.stderr[-2000:]
+    assert "0 particles with wrong lists" in r.stdout
+
+
+@needs_mpi
+def test_a_scene_with_features_ranks_do_not_handle_is_refused_on_every_rank(tmp_path):
+    r = run(["cylinder", "-p", "dx=0.04", "-p", "adapt=true"], 2, tmp_path / "w", expect=2)
+    assert "warpsph: error:" in r.stderr and "adaptivity" in r.stderr and "one process" in r.stderr
+
+
+def test_mpirun_without_mpi4py_says_how_to_install_it(tmp_path):
+    """A launcher's environment (PMI_SIZE = 2) without mpi4py: a clear error and exit code 2."""
+    fake = tmp_path / "mpi4py"
+    fake.mkdir()
+    (fake / "__init__.py").write_text("raise ImportError('no MPI here')\n")
+    env = _env()
+    env["PMI_SIZE"] = "2"
+    env["PYTHONPATH"] = os.pathsep.join([str(tmp_path)] + [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p])
+    r = subprocess.run([sys.executable, "-m", "warpsph", "run", "sedov", "-p", "n=16", "--out", str(tmp_path / "o")],
+                       capture_output=True, text=True, timeout=300, env=env)
+    assert r.returncode == 2, r.stderr
+    assert "warpsph: error:" in r.stderr and "2 processes" in r.stderr and ".[mpi]" in r.stderr
+
+
+def test_the_cut_balances_the_count_and_refuses_more_ranks_than_occupied_cells():
+    rng = np.random.default_rng(3)
+    # a dense cluster and a sparse background: the cut follows the count, not the area
+    x = np.concatenate([0.1 * rng.random((3000, 2)) + 0.2, rng.random((1000, 2))])
+    for size in (2, 3, 5):
+        dec = Decomposition(2, ((0, 1), (0, 1)), (False, False), size)
+        owner = dec.cut(dec.histogram(x))[dec.codes(x)]
+        counts = np.bincount(owner, minlength=size)
+        cell = int(dec.histogram(x).max())
+        assert counts.max() - counts.min() <= 2 * cell, (size, counts, cell)
+        assert set(owner.tolist()) == set(range(size))
+    dec = Decomposition(2, ((0, 1), (0, 1)), (False, False), 4)
+    one_corner = np.full((50, 2), 0.01)
+    one_corner[25:] = 0.99
+    with pytest.raises(WarpsphError, match=r"4 ranks .* only 2 of the decomposition's cells .* at most 2 ranks"):
+        dec.cut(dec.histogram(one_corner))
+
+
+@needs_mpi
+def test_info_names_the_mpi_library():
+    r = subprocess.run([sys.executable, "-m", "warpsph", "info"], capture_output=True, text=True, timeout=120,
+                       env=_env())
+    assert r.returncode == 0 and "mpi " in r.stdout and "mpi4py" in r.stdout
