@@ -22,7 +22,7 @@ from benchmarks.common import append_case, card, load_cases, record_study, study
 
 DONE = re.compile(r"done: (\d+) steps, ([\d.]+) s wall")
 RANKS = re.compile(r"ranks: (\d+); imbalance ([\d.]+).*?(\d+) re-cut.*halo of rank 0 up to (\d+) particles, "
-                   r"([\d.]+) s of its wall time in (\d+) exchanges")
+                   r"([\d.]+) s of its wall time in (\d+) exchanges(?: and ([\d.]+) s planning them)?")
 
 
 def add_run_args(r):
@@ -46,6 +46,8 @@ def run_one(n, ranks, t_end, device, out):
     if m:
         case.update(imbalance=float(m.group(2)), recuts=int(m.group(3)), halo=int(m.group(4)),
                     exchange_s=float(m.group(5)), exchanges=int(m.group(6)))
+        if m.group(7):
+            case["plan_s"] = float(m.group(7))
     from warpsph import io
     files = sorted(f for f in os.listdir(out) if f.endswith(".h5"))
     d = io.load(os.path.join(out, files[-1]))
@@ -89,7 +91,7 @@ def main(argv=None):
         return 0
     cases = load_cases(a.dir)
     rows = ["| scaling | sedov n | t_end | particles | ranks | steps | wall s | per step ms | speed-up | efficiency | "
-            "halo / own (rank 0) | exchange share of wall (rank 0) | re-cuts | diff vs 1 rank |",
+            "halo / own (rank 0) | exchange + plan share of wall (rank 0) | re-cuts | diff vs 1 rank |",
             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     base = {}
     for c in cases:
@@ -110,6 +112,8 @@ def main(argv=None):
         own = c["N"] / c["ranks"]
         halo = f"{c['halo'] / own:.3f}" if "halo" in c else "-"
         ex = f"{c['exchange_s'] / c['wall']:.3f}" if "exchange_s" in c else "-"
+        if "plan_s" in c:
+            ex += f" + {c['plan_s'] / c['wall']:.3f}"
         rows.append(f"| {c['kind']} | {c['n']} | {c['t_end']:g} | {c['N']} | {c['ranks']} | {c['steps']} | {c['wall']:.1f} | {per:.1f} | "
                     f"{sp:.2f} | {eff:.2f} | {halo} | {ex} | {c.get('recuts', 0)} | {c['diff']:.1e} |")
     text = "\n".join(rows)
