@@ -35,7 +35,7 @@ def _env():
 def run(args, ranks, out, expect=0):
     cmd = ([MPIEXEC, "-n", str(ranks)] if ranks > 1 else []) + [sys.executable, "-m", "warpsph", "run"] + \
         [str(a) for a in args] + ["--out", str(out), "--overwrite", "--quiet"]
-    r = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=_env())
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=_env())
     assert r.returncode == expect, f"{' '.join(cmd)}: rc {r.returncode}\n{r.stderr[-3000:]}"
     return r
 
@@ -191,6 +191,14 @@ def test_halo_holds_every_neighbour_a_brute_force_search_finds(ranks):
 def test_a_scene_with_features_ranks_do_not_handle_is_refused_on_every_rank(tmp_path):
     r = run(["cylinder", "-p", "dx=0.04", "-p", "adapt=true"], 2, tmp_path / "w", expect=2)
     assert "warpsph: error:" in r.stderr and "adaptivity" in r.stderr and "one process" in r.stderr
+
+
+@needs_mpi
+def test_one_rank_failing_stops_every_rank_with_its_message(tmp_path):
+    """Rank 1 fails while building the scene; rank 0 has gone on to the first collective. The run ends (no rank
+    waits forever: the subprocess has a timeout) with rank 1's message and exit code 2."""
+    r = run([os.path.join(HERE, "mpi", "fails_on_rank1.py")], 2, tmp_path / "f", expect=2)
+    assert "warpsph: error: (rank 1 of 2) rank 1 cannot build this scene" in r.stderr, r.stderr
 
 
 def test_mpirun_without_mpi4py_says_how_to_install_it(tmp_path):
