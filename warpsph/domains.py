@@ -174,7 +174,7 @@ class Halo:
         for them first."""
         comm = self.comm
         t0 = time.perf_counter()
-        host = [a.numpy() for a in arrays]
+        host = [a[:n_own].numpy() for a in arrays]  # on CUDA a copy of the owned rows only
         out = comm.alltoall([[h[q] for h in host] for q in self.send])
         if reserve is not None:
             self.n_halo = int(sum(len(o[0]) for r, o in enumerate(out) if r != comm.rank))
