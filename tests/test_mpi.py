@@ -238,3 +238,26 @@ def test_info_names_the_mpi_library():
     r = subprocess.run([sys.executable, "-m", "warpsph", "info"], capture_output=True, text=True, timeout=120,
                        env=_env())
     assert r.returncode == 0 and "mpi " in r.stdout and "mpi4py" in r.stdout
+
+
+@needs_mpi
+def test_the_readme_mpi_command_runs_and_gives_the_one_process_answer(tmp_path):
+    """The README's command, as a user types it (mpirun, the warpsph entry point, the scene's path), with a
+    shorter t_end and an output folder added."""
+    import re
+    root = os.path.dirname(HERE)
+    text = open(os.path.join(root, "README.md")).read()
+    block = re.search(r"## Runs on several processes \(MPI\)\s+```(?:bash|sh)?\n(.*?)```", text, re.S)
+    assert block, "README needs its MPI section with a code block"
+    cmd = block.group(1).strip().split("&&")[-1].split()
+    assert cmd[:3] == ["mpirun", "-n", "2"] and cmd[3] == "warpsph", cmd
+    bindir = os.path.dirname(sys.executable)
+    exe = [shutil.which("mpirun", path=bindir) or shutil.which("mpirun"), *cmd[1:3],
+           shutil.which("warpsph", path=bindir) or shutil.which("warpsph"), *cmd[4:]]
+    assert all(exe), exe
+    extra = ["--t-end", "0.01", "--out", str(tmp_path / "r2"), "--quiet"]
+    r = subprocess.run(exe + extra, capture_output=True, text=True, timeout=300, env=_env(), cwd=root)
+    assert r.returncode == 0, r.stderr[-2000:]
+    run(["sedov", "--t-end", "0.01"], 1, tmp_path / "r1")
+    one, two = by_id(tmp_path / "r1" / "sedov_00001.h5"), by_id(tmp_path / "r2" / "sedov_00001.h5")
+    assert two["attrs"]["ranks"] == 2 and max(rel_diff(one, two).values()) < 1e-10
