@@ -261,3 +261,17 @@ def test_the_readme_mpi_command_runs_and_gives_the_one_process_answer(tmp_path):
     run(["sedov", "--t-end", "0.01"], 1, tmp_path / "r1")
     one, two = by_id(tmp_path / "r1" / "sedov_00001.h5"), by_id(tmp_path / "r2" / "sedov_00001.h5")
     assert two["attrs"]["ranks"] == 2 and max(rel_diff(one, two).values()) < 1e-10
+
+
+@needs_mpi
+def test_a_dry_run_on_ranks_prints_the_halo_stages_a_rank_runs(tmp_path):
+    cmd = [MPIEXEC, "-n", "2", sys.executable, "-m", "warpsph", "run", "wall_shock", "-p", "dim=2", "--dry-run"]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=_env())
+    assert r.returncode == 0, r.stderr[-2000:]
+    stages = [ln for ln in r.stdout.splitlines() if ln.startswith("stages")]
+    assert len(stages) == 1, r.stdout  # printed once, by rank 0
+    order = ["halo: plan, state", "neighbours", "density", "halo: h, rho", "walls (ghosts, wall distance)",
+             "halo: ghosts", "gradients", "halo: gradients", "forces"]
+    pos = [stages[0].find(name) for name in order]
+    assert all(p >= 0 for p in pos) and pos == sorted(pos), stages[0]
+    assert "ranks      2" in r.stdout

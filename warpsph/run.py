@@ -154,9 +154,18 @@ def run_scene(scene, out_dir, device=None, precision=None, restart=None, dry_run
         except (RuntimeError, MemoryError) as exc:
             _out_of_memory(exc, scene, "estimating the run's size")
         if dry_run:
-            print(est["solver"].describe(particles=est["n"], device=dev))
+            sol = est["solver"]
+            if comm is not None:
+                # the stage list a rank runs, with its halo stages (built as a rank builds it)
+                from warpsph.stages import evaluation_stages
+                sol.comm = comm
+                sol.evaluation = evaluation_stages(sol)
+            print(sol.describe(particles=est["n"], device=dev))
+            if comm is not None:
+                print(f"ranks      {comm.size} (the particles cut along a Morton curve; the memory and time below "
+                      f"are one process's)")
             print("\n".join(describe(est, dev)))
-            return est["solver"]
+            return sol
         check_fits(est, dev)
     try:
         if comm is not None:
