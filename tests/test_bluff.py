@@ -232,3 +232,26 @@ def test_readme_own_scene_runs_with_its_defaults():
     assert s.fallback is None
     out = load_scene_module(path).measure(s.particles.to_numpy())
     assert out["p_face"] == pytest.approx(out["p_exact"], rel=0.03)
+
+
+def test_a_fallback_from_the_start_is_tvd_rk2_from_the_start_bit_for_bit():
+    """The diamond at Mach 4 (tests/mpi/diamond.py): the leapfrog fails at step 18 at the sharp leading edge and
+    `auto` redoes the run from step 0 with TVD-RK2. That must be TVD-RK2 from the start, to the last bit: the
+    inlet particles made after the redo once inherited the switch memory the failed chunk had left in the slots
+    past the restored particles (their alpha reached 0.98 instead of 0.1)."""
+    path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "mpi", "diamond.py")
+    out = {}
+    for integ in ("auto", "rk2"):
+        sc = build_scene(path, {})
+        sc.options.integrator = integ
+        s = Solver(sc, device="cpu")
+        s.advance_to(sc.t_end)
+        if integ == "auto":
+            assert len(s.fallback_log) == 1 and s.fallback_log[0][1] == 0, s.fallback_log
+        d = s.particles.to_numpy()
+        o = np.argsort(d["id"])
+        out[integ] = {k: d[k][o] for k in ("id", "x", "v", "e", "rho", "h", "alpha", "tag")}
+    for k in out["rk2"]:
+        assert np.array_equal(out["auto"][k], out["rk2"][k]), k
+    inlet = out["auto"]["tag"] == 4
+    assert np.all(np.abs(out["auto"]["alpha"][inlet] - sc.options.alpha_min) < 1e-12)

@@ -136,6 +136,19 @@ def test_ranks_give_the_one_process_answer(case, tmp_path):
 
 
 @needs_mpi
+def test_a_fallback_is_taken_by_every_rank_together(tmp_path):
+    """The diamond's leapfrog fails at its sharp tip (tests/mpi/diamond.py); on 2 ranks every rank redoes the
+    run from step 0 with TVD-RK2, and the answer is one process's."""
+    scene = os.path.join(HERE, "mpi", "diamond.py")
+    run([scene], 1, tmp_path / "r1")
+    r = run([scene], 2, tmp_path / "r2")
+    assert r.stderr.count("the leapfrog failed at step") == 1, r.stderr  # said once, by rank 0
+    assert "1 fallback(s) of the leapfrog" in r.stderr
+    one, two = by_id(tmp_path / "r1" / "diamond_00001.h5"), by_id(tmp_path / "r2" / "diamond_00001.h5")
+    assert max(rel_diff(one, two, STATE + ("alpha",)).values()) < 1e-10
+
+
+@needs_mpi
 def test_a_snapshot_restarts_on_any_number_of_ranks(tmp_path):
     """Written on 2 ranks, it goes on on 3 and on 1; written on 1, on 2: each time the answer of one process
     run through."""

@@ -17,6 +17,7 @@ import numpy as np
 import warp as wp
 
 from warpsph.errors import WarpsphError
+from warpsph.state import travelling
 
 REBALANCE = 1.1  # re-cut when the largest rank holds more than this times the mean
 
@@ -238,10 +239,6 @@ def write_rows(a, start, rows):
     wp.copy(a, tmp, dest_offset=start * per, count=len(rows) * per)
 
 
-def travelling(s):
-    """(object, attribute) of every per-particle array a migrating particle takes along."""
-    p = s.particles
-    return [(p, f) for f in p.state_fields] + s.carried()
 
 
 def migrate(s):

@@ -158,6 +158,7 @@ def fall_back(s, fail_step, reason):
     why = reason.split(";")[0].split(": ", 1)[-1]
     s.fallback_log.append((int(fail_step), int(s.step_count), why))
     what = "the leapfrog" if level == 1 else "the TVD-RK2 redo"
-    print(f"warpsph: {what} failed at step {fail_step} ({why}); "
-          f"redoing from step {s.step_count}, t = {s.time:.6g}, with TVD-RK2", file=sys.stderr, flush=True)
+    if s.comm is None or s.comm.rank == 0:  # every rank falls back together; one line says so
+        print(f"warpsph: {what} failed at step {fail_step} ({why}); "
+              f"redoing from step {s.step_count}, t = {s.time:.6g}, with TVD-RK2", file=sys.stderr, flush=True)
     return True

@@ -60,6 +60,12 @@ def alloc_work(s, cap):
     s.s_prev = wp.zeros(cap, dtype=dt, device=dev)
 
 
+def travelling(s):
+    """(object, attribute) of every per-particle array that goes with a particle (state and carried)."""
+    p = s.particles
+    return [(p, f) for f in p.state_fields] + s.carried()
+
+
 def state_numpy(s):
     p = s.particles
     d = p.to_numpy()
@@ -83,6 +89,13 @@ def restore(s, data, clock):
     fields = {k: data[k] for k in ("x", "v", "m", "rho", "h", "e", "p", "cs", "alpha", "id", "tag",
                                      "div_v", "ds", "shock", "wn", "wd", "vol") if k in data}
     p.set_numpy(n, **fields)
+    # the slots past the restored particles are zeroed, as a reorder leaves them: particles made there later
+    # (inflow, splits) must not inherit what a later state (the auto integrator's failed chunk) left in them,
+    # such as the switch's entropy memory
+    for o, name in travelling(s):
+        a = getattr(o, name)
+        if a.shape[0] > n:
+            a[n:].zero_()
     if s.next_id is not None:
         s.next_id = int(np.max(np.asarray(data["id"]))) + 1
     cap = p.capacity
