@@ -1,12 +1,12 @@
 """Domain decomposition for runs on several ranks (warpsph.mpi): who owns a particle, which others it sees.
 
-- `Decomposition`: the scene's box in 2^b cells per axis, ordered along a Morton curve and cut into one run of
-  cells per rank with about equal particle counts. It is cut afresh when the largest rank holds more than
-  REBALANCE times the mean (shocks move the load of an adaptive run).
-- `Halo`: each evaluation, every rank sends the particles within the search radius of another rank's owned
-  particles (cells of at least that radius, marked where a rank owns particles and widened by one cell) and
-  receives theirs into the slots after its own. Later exchanges in the same evaluation send the fields a pass
-  computed to the same slots.
+- `Decomposition`: the scene's box in cells near cubes (2^b_k per axis, more bits on a longer axis), ordered
+  along a Morton curve and cut into one run of cells per rank with about equal particle counts. It is cut afresh
+  when the largest rank holds more than REBALANCE times the mean (moving shocks shift the load).
+- `Halo`: each evaluation, every rank sends the particles another rank's lists can pair with its own: those
+  within the search radius of one of that rank's particles, or whose own radius reaches one of them (decided on
+  cells: each particle marks the cells its radius reaches). They fill the slots after the receiver's own; later
+  exchanges in the same evaluation send the fields a pass computed to the same slots.
 - `migrate`: between chunks of steps, particles that left their rank's cells move to their new owner with
   every array that travels with them.
 Owned particles are the solver's first `particles.n`; halo particles follow them and are never updated there.
