@@ -136,6 +136,22 @@ def test_ranks_give_the_one_process_answer(case, tmp_path):
 
 
 @needs_mpi
+def test_3d_on_ranks_gives_the_one_process_answer(tmp_path):
+    """Sedov's periodic 3D box on 2 ranks (the 3D cells, curve and halo), 17 steps: within 10 x what reordering
+    one process's particles moves (7.7e-7 here: the lattice's blast is sensitive to the summation order)."""
+    params = {"dim": 3, "n": 16}
+    args = ["sedov", "--t-end", "0.01"] + [a for k, v in params.items() for a in ("-p", f"{k}={v}")]
+    run(args, 1, tmp_path / "r1")
+    run(args, 2, tmp_path / "r2")
+    floor = reordered_diff("sedov", params, 0.01)
+    assert 0 < floor < 1e-5, floor
+    one, two = by_id(tmp_path / "r1" / "sedov_00001.h5"), by_id(tmp_path / "r2" / "sedov_00001.h5")
+    assert max(rel_diff(one, two).values()) < 10 * floor
+    t0, t1 = totals(by_id(tmp_path / "r2" / "sedov_00000.h5")), totals(two)
+    assert abs(t1[0] - t0[0]) <= 1e-13 * t0[0] and abs(t1[-1] - t0[-1]) <= 1e-12 * t0[-1]
+
+
+@needs_mpi
 def test_a_fallback_is_taken_by_every_rank_together(tmp_path):
     """The diamond's leapfrog fails at its sharp tip (tests/mpi/diamond.py); on 2 ranks every rank redoes the
     run from step 0 with TVD-RK2, and the answer is one process's."""
