@@ -22,6 +22,14 @@ from warpsph.state import travelling
 REBALANCE = 1.1  # re-cut when the largest rank holds more than this times the mean
 
 
+def cell_index(x, lo, ext, periodic, n):
+    """Per-axis cell of each point in a box of n cells per axis: periodic axes wrap, points outside an open axis
+    count in its edge cells."""
+    f = (x - lo) / ext
+    f = np.where(periodic, f - np.floor(f), f)
+    return np.clip((f * n).astype(np.int64), 0, n - 1)
+
+
 class Decomposition:
     def __init__(self, dim, domain, periodic, size):
         self.dim, self.size = int(dim), int(size)
@@ -44,10 +52,7 @@ class Decomposition:
         """Morton code of each point's cell (points outside the box on an open axis count in its edge cells).
         Level by level from the finest, each axis that still has bits there gives the next bit of the code."""
         x = np.asarray(x, dtype=np.float64).reshape(-1, self.dim)
-        n = np.left_shift(1, self.bits)
-        f = (x - self.lo) / self.ext
-        f = np.where(self.periodic, f - np.floor(f), f)
-        c = np.clip((f * n).astype(np.int64), 0, n - 1)
+        c = cell_index(x, self.lo, self.ext, self.periodic, np.left_shift(1, self.bits))
         code = np.zeros(len(x), dtype=np.int64)
         pos = 0
         for b in range(int(self.bits.max()) if self.dim else 0):
@@ -103,9 +108,7 @@ class Halo:
         n = np.maximum(1, np.floor(self.ext / w).astype(np.int64))
         while np.prod(n) > (1 << 22):  # at most 4M cells (wider cells stay correct)
             n = np.maximum(1, n // 2)
-        f = (x - self.lo) / self.ext
-        f = np.where(self.periodic, f - np.floor(f), f)
-        c = np.clip((f * n).astype(np.int64), 0, n - 1)
+        c = cell_index(x, self.lo, self.ext, self.periodic, n)
         return c, tuple(int(k) for k in n), float(np.min(self.ext / n))
 
     def _widen(self, mask, k):
@@ -189,6 +192,7 @@ class Halo:
             write_rows(a, n_own, np.ascontiguousarray(np.concatenate(parts)))
         comm.stats["exchanges"] += 1
         comm.stats["exchange_s"] += time.perf_counter() - t0
+
 
 def plan_halo(s):
     """Collective: this rank's halo for its particles' search radii (support x skin x h)."""

@@ -138,14 +138,15 @@ def sync(s, progress):
     s.step_count = step_now
     fail = s.fail.numpy()
     ns = s.nsing.numpy()
-    counts = np.array([int(ns[0]), int(ns[1]), int(s.ncap.numpy()[0]), int(s.nfail.numpy()[0]),
-                       int(s.npen.numpy()[0]), int(s.nproj.numpy()[0])], dtype=np.int64)
+    walls = s.walls is not None
+    counts = np.array([int(ns[0]), int(ns[1]), int(s.ncap.numpy()[0]), int(s.nfail.numpy()[0])] + (
+        [int(s.npen.numpy()[0]), int(s.nproj.numpy()[0])] if walls else []), dtype=np.int64)
     if comm is not None:
         counts = comm.sum(counts)
     s.stats["nsing"] = int(counts[0])
     s.stats["nfit"] = int(counts[1])
     s.stats["h_capped"] = max(s.stats["h_capped"], int(counts[2]))
-    if s.walls is not None:
+    if walls:
         s.stats["penetrations"] = int(counts[4])
         s.stats["wall_projections"] = int(counts[5])
     s.ncap.zero_()
