@@ -23,12 +23,12 @@ import math
 
 import numpy as np
 
-from warpsph.bodies import (Walls, banded_lattice, biconvex, fitted_ghosts, fluid_fields, ghost_depth, ghost_fields,
-                            inlet_layer, join_particles, lattice, refined_band_top)
-from warpsph.boundaries import Inlet, OpenBoundaries, open_lengths
+from warpsph.bodies import Walls, banded_lattice, biconvex, fluid_fields, ghost_depth, join_particles
+from warpsph.boundaries import OpenBoundaries, open_lengths
 from warpsph.errors import WarpsphError
 from warpsph.exact.shocks import biconvex_cp
 from warpsph.scene import Scene, SolverOptions
+from warpsph.setup import inlet_band, lattice_inlet, wall_ghosts
 
 
 def scene(mach=2.0, thickness=0.1, alpha=0.0, gamma=1.4, dx=0.02, t_end=2.0, half_height=1.0, adapt=False,
@@ -71,46 +71,33 @@ def scene(mach=2.0, thickness=0.1, alpha=0.0, gamma=1.4, dx=0.02, t_end=2.0, hal
     lo, hi = (x_in - buffer, -Y), (x_out, -Y + ny * dx)
     band = None
     if adapt and refined_inlet:
-        # a strip about the chord line enters refined (the inlet emits rows of spacing ds_min there) and stays
-        # refined up to the leading edge (a refine box), where the airfoil's band takes over: the flow that
-        # meets the leading edge never crossed a split front
-        if abs(refine - round(refine)) > 1e-9:
-            raise WarpsphError(f"biconvex_airfoil: refined_inlet needs an integer refine, got {refine}")
-        yb = refined_band_top(dx, dx / refine, float(body_distance), opts)
+        # a strip about the chord line enters refined (the inlet emits rows of spacing ds_min there,
+        # warpsph.setup.inlet_band) and stays refined up to the leading edge (a refine box), where the airfoil's band
+        # takes over: the flow that meets the leading edge never crossed a split front
+        yb = inlet_band("biconvex_airfoil", dx, refine, body_distance, opts)
         band = (-yb, yb)
         opts.update(refine_boxes=(((lo[0] - dx, -yb), (0.0, yb)),))
     pts, spc = banded_lattice(lo, hi, dx, refine, 1, band)
     depth = ghost_depth(dx, eta)
     fluid, _, _, _ = walls.split(pts, dx, depth)
     F, spf = pts[fluid], spc[fluid]
-    # ghost_refine is relative to the fluid spacing at the wall: ds_min = dx / refine with adaptivity. Ghosts at
-    # dx / 2 there (as fine as the wall's fluid, not finer) left the adaptive Cp 20-37 % low behind the
-    # leading edge; at ds_min / 2 the largest error went 26 % -> 14 % (benchmarks/results/airfoil_study.md)
-    dg = (dx / refine if adapt else dx) / int(ghost_refine)
-    if ghost_layout == "fitted":
-        # layers parallel to the surface (warpsph.bodies.fitted_ghosts): no lattice staircase along the arcs
-        G, gd, gn = fitted_ghosts(walls, dg, depth)
-    else:
-        gpts = lattice((-0.1, -0.2), (1.1, 0.2), dg)
-        _, ghost, gd, gn = walls.split(gpts, dg, depth)
-        G, gd, gn = gpts[ghost], gd[ghost], gn[ghost]
+    # the ghosts (warpsph.setup.wall_ghosts), ghost_refine times finer than the fluid at the wall: ds_min = dx / refine
+    # with adaptivity. Ghosts at dx / 2 there (as fine as the wall's fluid, not finer) left the adaptive Cp 20-37 %
+    # low behind the leading edge; at ds_min / 2 the largest error went 26 % -> 14 %
+    # (benchmarks/results/airfoil_study.md). Fitted layers follow the arcs with no lattice staircase
+    wall_dx = dx / refine if adapt else dx
+    gh = wall_ghosts(walls, wall_dx / int(ghost_refine), depth, rho0, e0, eta, wall_dx, ghost_layout)
     tag = np.where(F[:, 0] < x_in, 4, 0).astype(np.int32)
     tag[(tag == 0) & (np.abs(F[:, 1]) > H)] = 3
-    # the ghosts' h starts at the wall's fluid spacing (ds_min with adaptivity): a ghost that never sees fluid (the
-    # deep layers under refined fluid) keeps it, and with the coarse h it reached the fluid with its own kernel
-    # (the b-term of the MI1 force) while keeping its initial state
-    gh = ghost_fields(G, gd, gn, dg, 2, rho0, e0, eta, fluid_spacing=dg * int(ghost_refine))
     parts = join_particles(fluid_fields(F, rho0, e0, spf, eta, (u0, 0.0), tag), gh)
     # the inlet's layer: one column of the (banded) lattice, the buffer's first
-    template, tvol, tspc = inlet_layer(pts, spc, lo[0] + 0.5 * dx, dx)
-    inlet = Inlet(x=x_in, spacing=dx, template=template, rho=rho0, v=(u0, 0.0), e=e0, h=eta * dx, buffer=buffer,
-                  template_vol=tvol, template_h=eta * tspc)
+    inlet = lattice_inlet(pts, spc, lo[0], dx, x_in, rho0, (u0, 0.0), e0, eta, buffer)
     openb = OpenBoundaries(inlet=inlet, outlet_lo=(None, -H), outlet_hi=(x_out, H), remove_after=remove_after)
     domain = ((x_in - buffer - 2 * dx, x_out + remove_after + travel + 2 * dx), (-Y - 2 * dx, Y + 2 * dx))
     return Scene(name="biconvex_airfoil", dim=2, domain=domain, gamma=gamma, t_end=float(t_end),
                  output_dt=float(output_dt) or None, particles=parts, options=opts, walls=walls, open=openb,
                  params={"eta": eta},
-                 notes=f"{len(F)} fluid/inlet/buffer and {len(G)} ghost particles")
+                 notes=f"{len(F)} fluid/inlet/buffer and {len(gh['x'])} ghost particles")
 
 
 def measure(data, walls, mach=2.0, thickness=0.1, alpha=0.0, gamma=1.4, bins=16):

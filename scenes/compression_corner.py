@@ -29,12 +29,12 @@ import math
 
 import numpy as np
 
-from warpsph.bodies import (Walls, banded_lattice, fitted_ghosts, fluid_fields, ghost_depth, ghost_fields, inlet_layer,
-                            join_particles, lattice, ramp, rectangle, refined_band_top)
-from warpsph.boundaries import Inlet, OpenBoundaries, open_lengths
+from warpsph.bodies import Walls, banded_lattice, fluid_fields, ghost_depth, join_particles, ramp, rectangle
+from warpsph.boundaries import OpenBoundaries, open_lengths
 from warpsph.errors import WarpsphError
 from warpsph.exact.shocks import theta_beta_mach
 from warpsph.scene import Scene, SolverOptions
+from warpsph.setup import inlet_band, lattice_inlet, wall_ghosts
 
 
 def scene(mach=2.5, angle=15.0, gamma=1.4, dx=0.02, t_end=1.5, corner=0.5, ramp_length=1.0, height=1.0,
@@ -94,53 +94,34 @@ def scene(mach=2.5, angle=15.0, gamma=1.4, dx=0.02, t_end=1.5, corner=0.5, ramp_
     lo, hi = (-buffer, -nb * dx), (x_out + remove_after, (ny - nb) * dx)
     band = None
     if adapt and float(body_distance) > 0 and refined_inlet:
-        # the band along the floor enters already refined: the inlet emits rows of spacing ds_min there, so
-        # no particle splits at the inlet (a split front on the wall kicked the wall layers apart, and the
-        # band's pressure then fell 5-12 % along the floor: docs/decisions/refined-inlet.md)
-        if abs(refine - round(refine)) > 1e-9:
-            raise WarpsphError(f"compression_corner: refined_inlet needs an integer refine, got {refine} "
-                               "(or pass refined_inlet=false)")
-        band = (lo[1], refined_band_top(dx, dx / refine, float(body_distance), opts))
+        # the band along the floor enters already refined (warpsph.setup.inlet_band): no particle splits at the inlet
+        band = (lo[1], inlet_band("compression_corner", dx, refine, body_distance, opts))
     pts, spc = banded_lattice(lo, hi, dx, refine, 1, band)
     inside = pts[:, 0] < x_out  # fluid starts inside the domain; the outlet zone fills as it flows
     pts, spc = pts[inside], spc[inside]
-    # the ghost layer runs on along both walls under the inlet buffer and outlet zone. ghost_refine is
-    # relative to the fluid spacing at the wall: ds_min = dx / refine next to the floor and the ramp with
-    # adaptivity; the top wall, which adaptivity leaves coarse, keeps dx / ghost_refine
-    dg_top = dx / int(ghost_refine)
-    dg = (dx / refine if adapt and float(body_distance) > 0 else dx) / int(ghost_refine)
     fluid, _, _, _ = walls.split(pts, dx, depth)
     F, spf = pts[fluid], spc[fluid]
-    ghosts = []
+    # the ghosts (warpsph.setup.wall_ghosts) run on along both walls under the inlet buffer and the outlet zone,
+    # ghost_refine times finer than the fluid at the wall: ds_min next to the floor and the ramp with adaptivity;
+    # the top wall, which adaptivity leaves coarse, keeps dx / ghost_refine
+    gr = int(ghost_refine)
+    wall_dx = dx / refine if adapt and float(body_distance) > 0 else dx
     if ghost_layout == "fitted":
-        # layers parallel to the floor and the ramp, closed by arcs below the corner, and under the top wall
-        for body, spacing in ((floor, dg), (top, dg_top)):
-            G, gd, gn = fitted_ghosts(Walls([body], 2), spacing, depth)
-            # only the layers under the faces the fluid touches: not those of the bodies' far sides and ends
-            foot = G - gd[:, None] * gn
-            near = (foot[:, 0] > x0 - 0.5 * depth) & (foot[:, 0] < x1 + 0.5 * depth) & \
-                   (foot[:, 1] > -0.5 * depth) & (foot[:, 1] < height + 0.5 * depth)
-            # h starts at the wall's fluid spacing: ghosts that never see fluid (the deep layers under refined
-            # fluid) keep it, and with the coarse h they each listed some 220 neighbours instead of 70
-            ghosts.append(ghost_fields(G[near], gd[near], gn[near], spacing, 2, rho0, e0, eta,
-                                       fluid_spacing=spacing * int(ghost_refine)))
+        # only the layers under the faces the fluid touches: not those of the bodies' far sides and ends
+        faces = ((x0 - 0.5 * depth, -0.5 * depth), (x1 + 0.5 * depth, height + 0.5 * depth))
+        ghosts = [wall_ghosts(Walls([body], 2), spacing / gr, depth, rho0, e0, eta, spacing, "fitted", faces)
+                  for body, spacing in ((floor, wall_dx), (top, dx))]
     else:
+        # one lattice whose rows sit at (k + 1/2) dg below the floor
+        dg = wall_dx / gr
         ng = int(round((height + 2 * depth + 2 * dx) / dg))
         gb = int(math.ceil((depth + dx) / dg))
-        gpts = lattice((x0, -gb * dg), (x0 + int(round((x1 - x0) / dg)) * dg, (ng - gb) * dg), dg)
-        _, ghost, gd, gn = walls.split(gpts, dg, depth)
-        # h from the wall's fluid spacing, as in the fitted layout
-        ghosts.append(ghost_fields(gpts[ghost], gd[ghost], gn[ghost], dg, 2, rho0, e0, eta,
-                                   fluid_spacing=dg * int(ghost_refine)))
+        box = ((x0, -gb * dg), (x0 + int(round((x1 - x0) / dg)) * dg, (ng - gb) * dg))
+        ghosts = [wall_ghosts(walls, dg, depth, rho0, e0, eta, dg * gr, "lattice", box)]
     tag = np.where(F[:, 0] < 0.0, 4, 0).astype(np.int32)
     parts = join_particles(fluid_fields(F, rho0, e0, spf, eta, (u0, 0.0), tag), *ghosts)
     # one column of the lattice (its cells centred on the buffer's first column) is the inlet's layer
-    x_col = -buffer + 0.5 * dx
-    template, tvol, tspc = inlet_layer(pts, spc, x_col, dx)
-    keep = (template[:, 1] > 0.0) & (template[:, 1] < height)
-    template, tvol, tspc = template[keep], tvol[keep], tspc[keep]
-    inlet = Inlet(x=0.0, spacing=dx, template=template, rho=rho0, v=(u0, 0.0), e=e0, h=eta * dx, buffer=buffer,
-                  template_vol=tvol, template_h=eta * tspc)
+    inlet = lattice_inlet(pts, spc, -buffer, dx, 0.0, rho0, (u0, 0.0), e0, eta, buffer, keep=(0.0, height))
     # the inlet lattice continues the initial buffer: its upstream end sits at -buffer + dx/2
     openb = OpenBoundaries(inlet=inlet, outlet_hi=(x_out, None), remove_after=remove_after)
     domain = ((x0 - depth - dx, x1 + depth + dx), (-depth - 2 * dx, height + depth + 2 * dx))

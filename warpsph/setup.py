@@ -1,4 +1,7 @@
-"""Scene builders on the public API: a body in a supersonic stream, started impulsively.
+"""Scene builders on the public API: a body in a supersonic stream, started impulsively, and the recipes every
+wall scene shares: `wall_ghosts` (ghost layers, their spacing and their starting h), `inlet_band` and
+`lattice_inlet` (a band that enters refined through the inlet). The compression corner and the biconvex airfoil
+build their domains from these; the cylinder, the sphere and a user's own body use `body_in_stream`.
 
 `body_in_stream(name, bodies, mach, dx, ...)` returns a complete Scene for bodies (2D polygons or 3D
 triangle meshes, warpsph.bodies) in a uniform stream along +x: the fluid lattice around them, their ghost
@@ -13,16 +16,16 @@ needs it: the periodic cross-stream makes a cascade of bodies, and a gap narrowe
 limit chokes the flow behind the bow shock, which then travels upstream without end; the default leaves the
 bodies at most three quarters of the blockage that limit allows, `cascade_half_width`). A half_width given
 narrower than the limit is used, with a warning.
-Every part of it is checked: a body that leaves less than a kernel support to the inlet, the outlet or the
-periodic edge, a Mach number at or below 1, or a spacing that puts fewer than 4 spacings across a body, is
+Every part of it is checked: a body that leaves less than a kernel support to the inlet, the outlet or its
+periodic image, a Mach number at or below 1, or a spacing that puts fewer than 4 spacings across a body, is
 refused with the value named (WarpsphError).
 """
 import math
 
 import numpy as np
 
-from warpsph.bodies import (Polygon, Walls, fitted_ghosts, fluid_fields, ghost_depth, ghost_fields, join_particles,
-                            lattice)
+from warpsph.bodies import (Polygon, Walls, banded_lattice, fitted_ghosts, fluid_fields, ghost_depth, ghost_fields,
+                            inlet_layer, join_particles, lattice, refined_band_top)
 from warpsph.boundaries import Inlet, OpenBoundaries, open_lengths
 from warpsph.errors import WarpsphError
 from warpsph.scene import Scene, SolverOptions
@@ -74,15 +77,75 @@ def warn_if_choked(name, bodies, dim, mach, gamma, half_width):
           f"{cascade_half_width(bodies, dim, mach, gamma):.3g} keeps within three quarters of it", file=sys.stderr)
 
 
+def wall_ghosts(walls, spacing, depth, rho, e, eta, fluid_spacing, layout="fitted", box=None):
+    """The ghost particles of the bodies of `walls`, the recipe every wall scene shares: layers parallel to the
+    surface (`layout` "fitted", 2D polygons: no lattice staircase along curved or slanted faces) or a lattice cut
+    to the layer ("lattice", any body), `spacing` apart and `depth` deep, at rest in the state rho, e. Their h
+    starts at eta * fluid_spacing, the fluid's next to the wall: a ghost that never sees fluid (a deep layer under
+    refined fluid) keeps it; with the coarse h such ghosts listed some 220 neighbours instead of 70 and reached the
+    fluid with their own kernel (the b-term of MI1's force) in their initial state. The shipped scenes put the
+    ghosts twice as fine as the wall's fluid: gas compressed against a wall has a kernel narrower than the fluid
+    spacing, and ghosts as coarse as the fluid under-sample the wall (the corner's ramp pressure 3 % high at
+    dx = 0.02; the adaptive airfoil's Cp 20-37 % low behind its leading edge).
+    box (lo, hi): "fitted", keep only the ghosts whose foot on the surface lies inside it (the faces the fluid
+    touches, not a wall's far side); "lattice", the box the lattice fills (default the bodies' bounding box grown
+    by one spacing). Returns the ghosts' particle dict (warpsph.ghosts.ghost_fields)."""
+    dim = walls.dim
+    if layout == "fitted":
+        G, gd, gn = fitted_ghosts(walls, spacing, depth)
+        if box is not None:
+            foot = G - gd[:, None] * gn
+            keep = np.all((foot > np.asarray(box[0])) & (foot < np.asarray(box[1])), axis=1)
+            G, gd, gn = G[keep], gd[keep], gn[keep]
+    elif layout == "lattice":
+        if box is None:
+            lo_b, hi_b = _extent(walls.bodies, dim)
+            box = (lo_b - spacing, hi_b + spacing)
+        gpts = lattice(box[0], box[1], spacing)
+        _, ghost, gd, gn = walls.split(gpts, spacing, depth)
+        G, gd, gn = gpts[ghost], gd[ghost], gn[ghost]
+    else:
+        raise WarpsphError(f"ghost layout {layout!r} must be 'fitted' or 'lattice'")
+    return ghost_fields(G, gd, gn, spacing, dim, rho, e, eta, fluid_spacing=fluid_spacing)
+
+
+def inlet_band(name, dx, refine, body_distance, opts):
+    """How far from a wall (or from a strip's axis) the band that enters refined reaches: the smallest multiple of
+    dx beyond which the graded target spacing splits no particle (warpsph.lattices.refined_band_top). A band
+    refined from the inlet spares the flow a split front there: split at the inlet instead, the front kicked the
+    corner's wall layers apart and its floor pressure fell 5-12 % downstream (docs/decisions/refined-inlet.md).
+    The inlet emits the band's rows at dx / refine, so refine must be an integer (WarpsphError otherwise)."""
+    if abs(refine - round(refine)) > 1e-9:
+        raise WarpsphError(f"{name}: refined_inlet needs an integer refine, got {refine:g} (or pass "
+                           f"refined_inlet=false)")
+    return refined_band_top(dx, dx / refine, float(body_distance), opts)
+
+
+def lattice_inlet(pts, spacing, lo_x, dx, x_in, rho, v, e, eta, buffer, keep=None):
+    """The supersonic inlet at x = x_in of a (banded) fluid lattice whose cells start at x = lo_x: the lattice's
+    first column of cells is the inlet's layer (warpsph.lattices.inlet_layer), so a band refined at the inlet is
+    emitted refined. keep (lo, hi): only the layer's rows whose position along axis 1 lies strictly inside."""
+    template, tvol, tspc = inlet_layer(pts, spacing, lo_x + 0.5 * dx, dx)
+    if keep is not None:
+        k = (template[:, 1] > keep[0]) & (template[:, 1] < keep[1])
+        template, tvol, tspc = template[k], tvol[k], tspc[k]
+    return Inlet(x=x_in, spacing=dx, template=template, rho=rho, v=v, e=e, h=eta * dx, buffer=buffer,
+                 template_vol=tvol, template_h=eta * tspc)
+
+
 def body_in_stream(name, bodies, mach, dx, t_end=2.0, upstream=0.0, downstream=0.0, half_width=0.0, adapt=False,
                    body_distance=0.0, gamma=1.4, ghost_refine=2, ghost_layout="fitted", output_dt=0.0,
-                   options=None, notes="", refine=2.0, adapt_measure="volume"):
+                   options=None, notes="", refine=2.0, adapt_measure="volume", refined_inlet=False,
+                   ghost_spacing=0.0):
     """A Scene of `bodies` in a stream of Mach `mach` along +x at lattice spacing `dx` (see the module's
     text). ghost_layout: "fitted" (layers parallel to the surface; 2D polygons) or "lattice" (cut from a
-    lattice ghost_refine times finer than the fluid at the wall; any body). body_distance: with adapt, the
-    refined zone's width next to the bodies (0: 5 dx); refine: with adapt, ds_max / ds_min (ds_max = dx);
-    adapt_measure: with adapt, split and merge by "volume" (m / rho, the paper's) or "mass" (SolverOptions).
-    options: a SolverOptions to start from."""
+    lattice; any body), ghost_refine times finer than the fluid at the wall (dx, or ds_min with adaptivity;
+    ghost_spacing > 0 sets the spacing instead). body_distance: with adapt, the refined zone's width next to the
+    bodies (0: 5 dx); refine: with adapt, ds_max / ds_min (ds_max = dx); adapt_measure: with adapt, split and merge
+    by "volume" (m / rho, the paper's) or "mass" (SolverOptions). refined_inlet: with adapt, a strip about the
+    bodies' leading points enters refined (rows at ds_min from the inlet, kept refined up to the bodies' front,
+    the biconvex airfoil's rule), so the flow that meets the front never crossed a split front; needs an integer
+    refine. options: a SolverOptions to start from."""
     bodies = list(bodies)
     if not bodies:
         raise WarpsphError(f"{name}: body_in_stream needs at least one body")
@@ -102,6 +165,13 @@ def body_in_stream(name, bodies, mach, dx, t_end=2.0, upstream=0.0, downstream=0
         ghost_layout = "lattice"  # meshes: lattice ghosts (fitted layers are built for polygons)
     if not (isinstance(ghost_refine, (int, np.integer)) or float(ghost_refine).is_integer()) or int(ghost_refine) < 1:
         raise WarpsphError(f"{name}: ghost_refine = {ghost_refine!r} must be a positive integer")
+    try:
+        ghost_spacing = float(ghost_spacing)
+    except (TypeError, ValueError):
+        ghost_spacing = float("nan")
+    if not (math.isfinite(ghost_spacing) and ghost_spacing >= 0):
+        raise WarpsphError(f"{name}: ghost_spacing = {ghost_spacing!r} must be a spacing >= 0 (0: the wall's fluid "
+                           f"spacing / ghost_refine)")
     lo_b, hi_b = _extent(bodies, dim)
     size = hi_b - lo_b
     thin = float(size.min())
@@ -140,38 +210,38 @@ def body_in_stream(name, bodies, mach, dx, t_end=2.0, upstream=0.0, downstream=0
     if x_out - hi_b[0] < gap:
         raise WarpsphError(f"{name}: downstream = {down:g} leaves the body {x_out - hi_b[0]:g} from the outlet; it "
                            f"needs at least {gap:g}")
+    # across the periodic edges the body meets its image: the fluid between them needs a kernel support too
     far = float(np.max(np.abs(np.concatenate([lo_b[1:], hi_b[1:]]))))
-    if W - far < gap:
-        raise WarpsphError(f"{name}: half_width = {W:g} leaves the body {W - far:g} from the periodic edge; it "
-                           f"needs at least {gap:g}")
+    if 2.0 * (W - far) < gap:
+        raise WarpsphError(f"{name}: half_width = {W:g} leaves the body {2.0 * (W - far):g} from its periodic image; "
+                           f"it needs at least {gap:g}")
     nx = int(round((x_out - x_in + buffer) / dx))
-    pts = lattice((x_in - buffer,) + (-W,) * (dim - 1), (x_in - buffer + nx * dx,) + (W,) * (dim - 1), dx)
+    lo = (x_in - buffer,) + (-W,) * (dim - 1)
+    band = None
+    if adapt and refined_inlet:
+        # a strip about the bodies' leading points, on the lattice's cell faces, kept refined up to their front
+        yb = inlet_band(name, dx, refine, opts.body_distance, opts)
+        lead = [b.vertices[np.argmin(b.vertices[:, 0])] for b in bodies]
+        faces = [lo[1] + round((float(p[1]) - lo[1]) / dx) * dx for p in lead]
+        band = (min(faces) - yb, max(faces) + yb)
+        boxes = tuple(opts.refine_boxes or ()) + (((lo[0] - dx, band[0]), (float(lo_b[0]), band[1])),)
+        opts.update(refine_boxes=boxes)
+    pts, spc = banded_lattice(lo, (x_in - buffer + nx * dx,) + (W,) * (dim - 1), dx, refine if band else 1, 1, band)
     depth = ghost_depth(dx, eta)
     fluid, _, _, _ = walls.split(pts, dx, depth)
-    F = pts[fluid]
+    F, spf = pts[fluid], spc[fluid]
     # the ghosts are ghost_refine times finer than the fluid next to the wall (ds_min with adaptivity), and their
-    # h starts at that fluid's: ghosts that never see fluid keep it
+    # h starts at that fluid's (wall_ghosts)
     wall_spacing = opts.ds_min if adapt else dx
-    dg = wall_spacing / int(ghost_refine)
-    if ghost_layout == "fitted":
-        G, gd, gn = fitted_ghosts(walls, dg, depth)
-    else:
-        glo, ghi = lo_b - depth - dg, hi_b + depth + dg
-        n = np.ceil((ghi - glo) / dg)
-        gpts = lattice(glo, glo + n * dg, dg)
-        _, ghost, gd, gn = walls.split(gpts, dg, depth)
-        G, gd, gn = gpts[ghost], gd[ghost], gn[ghost]
+    dg = ghost_spacing or wall_spacing / int(ghost_refine)
+    gh = wall_ghosts(walls, dg, depth, rho0, e0, eta, wall_spacing, ghost_layout)
     tag = np.where(F[:, 0] < x_in, 4, 0).astype(np.int32)
     v0 = (mach,) + (0.0,) * (dim - 1)
-    gh = ghost_fields(G, gd, gn, dg, dim, rho0, e0, eta, fluid_spacing=wall_spacing)
-    parts = join_particles(fluid_fields(F, rho0, e0, dx, eta, v0, tag), gh)
-    ys = -W + (np.arange(n_w) + 0.5) * dx
-    cross = np.meshgrid(*([ys] * (dim - 1)), indexing="ij")
-    template = np.column_stack([np.zeros(cross[0].size)] + [c.ravel() for c in cross])
-    inlet = Inlet(x=x_in, spacing=dx, template=template, rho=rho0, v=v0, e=e0, h=eta * dx, buffer=buffer)
+    parts = join_particles(fluid_fields(F, rho0, e0, spf, eta, v0, tag), gh)
+    inlet = lattice_inlet(pts, spc, lo[0], dx, x_in, rho0, v0, e0, eta, buffer)
     openb = OpenBoundaries(inlet=inlet, outlet_hi=(x_out,) + (None,) * (dim - 1), remove_after=remove_after)
     domain = ((x_in - buffer - 2 * dx, x_out + remove_after + travel + 2 * dx),) + ((-W, W),) * (dim - 1)
     return Scene(name=name, dim=dim, domain=domain, periodic=(False,) + (True,) * (dim - 1), gamma=gamma,
                  t_end=float(t_end), output_dt=float(output_dt) or None, particles=parts, options=opts, walls=walls,
                  open=openb, params={"eta": eta},
-                 notes=(notes + "; " if notes else "") + f"{len(F)} fluid/inlet and {len(G)} ghost particles")
+                 notes=(notes + "; " if notes else "") + f"{len(F)} fluid/inlet and {len(gh['x'])} ghost particles")
