@@ -147,7 +147,7 @@ def force_kernels(dim, dtype, kernel, order, fast_math=False):
             ddv: wp.array2d(dtype=sym), dde: wp.array(dtype=sym),
             nbr: wp.array2d(dtype=wp.int32), count: wp.array(dtype=wp.int32), period: vec,
             beta: dtype, alpha_u: dtype, eps: dtype, eta_crit: dtype, eta_fold: dtype,
-            cfl: dtype, want_dt: int, total: int, clock: wp.array(dtype=wp.float64),
+            cfl: dtype, dv_cfl: dtype, want_dt: int, total: int, clock: wp.array(dtype=wp.float64),
             tag: wp.array(dtype=wp.int32),
             acc: wp.array(dtype=vec), dedt: wp.array(dtype=dtype), dt_min: wp.array(dtype=dtype)):
         a = wp.tid()
@@ -261,6 +261,8 @@ def force_kernels(dim, dtype, kernel, order, fast_math=False):
             amag = wp.length(av)
             if amag > dtype(0.0):
                 dta = wp.min(dta, dtype(0.25) * wp.sqrt(ha / amag))
+                if dv_cfl > dtype(0.0):
+                    dta = wp.min(dta, dv_cfl * ca / amag)
             wp.atomic_min(dt_min, 0, dta)
 
     return SimpleNamespace(mi1=mi1, probe=probe)

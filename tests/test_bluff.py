@@ -255,3 +255,34 @@ def test_a_fallback_from_the_start_is_tvd_rk2_from_the_start_bit_for_bit():
         assert np.array_equal(out["auto"][k], out["rk2"][k]), k
     inlet = out["auto"]["tag"] == 4
     assert np.all(np.abs(out["auto"]["alpha"][inlet] - sc.options.alpha_min) < 1e-12)
+
+
+def test_the_velocity_change_limit_carries_the_leapfrog_past_a_sharp_edge():
+    """The diamond at Mach 4 (tests/mpi/diamond.py): the particle that meets the sharp leading edge head-on is
+    thrown sideways, its velocity changing by 0.94 sound speeds in one step; the leapfrog's closing kick then loses
+    more than its internal energy (docs/decisions/velocity-change-limit.md). Without the limit the leapfrog alone
+    fails at step 18; with the default limit (dt <= dv_cfl c / |a|, dv_cfl = 0.5) it runs through the start-up."""
+    from warpsph.errors import SimulationFailure
+    from warpsph.scene import SolverOptions
+
+    path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "mpi", "diamond.py")
+    assert SolverOptions().dv_cfl == 0.5
+    sc = build_scene(path, {"dv_cfl": 0.0, "t_end": 0.04})
+    sc.options.integrator = "kdk"
+    s = Solver(sc, device="cpu")
+    with pytest.raises(SimulationFailure, match="step 18.*non-positive internal energy"):
+        s.advance_to(sc.t_end)
+    sc = build_scene(path, {"dv_cfl": 0.5, "t_end": 0.04})
+    sc.options.integrator = "kdk"
+    s = Solver(sc, device="cpu")
+    s.advance_to(sc.t_end)
+    d = s.particles.to_numpy()
+    f = d["tag"] == 0
+    assert s.time == pytest.approx(0.04) and s.step_count > 18
+    assert d["e"][f].min() > 0.3 * float(sc.particles["e"][0])
+
+
+def test_dv_cfl_refuses_a_negative_value():
+    from warpsph.scene import SolverOptions
+    with pytest.raises(WarpsphError, match="dv_cfl=-0.1 must be a number >= 0"):
+        SolverOptions(dv_cfl=-0.1).validate()

@@ -25,6 +25,8 @@ class SolverOptions:
     h_envelope_passes: int = 6     # neighbour rings the envelope spreads over per evaluation
     h_max: float = 0.0             # largest h (0: none; periodic boxes cap h at period / (4.6 skin))
     cfl: float = 0.3
+    dv_cfl: float = 0.5            # also dt <= dv_cfl c_a / |a_a|: a step changes v by at most dv_cfl sound speeds
+    #                                (0: off; docs/decisions/velocity-change-limit.md)
     dt_max: float = math.inf
     dt_floor: float = 1.0e-12      # a time step below this stops the run
     alpha_min: float = 0.1
@@ -123,6 +125,9 @@ class SolverOptions:
         for name in ("eta", "cfl", "h_tol", "skin", "beta", "decay"):
             if not getattr(self, name) > 0:
                 raise WarpsphError(f"solver option {name}={getattr(self, name)!r} must be positive")
+        if not (math.isfinite(self.dv_cfl) and self.dv_cfl >= 0):
+            raise WarpsphError(f"solver option dv_cfl={self.dv_cfl!r} must be a number >= 0 (0: no velocity-change "
+                               f"limit on dt)")
         if self.integrator not in ("rk2", "kdk", "auto"):
             raise WarpsphError(f"integrator={self.integrator!r} must be 'rk2', 'kdk' or 'auto'")
         if self.energy not in ("total", "internal"):

@@ -134,7 +134,7 @@ def forces(s, ev):
               inputs=[p.x, p.v, p.e, p.m, p.rho, p.h, p.p, p.cs, p.alpha, s.C, s.dv, s.de,
                       s.ddv, s.dde, s.nb.nbr, s.nb.count, s.period,
                       s.dtype(o.beta), s.dtype(o.alpha_u), s.dtype(o.eps), s.dtype(o.eta_crit),
-                      s.dtype(o.eta_fold), s.dtype(o.cfl), int(want_dt), s._total, s.clock,
+                      s.dtype(o.eta_fold), s.dtype(o.cfl), s.dtype(o.dv_cfl), int(want_dt), s._total, s.clock,
                       p.tag, s.acc, s.dedt, s.dt_min], device=s.device)
 
 
