@@ -170,7 +170,8 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
     def merge_partner(x: wp.array(dtype=vec), tag: wp.array(dtype=wp.int32), m: wp.array(dtype=dtype),
                       rho: wp.array(dtype=dtype), ds: wp.array(dtype=dtype), nbr: wp.array2d(dtype=wp.int32),
                       count: wp.array(dtype=wp.int32), period: vec, walls: int, wd: wp.array(dtype=dtype),
-                      wn: wp.array(dtype=vec), merge_v: dtype, rho_ref: dtype, partner: wp.array(dtype=wp.int32)):
+                      wn: wp.array(dtype=vec), merge_v: dtype, rho_ref: dtype, n_own: int,
+                      partner: wp.array(dtype=wp.int32)):
         a = wp.tid()
         partner[a] = -1
         if tag[a] != FLUID or vol_ratio(m[a], wp.where(rho_ref > dtype(0.0), rho_ref, rho[a]), ds[a]) >= merge_v:
@@ -186,6 +187,10 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
                 if r2 < best or (r2 == best and b < pb):
                     best = r2
                     pb = b
+        # on several ranks the nearest fluid neighbour may be another rank's (a halo particle, index n_own or
+        # more): no merge then, rather than a pair across it (ranks merge their own particles only)
+        if pb >= n_own:
+            pb = -1
         # the nearest fluid neighbour must qualify too: a pair with a third particle between them
         # would put the merged particle on top of it
         if pb >= 0:

@@ -216,10 +216,93 @@ def test_halo_holds_every_neighbour_a_brute_force_search_finds(ranks):
     assert "0 particles with wrong lists" in r.stdout
 
 
+def _rho_field(d, period):
+    """The fluid's density interpolated by the kernel onto a fixed grid (a measure that needs no particle ids)."""
+    from warpsph.interp import interpolate
+    gx, gy = np.meshgrid(np.linspace(0.005, 0.245, 25), np.linspace(0.005, 0.995, 100), indexing="ij")
+    f = d["tag"] == 0
+    r, _ = interpolate(d["x"][f], d["h"][f], d["m"][f] / d["rho"][f], d["rho"][f],
+                       np.column_stack([gx.ravel(), gy.ravel()]), period=period)
+    return r
+
+
 @needs_mpi
-def test_a_scene_with_features_ranks_do_not_handle_is_refused_on_every_rank(tmp_path):
-    r = run(["cylinder", "-p", "dx=0.04", "-p", "adapt=true"], 2, tmp_path / "w", expect=2)
-    assert "warpsph: error:" in r.stderr and "adaptivity" in r.stderr and "one process" in r.stderr
+@pytest.mark.parametrize("ranks", [2, 3])
+def test_adaptivity_on_ranks_conserves_and_stays_within_one_processs_order_floor(ranks, tmp_path):
+    """Splits and merges on several ranks (tests/mpi/contact.py with adapt: the dense half merges, a refine box splits
+    the light half as it streams through, across the ranks' borders). Each rank merges its own particles only (a
+    particle whose nearest neighbour is another rank's does not merge), so the answer depends on the
+    decomposition: by as much as one process's answer moves when its particles are given in another order
+    (its merges pair by index). The totals are conserved to round-off and the ids stay unique."""
+    from warpsph.run import build_scene
+    from warpsph.solver import Solver
+    scene = os.path.join(HERE, "mpi", "contact.py")
+    one = []
+    for seed in (None, 1):
+        sc = build_scene(scene, {"adapt": True})
+        if seed is not None:
+            P = sc.particles
+            perm = np.random.default_rng(seed).permutation(len(P["m"]))
+            for k in list(P):
+                if np.ndim(P[k]) >= 1 and len(P[k]) == len(perm):
+                    P[k] = np.asarray(P[k])[perm]
+        s = Solver(sc, device="cpu")
+        s.advance_to(sc.t_end)
+        one.append(s.particles.to_numpy())
+        assert s.stats["splits"] > 100 and s.stats["merges"] > 300
+    period = (0.25, 1.0)
+    ref = _rho_field(one[0], period)
+    floor = float(np.mean(np.abs(_rho_field(one[1], period) - ref)) / np.mean(ref))
+    assert 1e-3 < floor < 0.05, floor
+    r = run([scene, "-p", "adapt=true"], ranks, tmp_path / "a")
+    m = [ln for ln in r.stderr.splitlines() if ln.startswith("adaptivity:")]
+    splits, merges = (int(m[0].split()[k]) for k in (1, 3))
+    assert splits > 100 and merges > 300, m
+    first, last = by_id(tmp_path / "a" / "contact_00000.h5"), by_id(tmp_path / "a" / "contact_00001.h5")
+    assert len(np.unique(last["id"])) == len(last["id"])
+    assert f"{len(last['id'])} particles" in m[0]
+    t0, t1 = totals(first), totals(last)
+    assert abs(t1[0] - t0[0]) <= 1e-13 * t0[0] and abs(t1[-1] - t0[-1]) <= 1e-12 * t0[-1]
+    assert np.all(np.abs(t1[1:-1] - t0[1:-1]) <= 1e-12 * np.sqrt(t0[0] * t0[-1]))
+    dist = float(np.mean(np.abs(_rho_field(last, period) - ref)) / np.mean(ref))
+    assert dist < 2.0 * floor, (dist, floor)
+
+
+@needs_mpi
+def test_adaptivity_next_to_a_wall_on_ranks_is_one_processs_but_for_the_merges_at_the_border(tmp_path):
+    """The adaptive cylinder (walls, an inlet and an outlet, local and shock adaptivity) on 2 ranks. Its particles
+    sort into the same order whatever order they are given in (one process's answer moves by 1e-15 then), so what
+    the ranks change shows: the pairs whose nearest neighbour lies across the border do not merge (6 of 364 at
+    t = 0.1), and the density moves by 4e-4 of its mean. Without the halo's graded spacing between the grading
+    passes, 2490 particles merged instead of 810 (t = 0.2): the bounds below catch such a fault."""
+    from warpsph.run import build_scene
+    from warpsph.solver import Solver
+    params = {"dx": 0.05, "adapt": True}
+    sc = build_scene("cylinder", dict(params))
+    sc.t_end = 0.1
+    s = Solver(sc, device="cpu")
+    s.advance_to(sc.t_end)
+    one = s.particles.to_numpy()
+    r = run(["cylinder", "-p", "dx=0.05", "-p", "adapt=true", "--t-end", "0.1"], 2, tmp_path / "c")
+    m = [ln for ln in r.stderr.splitlines() if ln.startswith("adaptivity:")]
+    splits, merges = (int(m[0].split()[k]) for k in (1, 3))
+    assert abs(splits - s.stats["splits"]) <= 0.05 * s.stats["splits"], (splits, s.stats["splits"])
+    assert s.stats["merges"] - 0.05 * s.stats["merges"] <= merges <= s.stats["merges"], (merges, s.stats["merges"])
+    two = by_id(tmp_path / "c" / "cylinder_00001.h5")
+    assert len(np.unique(two["id"])) == len(two["id"])
+    assert abs(len(two["id"]) - len(one["id"])) <= 0.01 * len(one["id"])
+    from warpsph.interp import interpolate
+    gx, gy = np.meshgrid(np.linspace(-0.6, 0.8, 70), np.linspace(-0.99, 0.99, 60), indexing="ij")
+    pts = np.column_stack([gx.ravel(), gy.ravel()])
+    per = (0.0, sc.domain[1][1] - sc.domain[1][0])
+
+    def rho(d):
+        f = d["tag"] == 0
+        return np.nan_to_num(interpolate(d["x"][f], d["h"][f], d["m"][f] / d["rho"][f], d["rho"][f], pts,
+                                         period=per)[0])
+    ref = rho(one)
+    dist = float(np.mean(np.abs(rho(two) - ref)) / np.mean(ref))
+    assert dist < 2e-3, dist
 
 
 @needs_mpi

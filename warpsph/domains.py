@@ -221,16 +221,6 @@ def global_dt(s):
     s.dt_min.assign(np.array([s.comm.min(float(s.dt_min.numpy()[0]))]))
 
 
-UNSUPPORTED = (("adaptivity", lambda sc: sc.options.adapt),)
-
-
-def refuse_unsupported(scene, comm):
-    what = [name for name, has in UNSUPPORTED if has(scene)]
-    if what:
-        raise WarpsphError(f"scene {scene.name!r} has {', '.join(what)}, which runs on several ranks do not handle "
-                           f"yet ({comm.size} ranks); run it on one process (without mpirun)")
-
-
 def write_rows(a, start, rows):
     """Copy host rows into a device array's rows start .. start + len(rows)."""
     if a.device.is_cpu:

@@ -169,7 +169,6 @@ def run_scene(scene, out_dir, device=None, precision=None, restart=None, dry_run
         check_fits(est, dev)
     try:
         if comm is not None:
-            domains.refuse_unsupported(scene, comm)
             scene.validate()  # whole, on every rank: a rank's part may hold no ghosts
             local, dec = domains.split_scene(scene, comm)
             solver = Solver(local, device=dev, precision=precision, comm=comm, decomposition=dec)
@@ -271,7 +270,8 @@ def run_scene(scene, out_dir, device=None, precision=None, restart=None, dry_run
         stream.write(f"warning: {st['penetrations']} particle-evaluations found a fluid particle inside a body "
                      f"(wall projections: {st.get('wall_projections', 0)})\n")
     if "splits" in st:
-        stream.write(f"adaptivity: {st['splits']} splits, {st['merges']} merges; {solver.particles.n} particles\n")
+        n = solver.n_global if solver.comm is not None else solver.particles.n
+        stream.write(f"adaptivity: {st['splits']} splits, {st['merges']} merges; {n} particles\n")
     if solver.comm is not None:
         c = solver.comm
         stream.write(f"ranks: {c.size}; imbalance {solver.imbalance:.3f} (largest rank over the mean), "

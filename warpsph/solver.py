@@ -81,8 +81,7 @@ class Solver:
         # several ranks (warpsph.mpi): this rank's particles are the first particles.n, its halo the next n_halo
         self.comm, self.decomposition, self.n_halo, self.imbalance = comm, decomposition, 0, 1.0
         if comm is not None:
-            from warpsph.domains import Halo, refuse_unsupported
-            refuse_unsupported(scene, comm)
+            from warpsph.domains import Halo
             self.halo = Halo(comm, scene.dim, scene.domain, scene.periodic)
         P = scene.particles
         fields, n = state.initial_fields(scene, opts)

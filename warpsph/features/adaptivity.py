@@ -94,16 +94,20 @@ class AdaptFeature(Feature):
         opts, dim = s.opts, s.dim
         self.ka = adapt_kernels(dim, s.dtype, opts.kernel)
         tag0 = np.asarray(P.get("tag", np.zeros(n, dtype=np.int32)))
-        vol0 = np.asarray(P["m"], dtype=np.float64)[tag0 == 0] / np.asarray(
-            P.get("rho", np.ones(n)), dtype=np.float64)[tag0 == 0]
+        rho0 = np.asarray(P.get("rho", np.ones(n)), dtype=np.float64)
+        m0 = np.asarray(P["m"], dtype=np.float64)
+        if s.comm is not None:
+            # on several ranks P is this rank's part: the reference spacing, density and lightest mass are the
+            # whole scene's (the same on every rank and as on one process)
+            parts = s.comm.allgather((tag0, rho0, m0))
+            tag0, rho0, m0 = (np.concatenate([q[k] for q in parts]) for k in range(3))
+        vol0 = m0[tag0 == 0] / rho0[tag0 == 0]
         spacing = float(np.median(vol0) ** (1.0 / dim))
         self.ds_max = opts.ds_max or spacing
         self.ds_min = opts.ds_min or 0.5 * self.ds_max
         # the lightest daughter a split may leave (kernels/adapt.py): a particle at the merge threshold of
         # ds_min in the thinnest gas at the start, or the lightest particle at the start if lighter
         fl = (tag0 == 0) | (tag0 == 4)
-        rho0 = np.asarray(P.get("rho", np.ones(n)), dtype=np.float64)
-        m0 = np.asarray(P["m"], dtype=np.float64)
         self.m_floor = 0.999 * min(merge_factor(opts.merge_factor) * float(rho0[fl].min()) * self.ds_min ** dim,
                                    float(m0[fl].min())) if fl.any() else 0.0
         # the measure split and merge compare with V_ref = ds^d: the particle's volume m / rho (the paper's), or
@@ -170,6 +174,17 @@ class AdaptFeature(Feature):
         if s.step_count - self.last >= s.opts.adapt_every:
             self.run(s)
 
+    @staticmethod
+    def _lists(s):
+        """Neighbour lists of the particles at their current positions; on several ranks over a freshly planned
+        halo of the other ranks' particles, in the state they hold them (collective)."""
+        p = s.particles
+        if s.comm is not None:
+            from warpsph.stages import halo_state
+            halo_state(s, None)
+        s.nb.ensure(p.capacity)
+        s.nb.update(p.x, p.h, p.n, halo=s.n_halo)
+
     def run(self, s):
         """Reference spacing, merge and split (device kernels; the host reads two counts)."""
         p, ka, o, dev = s.particles, self.ka, s.opts, s.device
@@ -177,12 +192,15 @@ class AdaptFeature(Feature):
         s._stale = True
         n = p.n
         nb = s.nb
-        # fresh lists at the current positions (an open pass may have compacted the arrays)
-        nb.ensure(p.capacity)
-        nb.update(p.x, p.h, n)
+        comm = s.comm
+        # fresh lists at the current positions (an open pass may have compacted the arrays); on several ranks
+        # over this rank's particles and a fresh halo of the others' (their state as they hold it)
+        self._lists(s)
         if o.adapt_shock:
             self.dmin.zero_()
             wp.launch(ka.min_div, dim=n, inputs=[p.div_v, p.tag, self.dmin], device=dev)
+            if comm is not None:
+                self.dmin.assign(np.array([comm.min(float(self.dmin.numpy()[0]))]))
             wp.launch(ka.indicator, dim=n, inputs=[p.div_v, p.tag, self.dmin, p.h, p.cs, s.dtype(1.0e-3),
                                                    nb.nbr, nb.count, p.shock], device=dev)
         seg, nseg, mesh, _ = self.refine_geo
@@ -193,6 +211,8 @@ class AdaptFeature(Feature):
         tmp = wp.empty_like(p.ds)
         src, dst = p.ds, tmp
         for _ in range(self.grade_passes):
+            if comm is not None:
+                s.halo.exchange([src], n)  # the halo's spacing of the pass before, as its owners graded it
             wp.launch(ka.grade, dim=n, inputs=[p.x, p.tag, nb.nbr, nb.count, s.period, s.dtype(o.c_r), src, dst],
                       device=dev)
             src, dst = dst, src
@@ -204,17 +224,20 @@ class AdaptFeature(Feature):
             wp.launch(ka.merge_partner, dim=n, inputs=[p.x, p.tag, p.m, p.rho, p.ds, nb.nbr, nb.count, s.period,
                                                        1 if p.walls else 0, p.wd, p.wn,
                                                        s.dtype(merge_factor(o.merge_factor)), s.dtype(self.rho_ref),
-                                                       partner], device=dev)
+                                                       n, partner], device=dev)
             wp.launch(ka.merge_apply, dim=n, inputs=[partner, s.period, s.lo, s.s_prev, p.x, p.v, p.m,
                                                      p.rho, p.h, p.e, p.alpha, p.id, keep], device=dev)
             kept = compact(s, keep)
             merged = n - kept
-            s.stats["merges"] += merged
+            # on several ranks the counters are the whole run's, the same on every rank
+            s.stats["merges"] += int(comm.sum(merged)) if comm is not None else merged
+            if comm is not None and kept < n:
+                s.n_halo = 0  # the compaction zeroed the slots past the kept particles, the halo's among them
         if o.adapt_split:
             n = p.n
             flag = wp.empty(n, dtype=wp.int32, device=dev)
-            if o.split_crowd > 0 and merged:
-                nb.update(p.x, p.h, n)  # merges moved and compacted particles: the lists must follow
+            if o.split_crowd > 0 and (comm.any(merged > 0) if comm is not None else merged):
+                self._lists(s)  # merges moved and compacted particles: the lists (and the halo) must follow
             self.ncrowd.zero_()
             wp.launch(ka.split_flags, dim=n, inputs=[p.tag, p.m, p.rho, p.ds, 1 if p.walls else 0, p.wd, p.x, p.h,
                                                      s.dtype(o.eta), s.dtype(o.split_crowd),
@@ -223,16 +246,33 @@ class AdaptFeature(Feature):
                                                      s.dtype(self.rho_ref), flag, self.ncrowd],
                       device=dev)
             scan, ns = flag_scan(s, flag)
+            id0, total = s.next_id, ns * (ka.nd - 1)
+            if comm is not None:
+                # the daughters' ids: this rank's after those of the ranks before it; the halo's slots are
+                # zeroed first, so daughters made there start from zeros as on one process
+                from warpsph.domains import clear_halo
+                clear_halo(s)
+                counts = comm.allgather(ns)
+                id0 += sum(counts[: comm.rank]) * (ka.nd - 1)
+                total = sum(counts) * (ka.nd - 1)
             if ns:
                 new = ns * (ka.nd - 1)
                 make_room(s, new)
                 wp.launch(ka.split_apply, dim=n,
-                          inputs=[flag, scan, n, wp.int64(s.next_id), s.dtype(o.eta), s.period, s.lo, s.s_prev, p.x,
+                          inputs=[flag, scan, n, wp.int64(id0), s.dtype(o.eta), s.period, s.lo, s.s_prev, p.x,
                                   p.v, p.m, p.rho, p.h, p.e, p.p, p.cs, p.div_v, p.shock, p.ds, p.alpha, p.tag, p.id],
                           device=dev)
-                s.next_id += new
                 p.n = n + new
                 p.n_dev.assign(np.array([p.n], dtype=np.int32))
-                s.stats["splits"] += ns
+                if comm is None:
+                    s.stats["splits"] += ns
+            s.next_id += total
+            if comm is not None:
+                s.stats["splits"] += sum(counts)
             if o.split_crowd > 0:
-                s.stats["splits_deferred"] = s.stats.get("splits_deferred", 0) + int(self.ncrowd.numpy()[0])
+                k = int(self.ncrowd.numpy()[0])
+                s.stats["splits_deferred"] = s.stats.get("splits_deferred", 0) + (int(comm.sum(k)) if comm else k)
+        if comm is not None:
+            from warpsph.domains import clear_halo
+            clear_halo(s)  # the next evaluation plans its own halo
+            s.n_global = int(comm.sum(p.n))
