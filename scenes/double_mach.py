@@ -21,21 +21,13 @@ import math
 
 import numpy as np
 
+from warpsph.analysis.double_mach import INV_SQRT3, POST, PRE, X0, dmr_fronts, shock_x
 from warpsph.bodies import Walls, ghost_depth, ghost_fields, lattice, rectangle
 from warpsph.boundaries import DrivenBoundary, MovingShock
 from warpsph.errors import WarpsphError
 from warpsph.sph import SUPPORT
 from warpsph.scene import Scene, SolverOptions
 
-PRE = (1.4, 0.0, 0.0, 1.0)
-POST = (8.0, 8.25 * math.cos(math.pi / 6), -8.25 * math.sin(math.pi / 6), 116.5)
-X0 = 1.0 / 6.0
-INV_SQRT3 = 1.0 / math.sqrt(3.0)
-
-
-def shock_x(y, t):
-    """Position of the undisturbed incident shock on the line y at time t."""
-    return X0 + (y + 20.0 * t) * INV_SQRT3
 
 
 def scene(ny=60, length=3.2, t_end=0.2, adapt=False, adapt_shock=False, switch=False, output_dt=0.0, kernel="cubic",
@@ -131,23 +123,5 @@ def scene(ny=60, length=3.2, t_end=0.2, adapt=False, adapt_shock=False, switch=F
 
 
 def measure(data, t=0.2, ny=60):
-    """Mach stem foot: the largest x on the wall (y < 2 dx) where p exceeds the mid-shock value 58.75;
-    incident shock at the top (y > 1 - 2 dx); the triple point: along the front (the largest x with
-    p > 58.75 per row of height dx), the lowest point where the front is within 1.5 dx of the
-    undisturbed incident shock line."""
-    dx = 1.0 / ny
-    f = data["tag"] == 0
-    x, y, p = data["x"][f, 0], data["x"][f, 1], data["p"][f]
-    mid = 0.5 * (PRE[3] + POST[3])
-    rows = np.arange(0.0, 1.0, dx)
-    front = np.full(len(rows), np.nan)
-    for k, y0 in enumerate(rows):
-        sel = (y >= y0) & (y < y0 + dx) & (p > mid)
-        if np.any(sel):
-            front[k] = x[sel].max()
-    yc = rows + 0.5 * dx
-    stem = float(np.nanmax(front[yc < 2 * dx])) if np.any(np.isfinite(front[yc < 2 * dx])) else float("nan")
-    on_line = np.abs(front - shock_x(yc, t)) < 1.5 * dx
-    k = np.nonzero(on_line & (yc > 2 * dx))[0]
-    triple = (float(front[k[0]]), float(yc[k[0]])) if k.size else (float("nan"), float("nan"))
-    return {"mach_stem_x": stem, "triple_point": triple, "incident_top_x": float(shock_x(1.0, t))}
+    """The Mach stem's foot on the wall and the triple point of a snapshot (warpsph.analysis.dmr_fronts)."""
+    return dmr_fronts(data, t, ny)

@@ -89,6 +89,26 @@ def test_scenes_use_the_public_api_only():
                             or name.startswith("kernels")), (os.path.basename(path), name)
 
 
+def test_scene_measures_are_the_librarys():
+    """A scene's `measure()` is one call into warpsph.analysis, where the measures live (and are tested) with the
+    theory they compare against; the scene only passes its own parameters on."""
+    import ast
+    found = 0
+    for f in sorted(os.listdir(SCENES)):
+        if not f.endswith(".py"):
+            continue
+        tree = ast.parse(open(os.path.join(SCENES, f)).read())
+        analysis = {a.asname or a.name for node in ast.walk(tree) if isinstance(node, ast.ImportFrom)
+                    and (node.module or "").startswith("warpsph.analysis") for a in node.names}
+        for node in tree.body:
+            if isinstance(node, ast.FunctionDef) and node.name == "measure":
+                found += 1
+                body = [b for b in node.body if not (isinstance(b, ast.Expr) and isinstance(b.value, ast.Constant))]
+                assert len(body) == 1 and isinstance(body[0], ast.Return) and isinstance(body[0].value, ast.Call), f
+                assert getattr(body[0].value.func, "id", None) in analysis, f
+    assert found >= 6
+
+
 def test_no_library_module_is_over_400_lines():
     """The house stays one a newcomer can read: every module of warpsph/ and kernels/ within 400 lines."""
     long = []
