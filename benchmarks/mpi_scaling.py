@@ -49,17 +49,22 @@ def run_one(n, ranks, t_end, device, out):
         if m.group(7):
             case["plan_s"] = float(m.group(7))
     from warpsph import io
-    files = sorted(f for f in os.listdir(out) if f.endswith(".h5"))
-    d = io.load(os.path.join(out, files[-1]))
+    d = io.load(last_snapshot(out))
     case["N"] = len(d["m"])
     return case
+
+
+def last_snapshot(folder):
+    """The last snapshot of a run's folder (its index file on several ranks, not a rank's part)."""
+    from warpsph.run import SNAPSHOT
+    return os.path.join(folder, sorted(f for f in os.listdir(folder) if SNAPSHOT.match(f))[-1])
 
 
 def compare(a_dir, b_dir):
     from warpsph import io
 
     def last(p):
-        d = io.load(os.path.join(p, sorted(f for f in os.listdir(p) if f.endswith(".h5"))[-1]))
+        d = io.load(last_snapshot(p))
         o = np.argsort(d["id"])
         return {k: np.asarray(d[k])[o] for k in ("id", "x", "v", "rho", "e", "p")}
     a, b = last(a_dir), last(b_dir)

@@ -58,7 +58,9 @@ def totals(d):
 
 
 def snaps(out, name):
-    return sorted(p for p in os.listdir(out) if p.startswith(name + "_") and p.endswith(".h5"))
+    """The snapshots of a run (not the ranks' parts of them)."""
+    from warpsph.run import SNAPSHOT
+    return sorted(p for p in os.listdir(out) if p.startswith(name + "_") and SNAPSHOT.match(p))
 
 
 def reordered_diff(name, params, t_end):
@@ -303,6 +305,34 @@ def test_adaptivity_next_to_a_wall_on_ranks_is_one_processs_but_for_the_merges_a
     ref = rho(one)
     dist = float(np.mean(np.abs(rho(two) - ref)) / np.mean(ref))
     assert dist < 2e-3, dist
+
+
+@needs_mpi
+def test_each_rank_writes_its_part_and_the_index_joins_them(tmp_path):
+    """On R ranks each rank writes its own particles and rank 0 the index naming the parts: io.load joins them
+    in id order (the one-process answer), VTK's XdmfReader reads each time as one collection of the parts, and a
+    later run into the folder on fewer ranks leaves no part of the old run behind."""
+    xdmf2 = pytest.importorskip("vtkmodules.vtkIOXdmf2")
+    out = tmp_path / "p"
+    run(["sedov", "-p", "n=24", "--t-end", "0.01"], 3, out)
+    names = sorted(os.listdir(out))
+    assert [n for n in names if n.startswith("sedov_00001")] == \
+        ["sedov_00001.h5", "sedov_00001.r0.h5", "sedov_00001.r1.h5", "sedov_00001.r2.h5"], names
+    whole = io.load(out / "sedov_00001.h5")
+    parts = whole["attrs"]["parts"]
+    sizes = [len(io.load(out / name)["m"]) for name, _ in parts]
+    assert sizes == [n for _, n in parts] and sum(sizes) == len(whole["m"]) and max(sizes) < len(whole["m"])
+    assert np.all(np.diff(whole["id"]) > 0)
+    run(["sedov", "-p", "n=24", "--t-end", "0.01"], 1, tmp_path / "one")
+    one = by_id(tmp_path / "one" / "sedov_00001.h5")
+    assert max(rel_diff(one, whole).values()) < 1e-10
+    rd = xdmf2.vtkXdmfReader()
+    rd.SetFileName(str(out / "sedov.xdmf"))
+    rd.Update()
+    grid = rd.GetOutputDataObject(0)
+    assert grid.GetNumberOfBlocks() == 3 and grid.GetNumberOfPoints() == len(whole["m"])
+    run(["sedov", "-p", "n=24", "--t-end", "0.01"], 2, out)
+    assert not [n for n in os.listdir(out) if n.endswith(".r2.h5")], sorted(os.listdir(out))
 
 
 @needs_mpi

@@ -325,17 +325,6 @@ def local_particles(particles, owner, rank):
     return out
 
 
-def gather_state(s, data):
-    """Collective: every rank's state dict, joined on rank 0 in id order (None elsewhere)."""
-    parts = s.comm.gather(data)
-    if parts is None:
-        return None
-    keys = [k for k in parts[0] if all(k in q for q in parts)]
-    joined = {k: np.concatenate([np.asarray(q[k]) for q in parts]) for k in keys}
-    order = np.argsort(joined["id"], kind="stable")
-    return {k: v[order] for k, v in joined.items()}
-
-
 def split_scene(scene, comm):
     """This rank's part of a scene (every rank builds the whole scene; the cut is the same on all of them)."""
     import dataclasses

@@ -8,6 +8,12 @@ File layout (OUT/<scene>_<5-digit index>.h5):
               and dedt (the rates its next opening kick uses)
 Writes go to a temporary name in the same folder and are renamed into place, so a killed run
 never leaves a half-written file under a final name.
+
+On several ranks each rank writes its own particles, OUT/<scene>_<index>.r<rank>.h5 (a `particles/` group as
+above), and rank 0 then writes OUT/<scene>_<index>.h5 with the attributes and `parts`, the JSON list of
+[part file, particle count]; no rank holds the whole state. `load` joins the parts in id order, so a
+snapshot reads the same whatever number of ranks wrote it (and restarts on any number). The XDMF names the
+parts of each time as one spatial collection.
 """
 import json
 import os
@@ -37,13 +43,22 @@ def ensure_writable(out_dir):
         raise WarpsphError(f"output directory {out_dir!r} cannot be written: {exc.strerror or exc}") from None
 
 
+def part_path(path, rank):
+    """The file of one rank's part of the snapshot at `path`."""
+    return path[:-3] + f".r{int(rank)}.h5"
+
+
 def write_snapshot(path, fields, attrs):
-    """Write one snapshot atomically. fields: dict of numpy arrays; attrs: dict of scalars/strings."""
+    """Write one snapshot atomically. fields: dict of numpy arrays (None: an index of parts, `attrs["parts"]`,
+    with no particles of its own); attrs: dict of scalars/strings."""
     tmp = path + ".part"
     try:
         with h5py.File(tmp, "w") as f:
             for k, v in attrs.items():
                 f.attrs[k] = json.dumps(v) if isinstance(v, (dict, list, tuple)) else v
+            if fields is None:
+                os.replace(tmp, path)
+                return
             g = f.create_group("particles")
             for name in CORE_FIELDS + EXTRA_FIELDS:
                 if name in fields:
@@ -62,16 +77,38 @@ def write_snapshot(path, fields, attrs):
         raise WarpsphError(f"could not write snapshot {path!r}: {exc}") from None
 
 
-def load(path):
-    """Read a snapshot: returns dict(attrs=..., **fields) with params decoded from JSON."""
+def _read(path):
     if not os.path.exists(path):
         raise WarpsphError(f"snapshot {path!r} does not exist")
     try:
         with h5py.File(path, "r") as f:
             attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
-            out = {name: f["particles"][name][()] for name in f["particles"] if name not in ("zero", "vertex")}
+            out = {name: f["particles"][name][()] for name in f["particles"] if name not in ("zero", "vertex")} \
+                if "particles" in f else {}
     except OSError as exc:
         raise WarpsphError(f"{path!r} is not a readable warpsph snapshot: {exc}") from None
+    return attrs, out
+
+
+def load(path):
+    """Read a snapshot: returns dict(attrs=..., **fields) with params decoded from JSON. A snapshot written in
+    parts (on several ranks) is read whole, its particles in id order."""
+    attrs, out = _read(path)
+    if "parts" in attrs:
+        parts = json.loads(attrs["parts"])
+        folder = os.path.dirname(path)
+        read = []
+        for name, n in parts:
+            _, q = _read(os.path.join(folder, name))
+            if len(q.get("m", ())) != int(n):
+                raise WarpsphError(f"snapshot part {name!r} holds {len(q.get('m', ()))} particles; {path!r} says "
+                                   f"{int(n)}")
+            read.append(q)
+        keys = [k for k in read[0] if all(k in q for q in read)]
+        joined = {k: np.concatenate([q[k] for q in read]) for k in keys}
+        order = np.argsort(joined["id"], kind="stable")
+        out = {k: v[order] for k, v in joined.items()}
+        attrs["parts"] = parts
     if "params" in attrs:
         attrs["params"] = json.loads(attrs["params"])
     out["attrs"] = attrs
@@ -79,43 +116,21 @@ def load(path):
 
 
 def write_xdmf(out_dir, scene_name, entries, dim, precision="float64"):
-    """entries: list of (file name, time, N). Written atomically like the snapshots."""
+    """entries: list of (file name, time, N[, parts]), parts a list of (part file, N) for a snapshot written in
+    parts. Written atomically like the snapshots."""
     pb = 8 if precision == "float64" else 4
     lines = ['<?xml version="1.0" ?>', '<Xdmf Version="3.0">', "  <Domain>",
              '    <Grid Name="particles" GridType="Collection" CollectionType="Temporal">']
-    geo = {1: "X_Y_Z", 2: "XY", 3: "XYZ"}[dim]
-    for fname, t, n in entries:
-        lines.append(f'      <Grid Name="{fname}" GridType="Uniform">')
+    for entry in entries:
+        fname, t, n = entry[:3]
+        parts = entry[3] if len(entry) > 3 and entry[3] else None
+        if parts is None:
+            lines += _grid(fname, t, n, dim, pb, "      ")
+            continue
+        lines.append(f'      <Grid Name="{fname}" GridType="Collection" CollectionType="Spatial">')
         lines.append(f'        <Time Value="{t!r}"/>')
-        lines.append(f'        <Topology TopologyType="Polyvertex" NumberOfElements="{n}" NodesPerElement="1">'
-                     f'<DataItem Dimensions="{n}" NumberType="Int" Precision="4" Format="HDF">'
-                     f'{fname}:/particles/vertex</DataItem></Topology>')
-        lines.append(f'        <Geometry GeometryType="{geo}">')
-        if dim == 1:
-            for ds in ("x", "zero", "zero"):
-                lines.append(f'          <DataItem Dimensions="{n}" Format="HDF" Precision="{pb}">'
-                             f'{fname}:/particles/{ds}</DataItem>')
-        else:
-            lines.append(f'          <DataItem Dimensions="{n} {dim}" Format="HDF" Precision="{pb}">'
-                         f'{fname}:/particles/x</DataItem>')
-        lines.append("        </Geometry>")
-        for name in ("rho", "p", "e", "m", "h", "alpha", "div_v"):
-            lines.append(f'        <Attribute Name="{name}" Center="Node"><DataItem Dimensions="{n}" '
-                         f'Format="HDF" Precision="{pb}">{fname}:/particles/{name}</DataItem></Attribute>')
-        # tag (0 fluid, 1 ghost, 3 frozen buffer or outlet, 4 inlet, 5 driven) and id, so a viewer can hide
-        # what is not fluid and follow a particle
-        for name, prec in (("tag", 4), ("id", 8)):
-            lines.append(f'        <Attribute Name="{name}" Center="Node"><DataItem Dimensions="{n}" NumberType="Int" '
-                         f'Precision="{prec}" Format="HDF">{fname}:/particles/{name}</DataItem></Attribute>')
-        if dim == 1:
-            # one component is a scalar to VTK (a 1-component Vector makes its XdmfReader warn)
-            lines.append(f'        <Attribute Name="vx" Center="Node" AttributeType="Scalar"><DataItem '
-                         f'Dimensions="{n} 1" Format="HDF" Precision="{pb}">{fname}:/particles/v</DataItem>'
-                         f'</Attribute>')
-        else:
-            lines.append(f'        <Attribute Name="v" Center="Node" AttributeType="Vector"><DataItem '
-                         f'Dimensions="{n} {dim}" Format="HDF" Precision="{pb}">{fname}:/particles/v</DataItem>'
-                         f'</Attribute>')
+        for pname, pn in parts:
+            lines += _grid(pname, None, pn, dim, pb, "        ")
         lines.append("      </Grid>")
     lines += ["    </Grid>", "  </Domain>", "</Xdmf>", ""]
     path = os.path.join(out_dir, f"{scene_name}.xdmf")
@@ -124,6 +139,43 @@ def write_xdmf(out_dir, scene_name, entries, dim, precision="float64"):
         f.write("\n".join(lines))
     os.replace(tmp, path)
     return path
+
+
+def _grid(fname, t, n, dim, pb, pad):
+    """The XDMF lines of one particle file's grid (a time's, or, with t None, one part of a time's collection),
+    indented by `pad`."""
+    geo = {1: "X_Y_Z", 2: "XY", 3: "XYZ"}[dim]
+    src = f"{fname}:/particles"
+    lines = [f'<Grid Name="{fname}" GridType="Uniform">']
+    if t is not None:
+        lines.append(f'  <Time Value="{t!r}"/>')
+    lines.append(f'  <Topology TopologyType="Polyvertex" NumberOfElements="{n}" NodesPerElement="1">'
+                 f'<DataItem Dimensions="{n}" NumberType="Int" Precision="4" Format="HDF">{src}/vertex</DataItem>'
+                 f'</Topology>')
+    lines.append(f'  <Geometry GeometryType="{geo}">')
+    if dim == 1:
+        for ds in ("x", "zero", "zero"):
+            lines.append(f'    <DataItem Dimensions="{n}" Format="HDF" Precision="{pb}">{src}/{ds}</DataItem>')
+    else:
+        lines.append(f'    <DataItem Dimensions="{n} {dim}" Format="HDF" Precision="{pb}">{src}/x</DataItem>')
+    lines.append("  </Geometry>")
+    for name in ("rho", "p", "e", "m", "h", "alpha", "div_v"):
+        lines.append(f'  <Attribute Name="{name}" Center="Node"><DataItem Dimensions="{n}" Format="HDF" '
+                     f'Precision="{pb}">{src}/{name}</DataItem></Attribute>')
+    # tag (0 fluid, 1 ghost, 3 frozen buffer or outlet, 4 inlet, 5 driven) and id, so a viewer can hide what is not
+    # fluid and follow a particle
+    for name, prec in (("tag", 4), ("id", 8)):
+        lines.append(f'  <Attribute Name="{name}" Center="Node"><DataItem Dimensions="{n}" NumberType="Int" '
+                     f'Precision="{prec}" Format="HDF">{src}/{name}</DataItem></Attribute>')
+    if dim == 1:
+        # one component is a scalar to VTK (a 1-component Vector makes its XdmfReader warn)
+        lines.append(f'  <Attribute Name="vx" Center="Node" AttributeType="Scalar"><DataItem Dimensions="{n} 1" '
+                     f'Format="HDF" Precision="{pb}">{src}/v</DataItem></Attribute>')
+    else:
+        lines.append(f'  <Attribute Name="v" Center="Node" AttributeType="Vector"><DataItem Dimensions="{n} {dim}" '
+                     f'Format="HDF" Precision="{pb}">{src}/v</DataItem></Attribute>')
+    lines.append("</Grid>")
+    return [pad + ln for ln in lines]
 
 
 def snapshot_attrs(solver, params):

@@ -23,29 +23,33 @@ __all__ = ["build_scene", "conservation_line", "load_scene_module", "parse_param
 
 
 SNAPSHOT = re.compile(r"^(?P<scene>.+)_(?P<index>\d{5})\.h5$")
+PART = re.compile(r"^(?P<scene>.+)_(?P<index>\d{5})\.r\d+\.h5$")  # one rank's part of a snapshot (warpsph.io)
 
 
 def run_files(out_dir):
-    """The files of a run in out_dir: its snapshots (name -> index) and XDMF indexes."""
+    """The files of a run in out_dir: its snapshots and their parts (name -> index each) and the XDMF index and
+    run record."""
     if not os.path.isdir(out_dir):
         return {}, []
     names = os.listdir(out_dir)
     snaps = {n: int(m.group("index")) for n in names for m in [SNAPSHOT.match(n)] if m}
-    return snaps, [n for n in names if n.endswith(".xdmf") or n == "run.json"]
+    parts = {n: int(m.group("index")) for n in names for m in [PART.match(n)] if m}
+    return snaps, parts, [n for n in names if n.endswith(".xdmf") or n == "run.json"]
 
 
 def prepare_output(out_dir, restart_index=None, overwrite=False):
     """Make out_dir safe to write into: a folder holding another run's snapshots is refused unless overwrite,
     which removes that run's files first; a restart from snapshot k keeps snapshots 0..k and removes the later
     ones (the continuation writes its own), so no stale snapshot outlives the run that wrote it."""
-    snaps, xdmf = run_files(out_dir)
+    snaps, parts, xdmf = run_files(out_dir)
     if restart_index is None:
-        if snaps and not overwrite:
+        if (snaps or parts) and not overwrite:
+            some = sorted(snaps or parts)[0]
             raise WarpsphError(f"output folder {out_dir!r} holds {len(snaps)} snapshot(s) of another run "
-                               f"(e.g. {sorted(snaps)[0]}); pass --overwrite to remove them first, or --out another folder")
-        stale = list(snaps) + xdmf
+                               f"(e.g. {some}); pass --overwrite to remove them first, or --out another folder")
+        stale = list(snaps) + list(parts) + xdmf
     else:
-        stale = [n for n, k in snaps.items() if k > restart_index]
+        stale = [n for n, k in list(snaps.items()) + list(parts.items()) if k > restart_index]
     for n in stale:
         try:
             os.remove(os.path.join(out_dir, n))
@@ -217,7 +221,8 @@ def run_scene(scene, out_dir, device=None, precision=None, restart=None, dry_run
             pth = io.snapshot_path(out_dir, scene.name, k)
             if os.path.exists(pth):
                 sn = io.load(pth)
-                entries.append((os.path.basename(pth), float(sn["attrs"]["time"]), len(sn["m"])))
+                entries.append((os.path.basename(pth), float(sn["attrs"]["time"]), len(sn["m"]),
+                                sn["attrs"].get("parts")))
         times = [t for t in times if t > a["time"] * (1 + 1e-12)]
     else:
         if lead:
@@ -313,17 +318,27 @@ def _count(solver):
 
 
 def _write(solver, scene, out_dir, index, entries):
-    """The snapshot of now; on several ranks their parts are joined (in id order) and rank 0 writes it, so that
-    a snapshot restarts on any number of ranks."""
-    from warpsph.domains import gather_state
+    """The snapshot of now. On several ranks each rank writes its own particles (a part) and rank 0 the index
+    that names the parts (warpsph.io), after every part is in place; a snapshot restarts on any number of
+    ranks."""
     path = io.snapshot_path(out_dir, scene.name, index)
     data = solver.state_numpy()
     attrs = io.snapshot_attrs(solver, scene.params)  # on every rank: it reduces the next dt over them
-    if solver.comm is not None:
-        data = gather_state(solver, data)
-        attrs["ranks"] = solver.comm.size
-    entries.append((os.path.basename(path), solver.time, _count(solver)))
-    if data is not None:
-        io.write_snapshot(path, data, attrs)
-        io.write_xdmf(out_dir, scene.name, entries, scene.dim, solver.opts.precision)
+    parts = None
+    comm = solver.comm
+    if comm is not None:
+        attrs["ranks"] = comm.size
+        mine = io.part_path(path, comm.rank)
+        io.write_snapshot(mine, data, dict(attrs, rank=comm.rank))
+        got = comm.gather((os.path.basename(mine), len(data["m"])))  # collective: on every rank
+        parts = [list(q) for q in got] if comm.rank == 0 else None
+        comm.barrier()  # every part is written
+        if comm.rank != 0:
+            entries.append((os.path.basename(path), solver.time, _count(solver)))
+            return path
+        attrs["parts"] = parts
+        data = None
+    entries.append((os.path.basename(path), solver.time, _count(solver), parts))
+    io.write_snapshot(path, data, attrs)
+    io.write_xdmf(out_dir, scene.name, entries, scene.dim, solver.opts.precision)
     return path
