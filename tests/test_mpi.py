@@ -271,6 +271,26 @@ def test_adaptivity_on_ranks_conserves_and_stays_within_one_processs_order_floor
 
 
 @needs_mpi
+def test_an_adaptive_run_restarts_on_another_number_of_ranks(tmp_path):
+    """The adaptive contact written on 2 ranks continues on 3 from its middle snapshot: the new ids stay unique
+    (the next id is the snapshot's), the totals of the first snapshot hold at the end, and the continued
+    snapshot is in 3 parts, the 2-rank run's later parts removed."""
+    scene = os.path.join(HERE, "mpi", "contact.py")
+    out = tmp_path / "a"
+    run([scene, "-p", "adapt=true", "--output-dt", "0.1"], 2, out)
+    cmd = [MPIEXEC, "-n", "3", sys.executable, "-m", "warpsph", "run", scene, "--restart",
+           str(out / "contact_00001.h5"), "--quiet"]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=_env())
+    assert r.returncode == 0, r.stderr[-3000:]
+    last = by_id(out / "contact_00002.h5")
+    assert len(np.unique(last["id"])) == len(last["id"]) and last["attrs"]["ranks"] == 3
+    assert sorted(n for n in os.listdir(out) if n.startswith("contact_00002.r")) == \
+        ["contact_00002.r0.h5", "contact_00002.r1.h5", "contact_00002.r2.h5"]
+    t0, t1 = totals(by_id(out / "contact_00000.h5")), totals(last)
+    assert abs(t1[0] - t0[0]) <= 1e-13 * t0[0] and abs(t1[-1] - t0[-1]) <= 1e-12 * t0[-1]
+
+
+@needs_mpi
 def test_adaptivity_next_to_a_wall_on_ranks_is_one_processs_but_for_the_merges_at_the_border(tmp_path):
     """The adaptive cylinder (walls, an inlet and an outlet, local and shock adaptivity) on 2 ranks. Its particles
     sort into the same order whatever order they are given in (one process's answer moves by 1e-15 then), so what
