@@ -218,14 +218,18 @@ def test_halo_holds_every_neighbour_a_brute_force_search_finds(ranks):
     assert "0 particles with wrong lists" in r.stdout
 
 
-def _rho_field(d, period):
-    """The fluid's density interpolated by the kernel onto a fixed grid (a measure that needs no particle ids)."""
+def _grid(xs, ys):
+    gx, gy = np.meshgrid(xs, ys, indexing="ij")
+    return np.column_stack([gx.ravel(), gy.ravel()])
+
+
+def _rho_field(d, pts, period):
+    """The fluid's density interpolated by the kernel onto the points (a measure that needs no particle ids;
+    0 where no particle reaches)."""
     from warpsph.interp import interpolate
-    gx, gy = np.meshgrid(np.linspace(0.005, 0.245, 25), np.linspace(0.005, 0.995, 100), indexing="ij")
     f = d["tag"] == 0
-    r, _ = interpolate(d["x"][f], d["h"][f], d["m"][f] / d["rho"][f], d["rho"][f],
-                       np.column_stack([gx.ravel(), gy.ravel()]), period=period)
-    return r
+    return np.nan_to_num(interpolate(d["x"][f], d["h"][f], d["m"][f] / d["rho"][f], d["rho"][f], pts,
+                                     period=period)[0])
 
 
 @needs_mpi
@@ -252,9 +256,9 @@ def test_adaptivity_on_ranks_conserves_and_stays_within_one_processs_order_floor
         s.advance_to(sc.t_end)
         one.append(s.particles.to_numpy())
         assert s.stats["splits"] > 100 and s.stats["merges"] > 300
-    period = (0.25, 1.0)
-    ref = _rho_field(one[0], period)
-    floor = float(np.mean(np.abs(_rho_field(one[1], period) - ref)) / np.mean(ref))
+    period, pts = (0.25, 1.0), _grid(np.linspace(0.005, 0.245, 25), np.linspace(0.005, 0.995, 100))
+    ref = _rho_field(one[0], pts, period)
+    floor = float(np.mean(np.abs(_rho_field(one[1], pts, period) - ref)) / np.mean(ref))
     assert 1e-3 < floor < 0.05, floor
     r = run([scene, "-p", "adapt=true"], ranks, tmp_path / "a")
     m = [ln for ln in r.stderr.splitlines() if ln.startswith("adaptivity:")]
@@ -266,7 +270,7 @@ def test_adaptivity_on_ranks_conserves_and_stays_within_one_processs_order_floor
     t0, t1 = totals(first), totals(last)
     assert abs(t1[0] - t0[0]) <= 1e-13 * t0[0] and abs(t1[-1] - t0[-1]) <= 1e-12 * t0[-1]
     assert np.all(np.abs(t1[1:-1] - t0[1:-1]) <= 1e-12 * np.sqrt(t0[0] * t0[-1]))
-    dist = float(np.mean(np.abs(_rho_field(last, period) - ref)) / np.mean(ref))
+    dist = float(np.mean(np.abs(_rho_field(last, pts, period) - ref)) / np.mean(ref))
     assert dist < 2.0 * floor, (dist, floor)
 
 
@@ -313,17 +317,9 @@ def test_adaptivity_next_to_a_wall_on_ranks_is_one_processs_but_for_the_merges_a
     two = by_id(tmp_path / "c" / "cylinder_00001.h5")
     assert len(np.unique(two["id"])) == len(two["id"])
     assert abs(len(two["id"]) - len(one["id"])) <= 0.01 * len(one["id"])
-    from warpsph.interp import interpolate
-    gx, gy = np.meshgrid(np.linspace(-0.6, 0.8, 70), np.linspace(-0.99, 0.99, 60), indexing="ij")
-    pts = np.column_stack([gx.ravel(), gy.ravel()])
-    per = (0.0, sc.domain[1][1] - sc.domain[1][0])
-
-    def rho(d):
-        f = d["tag"] == 0
-        return np.nan_to_num(interpolate(d["x"][f], d["h"][f], d["m"][f] / d["rho"][f], d["rho"][f], pts,
-                                         period=per)[0])
-    ref = rho(one)
-    dist = float(np.mean(np.abs(rho(two) - ref)) / np.mean(ref))
+    pts, per = _grid(np.linspace(-0.6, 0.8, 70), np.linspace(-0.99, 0.99, 60)), (0.0, sc.domain[1][1] - sc.domain[1][0])
+    ref = _rho_field(one, pts, per)
+    dist = float(np.mean(np.abs(_rho_field(two, pts, per) - ref)) / np.mean(ref))
     assert dist < 2e-3, dist
 
 

@@ -233,8 +233,6 @@ def write_rows(a, start, rows):
     wp.copy(a, tmp, dest_offset=start * per, count=len(rows) * per)
 
 
-
-
 def migrate(s):
     """Collective, between chunks: particles outside their rank's cells move to their owner (the cut is redone
     first where the load is out of balance). Returns the largest rank's count over the mean."""
@@ -265,8 +263,8 @@ def migrate(s):
         write_rows(getattr(o, name), 0, rows)
     p.n = m
     p.n_dev.assign(np.array([m], dtype=np.int32))
-    s.n_global = int(comm.sum(m))
     counts = comm.allgather(m)
+    s.n_global = int(sum(counts))
     return max(counts) / max(np.mean(counts), 1e-300)
 
 

@@ -42,7 +42,7 @@ def chunk_length(s, t_target):
 def chunk_cap_limit(s):
     work = CHUNK_WORK["cuda" if s.device.is_cuda else "cpu"]
     # all ranks' particles: every rank runs the same chunks, and as many steps in them as one rank alone would
-    return int(max(8, min(MAX_CHUNK, work / max(1, s.n_global if s.comm is not None else s.particles.n))))
+    return int(max(8, min(MAX_CHUNK, work / max(1, s.particle_count))))
 
 
 def advance_to(s, t_target, progress=None):
@@ -77,8 +77,7 @@ def advance_to(s, t_target, progress=None):
                     raise
                 break
             if synced:
-                s.stats["particle_steps"] = s.stats.get("particle_steps", 0) + chunk * (
-                    s.n_global if s.comm is not None else s.particles.n)
+                s.stats["particle_steps"] = s.stats.get("particle_steps", 0) + chunk * s.particle_count
                 # about one host round trip per second of work: the cap doubles up to CHUNK_WORK / N
                 if chunk >= s._chunk_cap:
                     s._chunk_cap = max(s._chunk_cap, min(chunk_cap_limit(s), 2 * s._chunk_cap))

@@ -30,7 +30,7 @@ def run_files(out_dir):
     """The files of a run in out_dir: its snapshots and their parts (name -> index each) and the XDMF index and
     run record."""
     if not os.path.isdir(out_dir):
-        return {}, []
+        return {}, {}, []
     names = os.listdir(out_dir)
     snaps = {n: int(m.group("index")) for n in names for m in [SNAPSHOT.match(n)] if m}
     parts = {n: int(m.group("index")) for n in names for m in [PART.match(n)] if m}
@@ -275,8 +275,7 @@ def run_scene(scene, out_dir, device=None, precision=None, restart=None, dry_run
         stream.write(f"warning: {st['penetrations']} particle-evaluations found a fluid particle inside a body "
                      f"(wall projections: {st.get('wall_projections', 0)})\n")
     if "splits" in st:
-        n = solver.n_global if solver.comm is not None else solver.particles.n
-        stream.write(f"adaptivity: {st['splits']} splits, {st['merges']} merges; {n} particles\n")
+        stream.write(f"adaptivity: {st['splits']} splits, {st['merges']} merges; {solver.particle_count} particles\n")
     if solver.comm is not None:
         c = solver.comm
         stream.write(f"ranks: {c.size}; imbalance {solver.imbalance:.3f} (largest rank over the mean), "
@@ -303,7 +302,7 @@ def _run_record(solver, scene, out_dir, status, wall, restart, message=""):
     rec = {"status": status, "command": " ".join(sys.argv), "scene": scene.name, "params": scene.params,
            "options": asdict(solver.opts), "version": __version__, "device": str(solver.device),
            "precision": solver.opts.precision, "restart": restart, "time": solver.time, "t_end": scene.t_end,
-           "steps": solver.step_count, "wall_s": round(wall, 3), "particles": _count(solver),
+           "steps": solver.step_count, "wall_s": round(wall, 3), "particles": solver.particle_count,
            "ranks": solver.comm.size if solver.comm is not None else 1,
            "fallbacks": [{"failed_step": f, "redone_from": r, "reason": why} for f, r, why in solver.fallback_log],
            "message": message}
@@ -311,10 +310,6 @@ def _run_record(solver, scene, out_dir, status, wall, restart, message=""):
     with open(path + ".part", "w") as f:
         json.dump(rec, f, indent=1, default=str)
     os.replace(path + ".part", path)
-
-
-def _count(solver):
-    return solver.n_global if solver.comm is not None else solver.particles.n
 
 
 def _write(solver, scene, out_dir, index, entries):
@@ -334,11 +329,11 @@ def _write(solver, scene, out_dir, index, entries):
         parts = [list(q) for q in got] if comm.rank == 0 else None
         comm.barrier()  # every part is written
         if comm.rank != 0:
-            entries.append((os.path.basename(path), solver.time, _count(solver)))
+            entries.append((os.path.basename(path), solver.time, solver.particle_count))
             return path
         attrs["parts"] = parts
         data = None
-    entries.append((os.path.basename(path), solver.time, _count(solver), parts))
+    entries.append((os.path.basename(path), solver.time, solver.particle_count, parts))
     io.write_snapshot(path, data, attrs)
     io.write_xdmf(out_dir, scene.name, entries, scene.dim, solver.opts.precision)
     return path

@@ -172,6 +172,11 @@ class Solver:
     sync = driver.sync       # the host's read of the clock and health flags after a chunk
 
     @property
+    def particle_count(self):
+        """The run's particles: all ranks' on several (n_global), this process's otherwise."""
+        return self.n_global if self.comm is not None else self.particles.n
+
+    @property
     def last_adapt(self):
         f = self.features.get("adaptivity")
         return f.last if f is not None else 0

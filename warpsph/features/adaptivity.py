@@ -13,11 +13,12 @@ from dataclasses import dataclass
 import numpy as np
 import warp as wp
 
+from warpsph.domains import clear_halo
 from warpsph.errors import WarpsphError
 from warpsph.features import Feature, compact, flag_scan, make_room
 from warpsph.kernels.adapt import adapt_kernels, merge_factor, split_factor
 from warpsph.kernels.common import SUPPORT
-from warpsph.stages import Stage
+from warpsph.stages import Stage, halo_state
 
 
 @dataclass
@@ -178,12 +179,10 @@ class AdaptFeature(Feature):
     def _lists(s):
         """Neighbour lists of the particles at their current positions; on several ranks over a freshly planned
         halo of the other ranks' particles, in the state they hold them (collective)."""
-        p = s.particles
         if s.comm is not None:
-            from warpsph.stages import halo_state
             halo_state(s, None)
-        s.nb.ensure(p.capacity)
-        s.nb.update(p.x, p.h, p.n, halo=s.n_halo)
+        s.nb.ensure(s.particles.capacity)
+        s.update_lists()
 
     def run(self, s):
         """Reference spacing, merge and split (device kernels; the host reads two counts)."""
@@ -228,15 +227,15 @@ class AdaptFeature(Feature):
             wp.launch(ka.merge_apply, dim=n, inputs=[partner, s.period, s.lo, s.s_prev, p.x, p.v, p.m,
                                                      p.rho, p.h, p.e, p.alpha, p.id, keep], device=dev)
             kept = compact(s, keep)
-            merged = n - kept
             # on several ranks the counters are the whole run's, the same on every rank
-            s.stats["merges"] += int(comm.sum(merged)) if comm is not None else merged
+            merged = int(comm.sum(n - kept)) if comm is not None else n - kept
+            s.stats["merges"] += merged
             if comm is not None and kept < n:
                 s.n_halo = 0  # the compaction zeroed the slots past the kept particles, the halo's among them
         if o.adapt_split:
             n = p.n
             flag = wp.empty(n, dtype=wp.int32, device=dev)
-            if o.split_crowd > 0 and (comm.any(merged > 0) if comm is not None else merged):
+            if o.split_crowd > 0 and merged:
                 self._lists(s)  # merges moved and compacted particles: the lists (and the halo) must follow
             self.ncrowd.zero_()
             wp.launch(ka.split_flags, dim=n, inputs=[p.tag, p.m, p.rho, p.ds, 1 if p.walls else 0, p.wd, p.x, p.h,
@@ -246,15 +245,14 @@ class AdaptFeature(Feature):
                                                      s.dtype(self.rho_ref), flag, self.ncrowd],
                       device=dev)
             scan, ns = flag_scan(s, flag)
-            id0, total = s.next_id, ns * (ka.nd - 1)
+            id0, splits = s.next_id, ns
             if comm is not None:
                 # the daughters' ids: this rank's after those of the ranks before it; the halo's slots are
                 # zeroed first, so daughters made there start from zeros as on one process
-                from warpsph.domains import clear_halo
                 clear_halo(s)
                 counts = comm.allgather(ns)
                 id0 += sum(counts[: comm.rank]) * (ka.nd - 1)
-                total = sum(counts) * (ka.nd - 1)
+                splits = sum(counts)
             if ns:
                 new = ns * (ka.nd - 1)
                 make_room(s, new)
@@ -264,15 +262,11 @@ class AdaptFeature(Feature):
                           device=dev)
                 p.n = n + new
                 p.n_dev.assign(np.array([p.n], dtype=np.int32))
-                if comm is None:
-                    s.stats["splits"] += ns
-            s.next_id += total
-            if comm is not None:
-                s.stats["splits"] += sum(counts)
+            s.next_id += splits * (ka.nd - 1)
+            s.stats["splits"] += splits
             if o.split_crowd > 0:
                 k = int(self.ncrowd.numpy()[0])
                 s.stats["splits_deferred"] = s.stats.get("splits_deferred", 0) + (int(comm.sum(k)) if comm else k)
         if comm is not None:
-            from warpsph.domains import clear_halo
             clear_halo(s)  # the next evaluation plans its own halo
             s.n_global = int(comm.sum(p.n))
