@@ -347,6 +347,12 @@ def test_each_rank_writes_its_part_and_the_index_joins_them(tmp_path):
     rd.Update()
     grid = rd.GetOutputDataObject(0)
     assert grid.GetNumberOfBlocks() == 3 and grid.GetNumberOfPoints() == len(whole["m"])
+    # `warpsph render FOLDER` takes the last snapshot's index file (not a rank's part) and draws all its particles
+    from warpsph import render
+    from warpsph.cli import main
+    assert os.path.basename(render.pick(str(out))) == "sedov_00001.h5"
+    png = tmp_path / "rho.png"
+    assert main(["render", str(out), "--field", "rho", "--out", str(png)]) == 0 and png.stat().st_size > 1000
     run(["sedov", "-p", "n=24", "--t-end", "0.01"], 2, out)
     assert not [n for n in os.listdir(out) if n.endswith(".r2.h5")], sorted(os.listdir(out))
 
