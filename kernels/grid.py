@@ -27,6 +27,9 @@ from .common import SUPPORT, geometry, module_name, vec_t
 STATUS_PERIOD_TOO_SMALL = 1
 SUB_CPU = 2  # cells per search radius along each axis on the CPU (fewer candidates)
 SUB_CUDA = 1  # on CUDA (measured: half-radius cells were slower there, 3.2 against 2.3 ms at 4M in 2D)
+# where h spreads over more than a factor 2, the CPU's cells shrink with hmax / hmin down to R / SUB_CAP[dim]
+# (a wake's few large kernels no longer widen every cell); see NeighborSearch
+SUB_CAP = {1: 16, 2: 6, 3: 4}
 
 
 @functools.lru_cache(maxsize=None)
@@ -41,12 +44,34 @@ def grid_kernels(dim, dtype):
         wp.atomic_max(out, 0, h[i])
 
     @wp.kernel(module=mod)
+    def h_range(h: wp.array(dtype=dtype), out: wp.array(dtype=dtype)):
+        # out = (largest h, smallest h); out[1] starts above every h
+        i = wp.tid()
+        wp.atomic_max(out, 0, h[i])
+        wp.atomic_min(out, 1, h[i])
+
+    @wp.kernel(module=mod)
+    def bucket_h(keys: wp.array(dtype=wp.int32), h: wp.array(dtype=dtype), hcell: wp.array(dtype=wp.float32)):
+        # the largest h in each bucket (before the sort: keys[i] is particle i's bucket), in float32 whatever the
+        # precision: the query's test widens it by 1e-4, far more than the rounding
+        i = wp.tid()
+        wp.atomic_max(hcell, keys[i], wp.float32(h[i]))
+
+    @wp.kernel(module=mod)
     def setup(hmax: wp.array(dtype=dtype), skin: dtype, period: vec, dalloc: wp.vec3i,
               width: wp.array(dtype=vec), dims: wp.array(dtype=wp.vec3i), status: wp.array(dtype=wp.int32),
-              rmax: wp.array(dtype=dtype), sub: int):
-        # cells of width R / sub (at least): a query scans 2 sub + 1 cells per axis
+              rmax: wp.array(dtype=dtype), sub_base: int, sub_cap: int, subs: wp.array(dtype=wp.int32)):
+        # cells of width R / sub (at least): a query scans 2 sub + 1 cells per axis. sub is sub_base while
+        # the smallest h is within a factor 2 of the largest (hmax = (largest, smallest)); with a wider spread
+        # (a near-vacuum wake beside a compressed shock layer) it grows with hmax / hmin up to sub_cap, so that
+        # the cells follow the small kernels and the buckets' own reach (bucket_h) skips the far cells
         R = dtype(SUPPORT) * hmax[0] * skin
         rmax[0] = R
+        sub = sub_base
+        if sub_cap > sub_base and hmax[1] > dtype(0.0):
+            ratio = hmax[0] / hmax[1]
+            sub = wp.clamp(int(wp.ceil(dtype(sub_base) * dtype(0.5) * ratio)), sub_base, sub_cap)
+        subs[0] = sub
         w = vec()
         d = wp.vec3i(1, 1, 1)
         for k in range(wp.static(dim)):
@@ -150,8 +175,8 @@ def grid_kernels(dim, dtype):
     def build(x: wp.array(dtype=vec), h: wp.array(dtype=dtype), skin: dtype, period: vec, origin: vec,
               width: wp.array(dtype=vec), dims: wp.array(dtype=wp.vec3i),
               start: wp.array(dtype=wp.int32), end: wp.array(dtype=wp.int32), idx: wp.array(dtype=wp.int32),
-              kmax: int, rmax: wp.array(dtype=dtype), sub: int, nbr: wp.array2d(dtype=wp.int32),
-              count: wp.array(dtype=wp.int32), maxcount: wp.array(dtype=wp.int32)):
+              kmax: int, rmax: wp.array(dtype=dtype), subs: wp.array(dtype=wp.int32), hcell: wp.array(dtype=wp.float32),
+              nbr: wp.array2d(dtype=wp.int32), count: wp.array(dtype=wp.int32), maxcount: wp.array(dtype=wp.int32)):
         a = wp.tid()
         xa = x[a]
         d = dims[0]
@@ -171,8 +196,10 @@ def grid_kernels(dim, dtype):
         Rm = rmax[0] * dtype(1.0001)
         Rm2 = Rm * Rm
         # per axis: 2 SUB + 1 neighbouring cells, or every cell when the axis has fewer; stencil cells
-        # farther than the largest search radius from x_a are skipped
-        S = sub
+        # farther than the largest search radius from x_a are skipped, and so is a cell farther than both
+        # a's radius and the largest radius among its bucket's particles (no pair can reach across)
+        S = subs[0]
+        sk = dtype(SUPPORT) * skin
         NS = 2 * S + 1
         n0 = wp.min(NS, d[0])
         n1 = wp.min(NS, d[1])
@@ -189,10 +216,14 @@ def grid_kernels(dim, dtype):
                 for o0 in range(n0):
                     c0 = stencil_cell(ca[0], o0, S, d[0])
                     g0 = stencil_gap(xs[0], os_[0], ws[0], cu[0], o0, S, d[0])
-                    if g2 * g2 + g1 * g1 + g0 * g0 > Rm2:
+                    gap2 = g2 * g2 + g1 * g1 + g0 * g0
+                    if gap2 > Rm2:
                         continue
-                    cnt = scan_cell(flat(wp.vec3i(c0, c1, c2), d), a, xa, Ra, x, h, skin, period, start, end, idx,
-                                    kmax, nbr, cnt)
+                    cell = flat(wp.vec3i(c0, c1, c2), d)
+                    Rc = wp.max(Ra, sk * dtype(hcell[cell])) * dtype(1.0001)
+                    if gap2 > Rc * Rc:
+                        continue
+                    cnt = scan_cell(cell, a, xa, Ra, x, h, skin, period, start, end, idx, kmax, nbr, cnt)
         count[a] = wp.min(cnt, kmax)
         wp.atomic_max(maxcount, 0, cnt)
 
@@ -274,7 +305,7 @@ def grid_kernels(dim, dtype):
                     cnt += 1
         count[a] = cnt
 
-    return SimpleNamespace(max_h=max_h, setup=setup, assign=assign, ranges=ranges, build=build, build_plain=build_plain,
+    return SimpleNamespace(max_h=max_h, h_range=h_range, bucket_h=bucket_h, setup=setup, assign=assign, ranges=ranges, build=build, build_plain=build_plain,
                            prune=prune, identity_index=identity_index, brute_force_count=brute_force_count)
 
 

@@ -71,6 +71,37 @@ def test_lists_match_brute_force(dim, periodic, lo, spread, dtype, sub):
             assert a in got[b]
 
 
+@pytest.mark.parametrize("dim,periodic", [(2, (False, True)), (3, (False, False, False))])
+def test_lists_match_brute_force_with_a_few_wide_kernels(dim, periodic):
+    """A near-vacuum wake beside a compressed layer: most kernels small, 3 % of them ten times wider. The CPU
+    path's cells then shrink with hmax / hmin (kernels/grid.py setup) and each bucket's largest h lets a query
+    skip the cells no pair can reach across: the lists must stay exactly the brute-force ones (a wide kernel
+    lists the small ones around it, and they list it), with the cells narrower than the base R / 2."""
+    from warpsph.kernels.grid import SUB_CPU
+    rng = np.random.default_rng(40 + dim)
+    n = {2: 1500, 3: 1500}[dim]
+    L = np.array([2.0, 1.6, 1.2][:dim])
+    x = rng.uniform(0.0, 1.0, size=(n, dim)) * L
+    h0 = 0.6 * (L.prod() / n) ** (1.0 / dim)
+    h = np.full(n, h0) * rng.uniform(1.0, 1.2, size=n)
+    wide = rng.random(n) < 0.03
+    h[wide] *= 10.0
+    skin = 1.1
+    period = tuple(float(L[k]) if periodic[k] else 0.0 for k in range(dim))
+    assert all(p == 0 or 2 * SUPPORT * skin * h.max() < p for p in period)
+    xd = wp.array(x, dtype=wp.types.vector(dim, wp.float64), device="cpu")
+    hd = wp.array(h, dtype=wp.float64, device="cpu")
+    ref = brute_pairs(x, h, period, skin)
+    kmax = max(len(r) for r in ref) + 8
+    ns = NeighborSearch(dim, wp.float64, n, period, (0.0,) * dim, L, h0, skin=skin, kmax=kmax, device="cpu", sub=2)
+    ns.update(xd, hd, n)
+    assert ns.check() == (0, max(len(r) for r in ref))
+    assert int(ns.subs.numpy()[0]) > SUB_CPU
+    got = ns.pairs_numpy(n)
+    assert [a for a in range(n) if got[a] != ref[a]] == []
+    assert any(len(ref[a]) > 100 for a in np.nonzero(wide)[0])  # the wide kernels do reach many
+
+
 def test_reorder_keeps_particles_and_sorts_cells():
     from warpsph.particles import Particles
     rng = np.random.default_rng(5)

@@ -3,7 +3,7 @@ import numpy as np
 import warp as wp
 
 from warpsph.kernels.common import SUPPORT
-from warpsph.kernels.grid import STATUS_PERIOD_TOO_SMALL, SUB_CPU, SUB_CUDA, grid_kernels
+from warpsph.kernels.grid import STATUS_PERIOD_TOO_SMALL, SUB_CAP, SUB_CPU, SUB_CUDA, grid_kernels
 
 
 class NeighborSearch:
@@ -14,7 +14,7 @@ class NeighborSearch:
     """
 
     def __init__(self, dim, dtype, capacity, period, origin, extent, h_hint, skin=1.15, kmax=None,
-                 device=None, sub=None):
+                 device=None, sub=None, sub_cap=None):
         self.dim, self.dtype = dim, dtype
         self.device = wp.get_device(device)
         self.k = grid_kernels(dim, dtype)
@@ -52,13 +52,18 @@ class NeighborSearch:
         self.dalloc = wp.vec3i(*dalloc)
         self.table = int(np.prod(dalloc))
         dev = self.device
-        self.hmax = wp.zeros(1, dtype=dtype, device=dev)
+        # a spread of h narrows the cells (kernels/grid.py setup) on the SUB > 1 path; the lists stay exact
+        self.sub_cap = max(SUB, SUB_CAP[dim]) if SUB > 1 and sub_cap is None else max(SUB, int(sub_cap or SUB))
+        self.hmax = wp.zeros(2, dtype=dtype, device=dev)
+        self.subs = wp.zeros(1, dtype=wp.int32, device=dev)
+        self._h0 = wp.array([0.0, np.finfo(np.float32).max], dtype=dtype, device=dev)
         self.rmax = wp.zeros(1, dtype=dtype, device=dev)
         self.width = wp.zeros(1, dtype=self.vec, device=dev)
         self.dims = wp.zeros(1, dtype=wp.vec3i, device=dev)
         self.status = wp.zeros(1, dtype=wp.int32, device=dev)
         self.start = wp.zeros(self.table, dtype=wp.int32, device=dev)
         self.end = wp.zeros(self.table, dtype=wp.int32, device=dev)
+        self.hcell = wp.zeros(self.table if self.sub > 1 else 1, dtype=wp.float32, device=dev)
         self.maxcount = wp.zeros(1, dtype=wp.int32, device=dev)
         self._alloc(self.capacity)
 
@@ -80,13 +85,17 @@ class NeighborSearch:
     def sort(self, x, h, n):
         """Bucket the first n particles; afterwards idx[s] is the particle at sorted position s."""
         k, dev = self.k, self.device
-        self.hmax.zero_()
-        wp.launch(k.max_h, dim=n, inputs=[h, self.hmax], device=dev)
+        wp.copy(self.hmax, self._h0)
+        wp.launch(k.h_range, dim=n, inputs=[h, self.hmax], device=dev)
         wp.launch(k.setup, dim=1, inputs=[self.hmax, self.dtype(self.skin), self.period, self.dalloc,
-                                          self.width, self.dims, self.status, self.rmax, self.sub],
+                                          self.width, self.dims, self.status, self.rmax, self.sub, self.sub_cap,
+                                          self.subs],
                   device=dev)
         wp.launch(k.assign, dim=n, inputs=[x, self.origin, self.width, self.dims, self.keys, self.idx],
                   device=dev)
+        if self.sub > 1:
+            self.hcell.zero_()
+            wp.launch(k.bucket_h, dim=n, inputs=[self.keys, h, self.hcell], device=dev)
         wp.utils.radix_sort_pairs(self.keys, self.idx, n)
         self.start.zero_()
         self.end.zero_()
@@ -106,7 +115,8 @@ class NeighborSearch:
         else:
             wp.launch(self.k.build, dim=n,
                       inputs=[x, h, self.dtype(self.skin), self.period, self.origin, self.width, self.dims,
-                              self.start, self.end, self.idx, self.kmax, self.rmax, self.sub, self.nbr, self.count,
+                              self.start, self.end, self.idx, self.kmax, self.rmax, self.subs, self.hcell, self.nbr,
+                              self.count,
                               self.maxcount],
                       device=self.device)
 
