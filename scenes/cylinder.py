@@ -6,7 +6,9 @@ outlet `downstream` behind its back, a periodic cross-stream of half-width `half
 choices, 4, 4 and 5 radii, or wider where the row of cylinders would choke the stream behind its bow shocks:
 7.5 radii at Mach 2, warpsph.setup.cascade_half_width). The whole domain starts as free stream, so the bow shock forms in front while
 the gas leaves the rear faster than it can fill the space behind it (a near-vacuum wake forms there first).
-With `adapt`, ds = dx / `refine` (2), split and merge by `adapt_measure` ("volume"; or "mass"), within `body_distance` of the cylinder (0: 5 dx) and at shocks. The ghosts lie in
+With `adapt`, ds = dx / `refine` (2), split and merge by `adapt_measure` ("mass", the builder's default; or "volume"), within `body_distance` of the cylinder (0: 5 dx) and at shocks; a strip about
+the stagnation line enters refined (`refined_inlet`, on by default with an integer `refine`; see
+warpsph.setup.body_in_stream). The ghosts lie in
 layers parallel to the surface (`ghost_layout` "fitted"; "lattice" cuts them from a lattice), `ghost_refine`
 times finer than the fluid next to the wall.
 `measure(data, ...)` gives the bow shock's stand-off distance on the stagnation line against Billig's
@@ -23,7 +25,7 @@ from warpsph.setup import body_in_stream
 
 def scene(mach=3.0, radius=0.2, dx=0.02, t_end=2.0, upstream=0.0, downstream=0.0, half_width=0.0, adapt=False,
           body_distance=0.0, gamma=1.4, ghost_refine=2, ghost_layout="fitted", output_dt=0.0, refine=2.0,
-          adapt_measure="volume"):
+          adapt_measure="mass", refined_inlet=None):
     radius, dx = float(radius), float(dx)
     if not radius > 0:
         raise WarpsphError(f"cylinder: radius = {radius!r} must be positive")
@@ -31,7 +33,7 @@ def scene(mach=3.0, radius=0.2, dx=0.02, t_end=2.0, upstream=0.0, downstream=0.0
     return body_in_stream("cylinder", [body], mach, dx, t_end=t_end, upstream=upstream, downstream=downstream,
                           half_width=half_width, adapt=adapt, body_distance=body_distance, gamma=gamma,
                           ghost_refine=ghost_refine, ghost_layout=ghost_layout, output_dt=output_dt,
-                          refine=refine, adapt_measure=adapt_measure)
+                          refine=refine, adapt_measure=adapt_measure, refined_inlet=refined_inlet)
 
 
 def measure(data, mach=3.0, radius=0.2, gamma=1.4, **_):

@@ -166,7 +166,15 @@ def test_first_fluid_layer_density_at_the_start(adapt):
     first = f & (r < 0.2 + 0.04)
     interior = f & (r > 0.35) & (r < 0.45)
     assert abs(d["rho"][first].mean() - 1.0) < 0.05
-    assert abs(d["h"][first].mean() / d["h"][interior].mean() - 1.0) < 0.05
+    # with adaptivity the strip about the stagnation line enters refined (refined_inlet): compare like with like,
+    # particles of one mass (one lattice spacing) at the wall and in the interior
+    compared = 0
+    for m0 in np.unique(np.round(d["m"][first], 12)):
+        at_wall, inside = first & np.isclose(d["m"], m0), interior & np.isclose(d["m"], m0)
+        if np.count_nonzero(inside) >= 5:
+            assert abs(d["h"][at_wall].mean() / d["h"][inside].mean() - 1.0) < 0.05, m0
+            compared += 1
+    assert compared >= 1
 
 
 def test_ghost_h_stays_within_the_layer():

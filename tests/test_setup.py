@@ -64,11 +64,12 @@ def test_lattice_inlet_is_the_first_column_of_a_banded_lattice():
 
 
 def test_body_in_stream_refined_inlet_strip_about_the_leading_point():
-    """refined_inlet: a strip about the body's leading point enters at ds_min and a refine box keeps it so up to the
-    body's front (the airfoil's rule, for any body); a non-integer refine is refused with the value named."""
+    """refined_inlet (on by default with adapt and an integer refine): a strip about the body's leading point enters
+    at ds_min and a refine box keeps it so up to the body's front (the airfoil's and the corner's rule, for any
+    body); off by default with a non-integer refine; asked for with one, refused with the value named."""
     dx, R = 0.04, 0.2
     c = circle((0.0, 0.0), R, n=128)
-    sc = body_in_stream("c", [c], 3.0, dx, adapt=True, refined_inlet=True)
+    sc = body_in_stream("c", [c], 3.0, dx, adapt=True)
     (lo, hi), = sc.options.boxes(2)
     assert abs(hi[0] + R) < 1e-12 and abs(lo[1] + hi[1]) < 1e-12 and hi[1] > 0.1
     tmpl, vol = np.asarray(sc.open.inlet.template), sc.open.inlet.volumes(2)
@@ -78,10 +79,39 @@ def test_body_in_stream_refined_inlet_strip_about_the_leading_point():
     x, m, tag = (np.asarray(sc.particles[k]) for k in ("x", "m", "tag"))
     ahead = (tag != 1) & (x[:, 0] < -R - 0.1) & (np.abs(x[:, 1]) < hi[1] - dx)
     assert ahead.sum() > 20 and np.allclose(m[ahead], dx * dx / 4)
-    plain = body_in_stream("c", [c], 3.0, dx, adapt=True)
-    assert not plain.options.refine_boxes and np.allclose(plain.open.inlet.volumes(2), dx * dx)
+    for plain in (body_in_stream("c", [c], 3.0, dx, adapt=True, refined_inlet=False),
+                  body_in_stream("c", [c], 3.0, dx, adapt=True, refine=2.5)):
+        assert not plain.options.refine_boxes and np.allclose(plain.open.inlet.volumes(2), dx * dx)
     with pytest.raises(WarpsphError, match="refined_inlet needs an integer refine, got 2.5"):
         body_in_stream("c", [c], 3.0, dx, adapt=True, refined_inlet=True, refine=2.5)
+    from warpsph.bodies import sphere
+    ball = sphere((0.0, 0.0, 0.0), 0.1, 2)
+    assert not body_in_stream("s", [ball], 2.0, 0.025, adapt=True, half_width=0.25).options.refine_boxes  # 3D: off
+    with pytest.raises(WarpsphError, match="refined_inlet is built for 2D streams"):
+        body_in_stream("s", [ball], 2.0, 0.025, adapt=True, half_width=0.25, refined_inlet=True)
+
+
+def test_body_in_stream_adaptive_ghost_layer_is_as_deep_as_the_wall_fluid_reaches():
+    """With adapt, the fluid at the wall is ds_min fine (body_distance keeps coarser fluid away), so the ghost layer
+    is as deep as a ds_min particle's support, not a coarse one's; a refined zone too narrow to keep the coarse
+    support off the wall keeps the coarse depth. The default builder splits and merges by mass."""
+    from warpsph.ghosts import ghost_depth
+    dx, R = 0.04, 0.2
+    c = circle((0.0, 0.0), R, n=128)
+
+    def deepest(sc):
+        x, tag = np.asarray(sc.particles["x"]), np.asarray(sc.particles["tag"])
+        return R - np.linalg.norm(x[tag == 1], axis=1).min()
+
+    eta = SolverOptions().eta
+    fine, coarse = ghost_depth(dx / 2, eta), ghost_depth(dx, eta)
+    sc = body_in_stream("c", [c], 3.0, dx, adapt=True)
+    assert sc.options.adapt_measure == "mass"
+    g = dx / 4  # the ghosts' spacing: the deepest layer lies within one of the depth
+    assert fine - g < deepest(sc) <= fine + g
+    narrow = body_in_stream("c", [c], 3.0, dx, adapt=True, body_distance=0.5 * coarse)
+    assert coarse - g < deepest(narrow) <= coarse + g
+    assert coarse - 2 * g < deepest(body_in_stream("c", [c], 3.0, dx)) <= coarse + 2 * g
 
 
 def test_body_in_stream_periodic_image_and_ghost_spacing_checks():

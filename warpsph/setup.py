@@ -135,17 +135,23 @@ def lattice_inlet(pts, spacing, lo_x, dx, x_in, rho, v, e, eta, buffer, keep=Non
 
 def body_in_stream(name, bodies, mach, dx, t_end=2.0, upstream=0.0, downstream=0.0, half_width=0.0, adapt=False,
                    body_distance=0.0, gamma=1.4, ghost_refine=2, ghost_layout="fitted", output_dt=0.0,
-                   options=None, notes="", refine=2.0, adapt_measure="volume", refined_inlet=False,
+                   options=None, notes="", refine=2.0, adapt_measure="mass", refined_inlet=None,
                    ghost_spacing=0.0):
     """A Scene of `bodies` in a stream of Mach `mach` along +x at lattice spacing `dx` (see the module's
     text). ghost_layout: "fitted" (layers parallel to the surface; 2D polygons) or "lattice" (cut from a
     lattice; any body), ghost_refine times finer than the fluid at the wall (dx, or ds_min with adaptivity;
     ghost_spacing > 0 sets the spacing instead). body_distance: with adapt, the refined zone's width next to the
     bodies (0: 5 dx); refine: with adapt, ds_max / ds_min (ds_max = dx); adapt_measure: with adapt, split and merge
-    by "volume" (m / rho, the paper's) or "mass" (SolverOptions). refined_inlet: with adapt, a strip about the
+    by "mass" (m / rho_ref, the default here: gas compressed behind a bow shock stays refined) or "volume" (m / rho,
+    the paper's and SolverOptions' default, under which the shock layer merges what was split ahead of it;
+    docs/decisions/adapt-measure.md). refined_inlet: with adapt, a strip about the
     bodies' leading points enters refined (rows at ds_min from the inlet, kept refined up to the bodies' front,
-    the biconvex airfoil's rule), so the flow that meets the front never crossed a split front; needs an integer
-    refine. options: a SolverOptions to start from."""
+    the rule of the airfoil and the corner), so the flow that meets the front never crossed a split front; needs
+    an integer refine (None, the default: on with adapt in 2D where refine is an integer; 3D streams have no
+    refined inlet yet; split at a bow shock instead,
+    the cylinder's nose pressure read 3-4 % low, docs/decisions/refined-inlet.md). With adapt, the ghost layer is
+    as deep as the support of the fluid at the wall (ds_min) where body_distance keeps coarser fluid out of its
+    reach, else as deep as the coarse fluid's. options: a SolverOptions to start from."""
     bodies = list(bodies)
     if not bodies:
         raise WarpsphError(f"{name}: body_in_stream needs at least one body")
@@ -218,6 +224,11 @@ def body_in_stream(name, bodies, mach, dx, t_end=2.0, upstream=0.0, downstream=0
     nx = int(round((x_out - x_in + buffer) / dx))
     lo = (x_in - buffer,) + (-W,) * (dim - 1)
     band = None
+    if refined_inlet is None:
+        refined_inlet = bool(adapt) and dim == 2 and abs(refine - round(refine)) < 1e-9
+    elif refined_inlet and adapt and dim != 2:
+        raise WarpsphError(f"{name}: refined_inlet is built for 2D streams (a strip about the leading points); "
+                           f"pass refined_inlet=false in {dim}D")
     if adapt and refined_inlet:
         # a strip about the bodies' leading points, on the lattice's cell faces, kept refined up to their front
         yb = inlet_band(name, dx, refine, opts.body_distance, opts)
@@ -227,12 +238,15 @@ def body_in_stream(name, bodies, mach, dx, t_end=2.0, upstream=0.0, downstream=0
         boxes = tuple(opts.refine_boxes or ()) + (((lo[0] - dx, band[0]), (float(lo_b[0]), band[1])),)
         opts.update(refine_boxes=boxes)
     pts, spc = banded_lattice(lo, (x_in - buffer + nx * dx,) + (W,) * (dim - 1), dx, refine if band else 1, 1, band)
+    # the ghosts are ghost_refine times finer than the fluid next to the wall (ds_min with adaptivity), and their
+    # h starts at that fluid's (wall_ghosts); the layer is as deep as that fluid's support, unless the refined
+    # zone is too narrow to keep the coarse fluid's support off the wall
+    wall_spacing = opts.ds_min if adapt else dx
     depth = ghost_depth(dx, eta)
+    if adapt and opts.body_distance >= depth:
+        depth = ghost_depth(wall_spacing, eta)
     fluid, _, _, _ = walls.split(pts, dx, depth)
     F, spf = pts[fluid], spc[fluid]
-    # the ghosts are ghost_refine times finer than the fluid next to the wall (ds_min with adaptivity), and their
-    # h starts at that fluid's (wall_ghosts)
-    wall_spacing = opts.ds_min if adapt else dx
     dg = ghost_spacing or wall_spacing / int(ghost_refine)
     gh = wall_ghosts(walls, dg, depth, rho0, e0, eta, wall_spacing, ghost_layout)
     tag = np.where(F[:, 0] < x_in, 4, 0).astype(np.int32)
