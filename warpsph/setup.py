@@ -6,7 +6,9 @@ build their domains from these; the cylinder, the sphere and a user's own body u
 `body_in_stream(name, bodies, mach, dx, ...)` returns a complete Scene for bodies (2D polygons or 3D
 triangle meshes, warpsph.bodies) in a uniform stream along +x: the fluid lattice around them, their ghost
 layers, a supersonic inlet upstream, an outlet downstream and a periodic cross-stream (a row or lattice of
-bodies far apart), with local adaptivity next to the bodies and at shocks when `adapt` is set. The stream is
+bodies far apart), with local adaptivity next to the bodies and at shocks when `adapt` is set (split and merge by
+mass, a strip about the bodies' leading points entering refined in 2D, ghost layers as deep as the refined wall
+fluid reaches: the rules the bow-shock study chose, benchmarks/results/bow_shock.md). The stream is
 rho = 1, p = 1/gamma (sound speed 1), so its speed is `mach`. The region is sized from the bodies' extent,
 unless given: `upstream` (inlet to the bodies' front, default twice the extent across the stream, at
 least 8 spacings: room for a blunt body's bow shock down to Mach 1.5), `downstream` (bodies' back to the
@@ -146,10 +148,10 @@ def body_in_stream(name, bodies, mach, dx, t_end=2.0, upstream=0.0, downstream=0
     the paper's and SolverOptions' default, under which the shock layer merges what was split ahead of it;
     docs/decisions/adapt-measure.md). refined_inlet: with adapt, a strip about the
     bodies' leading points enters refined (rows at ds_min from the inlet, kept refined up to the bodies' front,
-    the rule of the airfoil and the corner), so the flow that meets the front never crossed a split front; needs
-    an integer refine (None, the default: on with adapt in 2D where refine is an integer; 3D streams have no
-    refined inlet yet; split at a bow shock instead,
-    the cylinder's nose pressure read 3-4 % low, docs/decisions/refined-inlet.md). With adapt, the ghost layer is
+    the rule of the airfoil and the corner), so the flow that meets the front never crossed a split front (split
+    inside a bow shock instead, the cylinder's nose pressure read 3-4 % low, docs/decisions/refined-inlet.md);
+    needs an integer refine. None, the default: on with adapt in 2D where refine is an integer (3D streams have no
+    refined inlet yet, and asking for one there is refused). With adapt, the ghost layer is
     as deep as the support of the fluid at the wall (ds_min) where body_distance keeps coarser fluid out of its
     reach, else as deep as the coarse fluid's. options: a SolverOptions to start from."""
     bodies = list(bodies)
