@@ -39,11 +39,6 @@ def grid_kernels(dim, dtype):
     mod = module_name(f"warpsph_grid_{dim}d_{dtype.__name__}")
 
     @wp.kernel(module=mod)
-    def max_h(h: wp.array(dtype=dtype), out: wp.array(dtype=dtype)):
-        i = wp.tid()
-        wp.atomic_max(out, 0, h[i])
-
-    @wp.kernel(module=mod)
     def h_range(h: wp.array(dtype=dtype), out: wp.array(dtype=dtype)):
         # out = (largest h, smallest h); out[1] starts above every h
         i = wp.tid()
@@ -58,18 +53,18 @@ def grid_kernels(dim, dtype):
         wp.atomic_max(hcell, keys[i], wp.float32(h[i]))
 
     @wp.kernel(module=mod)
-    def setup(hmax: wp.array(dtype=dtype), skin: dtype, period: vec, dalloc: wp.vec3i,
+    def setup(hrange: wp.array(dtype=dtype), skin: dtype, period: vec, dalloc: wp.vec3i,
               width: wp.array(dtype=vec), dims: wp.array(dtype=wp.vec3i), status: wp.array(dtype=wp.int32),
               rmax: wp.array(dtype=dtype), sub_base: int, sub_cap: int, subs: wp.array(dtype=wp.int32)):
         # cells of width R / sub (at least): a query scans 2 sub + 1 cells per axis. sub is sub_base while
-        # the smallest h is within a factor 2 of the largest (hmax = (largest, smallest)); with a wider spread
+        # the smallest h is within a factor 2 of the largest (hrange = (largest, smallest)); with a wider spread
         # (a near-vacuum wake beside a compressed shock layer) it grows with hmax / hmin up to sub_cap, so that
         # the cells follow the small kernels and the buckets' own reach (bucket_h) skips the far cells
-        R = dtype(SUPPORT) * hmax[0] * skin
+        R = dtype(SUPPORT) * hrange[0] * skin
         rmax[0] = R
         sub = sub_base
-        if sub_cap > sub_base and hmax[1] > dtype(0.0):
-            ratio = hmax[0] / hmax[1]
+        if sub_cap > sub_base and hrange[1] > dtype(0.0):
+            ratio = hrange[0] / hrange[1]
             sub = wp.clamp(int(wp.ceil(dtype(sub_base) * dtype(0.5) * ratio)), sub_base, sub_cap)
         subs[0] = sub
         w = vec()
@@ -305,8 +300,9 @@ def grid_kernels(dim, dtype):
                     cnt += 1
         count[a] = cnt
 
-    return SimpleNamespace(max_h=max_h, h_range=h_range, bucket_h=bucket_h, setup=setup, assign=assign, ranges=ranges, build=build, build_plain=build_plain,
-                           prune=prune, identity_index=identity_index, brute_force_count=brute_force_count)
+    return SimpleNamespace(h_range=h_range, bucket_h=bucket_h, setup=setup, assign=assign, ranges=ranges, build=build,
+                           build_plain=build_plain, prune=prune, identity_index=identity_index,
+                           brute_force_count=brute_force_count)
 
 
 @functools.lru_cache(maxsize=None)

@@ -107,6 +107,9 @@ def test_body_in_stream_adaptive_ghost_layer_is_as_deep_as_the_wall_fluid_reache
     fine, coarse = ghost_depth(dx / 2, eta), ghost_depth(dx, eta)
     sc = body_in_stream("c", [c], 3.0, dx, adapt=True)
     assert sc.options.adapt_measure == "mass"
+    from warpsph.run import build_scene, resolve_scene
+    cyl = build_scene(resolve_scene("cylinder"), {"adapt": True, "dx": dx})  # the scene takes the builder's rules
+    assert cyl.options.adapt_measure == "mass" and cyl.options.refine_boxes
     g = dx / 4  # the ghosts' spacing: the deepest layer lies within one of the depth
     assert fine - g < deepest(sc) <= fine + g
     narrow = body_in_stream("c", [c], 3.0, dx, adapt=True, body_distance=0.5 * coarse)

@@ -14,7 +14,7 @@ class NeighborSearch:
     """
 
     def __init__(self, dim, dtype, capacity, period, origin, extent, h_hint, skin=1.15, kmax=None,
-                 device=None, sub=None, sub_cap=None):
+                 device=None, sub=None):
         self.dim, self.dtype = dim, dtype
         self.device = wp.get_device(device)
         self.k = grid_kernels(dim, dtype)
@@ -53,10 +53,10 @@ class NeighborSearch:
         self.table = int(np.prod(dalloc))
         dev = self.device
         # a spread of h narrows the cells (kernels/grid.py setup) on the SUB > 1 path; the lists stay exact
-        self.sub_cap = max(SUB, SUB_CAP[dim]) if SUB > 1 and sub_cap is None else max(SUB, int(sub_cap or SUB))
-        self.hmax = wp.zeros(2, dtype=dtype, device=dev)
+        self.sub_cap = max(SUB, SUB_CAP[dim]) if SUB > 1 else SUB
+        self.hrange = wp.zeros(2, dtype=dtype, device=dev)  # (largest h, smallest h), found by each sort
         self.subs = wp.zeros(1, dtype=wp.int32, device=dev)
-        self._h0 = wp.array([0.0, np.finfo(np.float32).max], dtype=dtype, device=dev)
+        self._hrange0 = wp.array([0.0, np.finfo(np.float32).max], dtype=dtype, device=dev)
         self.rmax = wp.zeros(1, dtype=dtype, device=dev)
         self.width = wp.zeros(1, dtype=self.vec, device=dev)
         self.dims = wp.zeros(1, dtype=wp.vec3i, device=dev)
@@ -85,9 +85,9 @@ class NeighborSearch:
     def sort(self, x, h, n):
         """Bucket the first n particles; afterwards idx[s] is the particle at sorted position s."""
         k, dev = self.k, self.device
-        wp.copy(self.hmax, self._h0)
-        wp.launch(k.h_range, dim=n, inputs=[h, self.hmax], device=dev)
-        wp.launch(k.setup, dim=1, inputs=[self.hmax, self.dtype(self.skin), self.period, self.dalloc,
+        wp.copy(self.hrange, self._hrange0)
+        wp.launch(k.h_range, dim=n, inputs=[h, self.hrange], device=dev)
+        wp.launch(k.setup, dim=1, inputs=[self.hrange, self.dtype(self.skin), self.period, self.dalloc,
                                           self.width, self.dims, self.status, self.rmax, self.sub, self.sub_cap,
                                           self.subs],
                   device=dev)
@@ -116,8 +116,7 @@ class NeighborSearch:
             wp.launch(self.k.build, dim=n,
                       inputs=[x, h, self.dtype(self.skin), self.period, self.origin, self.width, self.dims,
                               self.start, self.end, self.idx, self.kmax, self.rmax, self.subs, self.hcell, self.nbr,
-                              self.count,
-                              self.maxcount],
+                              self.count, self.maxcount],
                       device=self.device)
 
     def prune(self, x, h, n):
