@@ -17,9 +17,11 @@ spacing in the thinnest gas at the start: in a rarefaction V grows because the g
 resolution falls short, and behind a bluff body at Mach 6 the near-vacuum wake split its particles eight
 generations deep (m down to 4^-8 of the free stream's) before a NaN stopped the run. Merge: a fluid particle with
 V < 2 V_ref / 3 pairs with its nearest fluid neighbour if that one qualifies too and the two are
-each other's nearest (mutual pairs are disjoint, so no particle merges twice in a pass); the pair
-becomes one particle at the centre of mass with the summed mass, the mass-weighted velocity and
-the specific internal energy that keeps the total energy, and volume V_a + V_b.
+each other's nearest (mutual pairs are disjoint, so no particle merges twice in a pass; near-equal distances
+are broken by id, and a pair may straddle two ranks: both see it, the smaller id's owner keeps the merged
+particle); the pair becomes one particle at the centre of mass with the summed mass, the mass-weighted velocity
+and the specific internal energy that keeps the total energy, and volume V_a + V_b. Daughters' ids follow
+their parents' id order, so splits and merges pick the same particles and ids on any number of ranks.
 Both conserve mass, momentum and total energy to round-off. Slots come from prefix sums over
 flags rather than atomic counters, so where each new particle lands, and so the whole run, does not
 depend on thread scheduling.
@@ -64,6 +66,9 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
     query = geometry_query(dim, dtype)
     nd = 2 ** dim
     nd_minus_1 = nd - 1  # hoisted: in-kernel literal arithmetic is float32
+    # merge pairing: squared distances within this relative margin of the nearest tie (far above the round-off
+    # in which decompositions differ, far below the gaps between a lattice's neighbour rings)
+    TIE = 1.0e-6 if dtype == wp.float64 else 1.0e-3
     inv_nd = 1.0 / nd
     inv_dim = 1.0 / dim
     mod = module_name(f"warpsph_adapt_{dim}d_{dtype.__name__}_{kernel}")
@@ -166,31 +171,47 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
         rel = sep(xn, x[k], period)  # xn - x_k
         return wp.dot(rel, wn[k]) + wd[k] >= dtype(0.5) * spacing
 
+    @wp.func
+    def pair_key(i: wp.int64, j: wp.int64):
+        """A hash of the unordered pair of ids: the same from both sides, so among tied neighbours a and b choose
+        each other where their pair's key is the smallest at both (a lattice then pairs about half its
+        particles; a rule by the smallest id would chain them, each choosing the next)."""
+        lo = wp.min(i, j)
+        hi = wp.max(i, j)
+        return wp.randi(wp.rand_init(wp.int32(lo & wp.int64(2147483647)), wp.int32(hi & wp.int64(2147483647))))
+
     @wp.kernel(module=mod)
     def merge_partner(x: wp.array(dtype=vec), tag: wp.array(dtype=wp.int32), m: wp.array(dtype=dtype),
-                      rho: wp.array(dtype=dtype), ds: wp.array(dtype=dtype), nbr: wp.array2d(dtype=wp.int32),
-                      count: wp.array(dtype=wp.int32), period: vec, walls: int, wd: wp.array(dtype=dtype),
-                      wn: wp.array(dtype=vec), merge_v: dtype, rho_ref: dtype, n_own: int,
-                      partner: wp.array(dtype=wp.int32)):
+                      rho: wp.array(dtype=dtype), ds: wp.array(dtype=dtype), ids: wp.array(dtype=wp.int64),
+                      nbr: wp.array2d(dtype=wp.int32), count: wp.array(dtype=wp.int32), period: vec, walls: int,
+                      wd: wp.array(dtype=dtype), wn: wp.array(dtype=vec), merge_v: dtype, rho_ref: dtype,
+                      partner: wp.array(dtype=wp.int32), partner_id: wp.array(dtype=wp.int64)):
         a = wp.tid()
         partner[a] = -1
+        partner_id[a] = wp.int64(-1)
         if tag[a] != FLUID or vol_ratio(m[a], wp.where(rho_ref > dtype(0.0), rho_ref, rho[a]), ds[a]) >= merge_v:
             return
         best = dtype(FAR)
-        pb = int(-1)
         for k in range(count[a]):
             b = nbr[k, a]
             if tag[b] == FLUID:
                 dx = sep(x[a], x[b], period)
-                r2 = wp.dot(dx, dx)
-                # ties broken by index so the pairing is unique
-                if r2 < best or (r2 == best and b < pb):
-                    best = r2
-                    pb = b
-        # on several ranks the nearest fluid neighbour may be another rank's (a halo particle, index n_own or
-        # more): no merge then, rather than a pair across it (ranks merge their own particles only)
-        if pb >= n_own:
-            pb = -1
+                best = wp.min(best, wp.dot(dx, dx))
+        # the nearest fluid neighbour; distances within a relative TIE of the nearest count as equal, and among
+        # them the pair key decides, so that the pairing depends neither on the particles' order nor on the
+        # round-off in which decompositions differ (on a lattice the nearest neighbours tie exactly)
+        lim = best * (dtype(1.0) + dtype(TIE))
+        pb = int(-1)
+        kb = int(0)
+        for k in range(count[a]):
+            b = nbr[k, a]
+            if tag[b] == FLUID:
+                dx = sep(x[a], x[b], period)
+                if wp.dot(dx, dx) <= lim:
+                    kk = pair_key(ids[a], ids[b])
+                    if pb < 0 or kk < kb or (kk == kb and ids[b] < ids[pb]):
+                        pb = b
+                        kb = kk
         # the nearest fluid neighbour must qualify too: a pair with a third particle between them
         # would put the merged particle on top of it
         if pb >= 0:
@@ -204,20 +225,26 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
                     and clear_of_wall(pb, xn, spacing, x, wd, wn, period)):
                 pb = -1
         partner[a] = pb
+        if pb >= 0:
+            partner_id[a] = ids[pb]
 
     @wp.kernel(module=mod)
-    def merge_apply(partner: wp.array(dtype=wp.int32), period: vec, lo: vec, s_prev: wp.array(dtype=dtype),
-                    x: wp.array(dtype=vec), v: wp.array(dtype=vec), m: wp.array(dtype=dtype),
-                    rho: wp.array(dtype=dtype), h: wp.array(dtype=dtype), e: wp.array(dtype=dtype),
-                    alpha: wp.array(dtype=dtype), ids: wp.array(dtype=wp.int64), keep: wp.array(dtype=wp.int32)):
+    def merge_apply(partner: wp.array(dtype=wp.int32), partner_id: wp.array(dtype=wp.int64), period: vec,
+                    lo: vec, s_prev: wp.array(dtype=dtype), x: wp.array(dtype=vec), v: wp.array(dtype=vec),
+                    m: wp.array(dtype=dtype), rho: wp.array(dtype=dtype), h: wp.array(dtype=dtype),
+                    e: wp.array(dtype=dtype), alpha: wp.array(dtype=dtype), ids: wp.array(dtype=wp.int64),
+                    keep: wp.array(dtype=wp.int32)):
+        # a mutual pair (each the other's choice, by id: on several ranks b may be a halo particle, whose choice
+        # its owner made and the halo carries) becomes one particle in the slot of the smaller id; the other
+        # slot is dropped, by this rank or by b's owner, which sees the same pair from b's side
         a = wp.tid()
         keep[a] = 1
         b = partner[a]
         if b < 0:
             return
-        if partner[b] != a:
+        if partner_id[b] != ids[a]:
             return
-        if a > b:
+        if ids[a] > ids[b]:
             keep[a] = 0  # absorbed by b
             return
         ma = m[a]
@@ -245,7 +272,13 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
         h[a] = wp.pow(wp.pow(h[a], dtype(dim)) + wp.pow(h[b], dtype(dim)), dtype(inv_dim))
         alpha[a] = wp.max(alpha[a], alpha[b])
         s_prev[a] = (ma * s_prev[a] + mb * s_prev[b]) / mt
-        ids[a] = wp.min(ids[a], ids[b])
+
+    @wp.kernel(module=mod)
+    def flagged_ids(flag: wp.array(dtype=wp.int32), scan: wp.array(dtype=wp.int32), ids: wp.array(dtype=wp.int64),
+                    out: wp.array(dtype=wp.int64)):
+        a = wp.tid()
+        if flag[a] != 0:
+            out[scan[a]] = ids[a]
 
     @wp.kernel(module=mod)
     def split_flags(tag: wp.array(dtype=wp.int32), m: wp.array(dtype=dtype), rho: wp.array(dtype=dtype),
@@ -278,7 +311,8 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
         flag[a] = f
 
     @wp.kernel(module=mod)
-    def split_apply(flag: wp.array(dtype=wp.int32), scan: wp.array(dtype=wp.int32), n: int, id0: wp.int64,
+    def split_apply(flag: wp.array(dtype=wp.int32), scan: wp.array(dtype=wp.int32), order: wp.array(dtype=wp.int32),
+                    n: int, id0: wp.int64,
                     eta: dtype, period: vec, lo: vec, s_prev: wp.array(dtype=dtype),
                     x: wp.array(dtype=vec), v: wp.array(dtype=vec), m: wp.array(dtype=dtype),
                     rho: wp.array(dtype=dtype), h: wp.array(dtype=dtype), e: wp.array(dtype=dtype),
@@ -320,7 +354,9 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
                 alpha[j] = alpha[a]
                 tag[j] = tag[a]
                 s_prev[j] = s_prev[a]
-                ids[j] = id0 + wp.int64(scan[a] * int(nd_minus_1) + c - 1)
+                # by the parent's place among all the parents of the pass in id order, not by its slot: the
+                # daughters' ids are then those of one process on any number of ranks
+                ids[j] = id0 + wp.int64(order[scan[a]]) * wp.int64(nd_minus_1) + wp.int64(c - 1)
             x[j] = xn
             m[j] = md
             h[j] = hd
@@ -377,5 +413,6 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
         x[i] = xi
 
     return SimpleNamespace(shift_velocity=shift_velocity, shift_apply=shift_apply, min_div=min_div, indicator=indicator, target=target, grade=grade,
-                           merge_partner=merge_partner, merge_apply=merge_apply, split_flags=split_flags,
+                           merge_partner=merge_partner, merge_apply=merge_apply, flagged_ids=flagged_ids,
+                           split_flags=split_flags,
                            split_apply=split_apply, nd=nd)

@@ -31,3 +31,17 @@ def solver_with_fields(dim, n, vfun, efun, jitter=0.0, seed=0, kernel="cubic", o
 
 def interior(x, margin):
     return np.all((x > margin) & (x < 1.0 - margin), axis=1)
+
+
+def shuffle_particles(P, seed):
+    """A scene's particle dict with ids 0..n-1 in the given order and then its rows shuffled (seed None: not
+    shuffled): one process's answer given its particles in another order, matched by id."""
+    n = len(P["m"])
+    P["id"] = np.arange(n)
+    if seed is not None:
+        perm = np.random.default_rng(seed).permutation(n)
+        for k in list(P):
+            a = np.asarray(P[k])
+            if a.ndim >= 1 and a.shape[0] == n:
+                P[k] = a[perm]
+    return P

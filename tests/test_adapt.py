@@ -219,7 +219,9 @@ def test_daughters_are_not_born_mergeable(dim):
 
 
 def test_merge_factor_sets_the_merge_threshold():
-    """A lattice at V / V_ref = 0.6 merges under the default 2/3 and not with merge_factor = 0.5;
+    """A lattice at V / V_ref = 0.6 merges under the default 2/3 (its nearest neighbours tie exactly: the pair key
+    pairs 42 of 144, where choosing the smallest id among the ties chains them and pairs one) and not with
+    merge_factor = 0.5;
     a split threshold under twice the merge threshold (a merged pair would split again) is refused."""
     from warpsph.errors import WarpsphError
     n, dim = 12, 2
@@ -358,3 +360,28 @@ def test_mass_measure_refines_compressed_gas_and_leaves_rarefied_gas():
     assert s.stats["merges"] == 0 and p.n == 1024
     with pytest.raises(Exception, match="adapt_measure='area' must be"):
         SolverOptions(adapt=True, adapt_measure="area").validate()
+
+
+def test_adaptive_answer_does_not_depend_on_the_particles_order():
+    """Splits and merges pick the same particles and give the same ids whatever order the particles are given
+    in: the double Mach reflection with shock adaptivity (ny = 20, about 150 steps, hundreds of splits and merges)
+    run twice, the second time with its particles shuffled (ids kept), holds the same particles by id and the
+    same state to 1e-10. Ties between equally near neighbours (a lattice's) go by a key of the pair's ids, not by
+    memory order, and daughters are numbered in their parents' id order (on several ranks as on one process)."""
+    from tests.mi_helpers import shuffle_particles
+    from warpsph.run import build_scene
+    out, stats = [], []
+    for seed in (None, 3):
+        sc = build_scene("double_mach", {"ny": 20, "adapt": True, "adapt_shock": True})
+        sc.t_end = 0.03
+        shuffle_particles(sc.particles, seed)
+        s = Solver(sc, device="cpu")
+        s.advance_to(sc.t_end)
+        d = s.particles.to_numpy()
+        o = np.argsort(d["id"])
+        out.append({k: d[k][o] for k in ("id", "x", "v", "rho", "e", "h")})
+        stats.append((s.stats["splits"], s.stats["merges"], s.step_count))
+    assert stats[0] == stats[1] and stats[0][0] > 100 and stats[0][1] > 300 and stats[0][2] >= 100, stats
+    assert np.array_equal(out[0]["id"], out[1]["id"])
+    for k in ("x", "v", "rho", "e", "h"):
+        assert np.max(np.abs(out[0][k] - out[1][k])) <= 1e-10 * np.max(np.abs(out[0][k])), k

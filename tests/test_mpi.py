@@ -20,6 +20,8 @@ from warpsph.domains import Decomposition
 from warpsph.errors import WarpsphError
 from warpsph.mpi import SIZE_VARS
 
+from tests.mi_helpers import shuffle_particles
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 MPIEXEC = shutil.which("mpiexec") or shutil.which("mpirun")
 HAVE_MPI = MPIEXEC is not None and importlib.util.find_spec("mpi4py") is not None
@@ -71,15 +73,7 @@ def reordered_diff(name, params, t_end):
     out = []
     for seed in (None, 1):
         sc = build_scene(name, dict(params))
-        P = sc.particles
-        n = len(P["m"])
-        P["id"] = np.arange(n)
-        if seed is not None:
-            perm = np.random.default_rng(seed).permutation(n)
-            for k in list(P):
-                a = np.asarray(P[k])
-                if a.ndim >= 1 and a.shape[0] == n:
-                    P[k] = a[perm]
+        shuffle_particles(sc.particles, seed)
         s = Solver(sc, device="cpu")
         s.initialise()
         s.advance_to(t_end)
@@ -184,6 +178,27 @@ def test_a_snapshot_restarts_on_any_number_of_ranks(tmp_path):
 
 
 @needs_mpi
+def test_a_restart_on_ranks_reads_only_the_parts_it_needs(tmp_path):
+    """A 4-part snapshot of Sod's 2D tube (slabs along the tube) restarted on 2 ranks: each rank reads the
+    positions of every second part for the cut, then whole only the parts that hold its particles (3 of 4 here: the
+    2-rank cut falls inside a part of the 4-rank one), and gets the rows the whole-snapshot path gives it; together
+    the ranks hold every particle once."""
+    args = ["shock_tube", "-p", "dim=2", "-p", "nx=100", "--t-end", "0.02"]
+    run(args, 4, tmp_path / "four")
+    snap = tmp_path / "four" / "shock_tube_00001.h5"
+    n = len(io.load(snap)["id"])
+    cmd = [MPIEXEC, "-n", "2", sys.executable, os.path.join(HERE, "mpi", "read_parts.py"), "shock_tube", str(snap),
+           str(tmp_path / "got"), "dim=2", "nx=100"]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=_env())
+    assert r.returncode == 0, r.stderr[-3000:]
+    got = [json.load(open(tmp_path / f"got.r{k}.json")) for k in range(2)]
+    assert all(g["same"] for g in got)
+    ids = np.concatenate([g["ids"] for g in got])
+    assert len(ids) == n and len(np.unique(ids)) == n
+    assert all(len(g["whole"]) < 4 for g in got), [g["whole"] for g in got]
+
+
+@needs_mpi
 def test_moving_load_is_cut_afresh(tmp_path):
     """The dense half of a carried contact moves into the other rank's cells: the cut is redone (the summary
     says how often), no particle is lost or doubled, the totals hold, and the answer is one process's. This
@@ -236,10 +251,10 @@ def _rho_field(d, pts, period):
 @pytest.mark.parametrize("ranks", [2, 3])
 def test_adaptivity_on_ranks_conserves_and_stays_within_one_processs_order_floor(ranks, tmp_path):
     """Splits and merges on several ranks (tests/mpi/contact.py with adapt: the dense half merges, a refine box splits
-    the light half as it streams through, across the ranks' borders). Each rank merges its own particles only (a
-    particle whose nearest neighbour is another rank's does not merge), so the answer depends on the
-    decomposition: by as much as one process's answer moves when its particles are given in another order
-    (its merges pair by index). The totals are conserved to round-off and the ids stay unique."""
+    the light half as it streams through, across the ranks' borders). The contact amplifies round-off (one
+    process's state moves by 2e-6 within 7 steps when its particles are given in another order), so the merges
+    it decides differ between decompositions as between orders: the ranks' answer stays within twice what
+    reordering one process moves it. The totals are conserved to round-off and the ids stay unique."""
     from warpsph.run import build_scene
     from warpsph.solver import Solver
     scene = os.path.join(HERE, "mpi", "contact.py")
@@ -275,6 +290,37 @@ def test_adaptivity_on_ranks_conserves_and_stays_within_one_processs_order_floor
 
 
 @needs_mpi
+def test_adaptivity_on_ranks_gives_the_one_process_answer(tmp_path):
+    """The double Mach reflection with volume and shock adaptivity (ny = 20, 200 steps, about 300 splits and 600
+    merges, made next to and across the ranks' borders) on 2 and 3 ranks: the same particles with the same ids as
+    one process, and the same state to 1e-10. Merge pairs are resolved by one rule on either side of a border
+    (near-equal distances broken by a key of the pair's ids, the smaller id's owner keeping the merged particle)
+    and daughters take their ids in their parents' id order, so no decision depends on the decomposition. With
+    each rank merging only its own pairs, one merge was lost at the border and 41 ids differed."""
+    args = ["double_mach", "-p", "ny=20", "-p", "adapt=true", "-p", "adapt_shock=true", "--t-end", "0.04"]
+    lines = {}
+    for ranks in (1, 2, 3):
+        r = run(args, ranks, tmp_path / f"r{ranks}")
+        lines[ranks] = [ln for ln in r.stderr.splitlines() if ln.startswith("adaptivity:")][0]
+    splits, merges = (int(lines[1].split()[k]) for k in (1, 3))
+    assert splits > 200 and merges > 500, lines
+    # the closing summary's counts, particles among them, are one process's
+    assert lines[2] == lines[1] and lines[3] == lines[1], lines
+    one = by_id(tmp_path / "r1" / snaps(tmp_path / "r1", "double_mach")[-1])
+    assert one["attrs"]["step"] >= 100 and len(np.unique(one["id"])) == len(one["id"])
+    for ranks in (2, 3):
+        last = by_id(tmp_path / f"r{ranks}" / snaps(tmp_path / f"r{ranks}", "double_mach")[-1])
+        assert last["attrs"]["ranks"] == ranks and last["attrs"]["step"] == one["attrs"]["step"]
+        diff = rel_diff(one, last)
+        assert max(diff.values()) < 1e-10, (ranks, diff)
+    # ending on a refill of the driven layers (every rank lays them down afresh): the count is taken after it
+    args = ["double_mach", "-p", "ny=20", "-p", "adapt=true", "--t-end", "0.035"]
+    ends = [[ln for ln in run(args, ranks, tmp_path / f"v{ranks}").stderr.splitlines()
+             if ln.startswith("adaptivity:")][0] for ranks in (1, 2)]
+    assert ends[0] == ends[1], ends
+
+
+@needs_mpi
 def test_an_adaptive_run_restarts_on_another_number_of_ranks(tmp_path):
     """The adaptive contact written on 2 ranks continues on 3 from its middle snapshot: the new ids stay unique
     (the next id is the snapshot's), the totals of the first snapshot hold at the end, and the continued
@@ -295,32 +341,23 @@ def test_an_adaptive_run_restarts_on_another_number_of_ranks(tmp_path):
 
 
 @needs_mpi
-def test_adaptivity_next_to_a_wall_on_ranks_is_one_processs_but_for_the_merges_at_the_border(tmp_path):
-    """The adaptive cylinder (walls, an inlet and an outlet, local and shock adaptivity) on 2 ranks. Its particles
-    sort into the same order whatever order they are given in (one process's answer moves by 1e-15 then), so what
-    the ranks change shows: the pairs whose nearest neighbour lies across the border do not merge (6 of 364 at
-    t = 0.1), and the density moves by 4e-4 of its mean. Without the halo's graded spacing between the grading
-    passes, 2490 particles merged instead of 810 (t = 0.2): the bounds below catch such a fault."""
-    from warpsph.run import build_scene
-    from warpsph.solver import Solver
+def test_adaptivity_next_to_a_wall_on_ranks_is_one_processs(tmp_path):
+    """The adaptive cylinder (walls, an inlet and an outlet, local and shock adaptivity; about 1000 merges by
+    t = 0.1) on 2 ranks: the same merges and the same particles by id as one process, and the state within ten
+    times what reordering one process's particles moves it (the walls amplify round-off: 1.1e-9 here).
+    Before the pairs across a border were merged (each rank merging its own pairs only), 6 of 364 merges were
+    lost there by t = 0.1 and the particles differed."""
     params = {"dx": 0.05, "adapt": True}
-    sc = build_scene("cylinder", dict(params))
-    sc.t_end = 0.1
-    s = Solver(sc, device="cpu")
-    s.advance_to(sc.t_end)
-    one = s.particles.to_numpy()
-    r = run(["cylinder", "-p", "dx=0.05", "-p", "adapt=true", "--t-end", "0.1"], 2, tmp_path / "c")
-    m = [ln for ln in r.stderr.splitlines() if ln.startswith("adaptivity:")]
-    splits, merges = (int(m[0].split()[k]) for k in (1, 3))
-    assert abs(splits - s.stats["splits"]) <= 0.05 * s.stats["splits"], (splits, s.stats["splits"])
-    assert s.stats["merges"] - 0.05 * s.stats["merges"] <= merges <= s.stats["merges"], (merges, s.stats["merges"])
-    two = by_id(tmp_path / "c" / "cylinder_00001.h5")
+    floor = reordered_diff("cylinder", params, 0.1)
+    assert 0 < floor < 1e-7, floor
+    r = run(["cylinder", "-p", "dx=0.05", "-p", "adapt=true", "--t-end", "0.1"], 1, tmp_path / "one")
+    r2 = run(["cylinder", "-p", "dx=0.05", "-p", "adapt=true", "--t-end", "0.1"], 2, tmp_path / "c")
+    m1, m2 = ([ln for ln in q.stderr.splitlines() if ln.startswith("adaptivity:")][0] for q in (r, r2))
+    assert int(m1.split()[3]) > 500 and m1 == m2, (m1, m2)
+    one, two = by_id(tmp_path / "one" / "cylinder_00001.h5"), by_id(tmp_path / "c" / "cylinder_00001.h5")
     assert len(np.unique(two["id"])) == len(two["id"])
-    assert abs(len(two["id"]) - len(one["id"])) <= 0.01 * len(one["id"])
-    pts, per = _grid(np.linspace(-0.6, 0.8, 70), np.linspace(-0.99, 0.99, 60)), (0.0, sc.domain[1][1] - sc.domain[1][0])
-    ref = _rho_field(one, pts, per)
-    dist = float(np.mean(np.abs(_rho_field(two, pts, per) - ref)) / np.mean(ref))
-    assert dist < 2e-3, dist
+    diff = rel_diff(one, two)
+    assert max(diff.values()) < 10 * floor, (diff, floor)
 
 
 @needs_mpi

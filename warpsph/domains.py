@@ -336,6 +336,39 @@ def split_scene(scene, comm):
     return local, dec
 
 
+def read_local_snapshot(s, path, attrs):
+    """Collective: this rank's rows of the snapshot at `path` (attrs: its attributes, warpsph.io.load_attrs), with
+    the cut made for its particles. A snapshot written in parts is read in parts: each rank reads the positions of
+    every R-th part for the cut (the cells' counts summed over the ranks), then, whole, only the parts that hold
+    particles of its cells, and keeps those; no rank reads or holds the whole snapshot. A snapshot of one process
+    is one file: every rank reads it and keeps its rows."""
+    from warpsph import io
+    comm, dec = s.comm, s.decomposition
+    parts = attrs.get("parts")
+    if not parts:
+        return local_snapshot(s, io.load(path))
+    mine = range(comm.rank, len(parts), comm.size)
+    xs = {k: np.asarray(io.load_part(path, *parts[k], names=("x",))["x"], dtype=np.float64).reshape(-1, s.dim)
+          for k in mine}
+    hist = np.zeros(1 << dec.nbits, dtype=np.int64)
+    for x in xs.values():
+        hist += dec.histogram(x)
+    dec.cut(comm.sum(hist))
+    holders = {}
+    for h in comm.allgather({k: np.unique(dec.owners(x)).tolist() for k, x in xs.items()}):
+        holders.update(h)
+    read = []
+    for k in range(len(parts)):
+        if comm.rank in holders[k]:
+            q = io.load_part(path, *parts[k])
+            sel = dec.owners(np.asarray(q["x"], dtype=np.float64).reshape(-1, s.dim)) == comm.rank
+            read.append({f: v[sel] for f, v in q.items()})
+    keys = [f for f in read[0] if all(f in q for q in read)]
+    joined = {f: np.concatenate([q[f] for q in read]) for f in keys}
+    order = np.argsort(joined["id"], kind="stable")
+    return {f: v[order] for f, v in joined.items()}
+
+
 def local_snapshot(s, snap):
     """This rank's rows of a snapshot written on any number of ranks, with the cut made for its particles."""
     dec = s.decomposition

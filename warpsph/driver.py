@@ -87,6 +87,9 @@ def advance_to(s, t_target, progress=None):
                     f = s.features.get(name)
                     if f is not None and f.chunk_pass is not None:
                         f.chunk_pass(s)
+                if s.comm is not None:
+                    # the passes made and removed particles (outflow, refilled driven layers, splits and merges)
+                    s.n_global = int(s.comm.sum(s.particles.n))
                 break
             # a neighbour list overflowed inside the chunk: lists were grown; redo the chunk
             rollback(s)

@@ -186,8 +186,9 @@ def run_scene(scene, out_dir, device=None, precision=None, restart=None, dry_run
     entries = []
     index = 0
     if restart is not None:
-        snap = io.load(restart)
-        a = snap["attrs"]
+        # on several ranks the attributes first; each rank then reads the parts it needs (domains.read_local_snapshot)
+        snap = io.load(restart) if comm is None else None
+        a = snap["attrs"] if comm is None else io.load_attrs(restart)
         if a.get("scene") != scene.name:
             raise WarpsphError(f"restart file {restart!r} belongs to scene {a.get('scene')!r}, not {scene.name!r}")
         if int(a.get("dim", -1)) != scene.dim:
@@ -205,7 +206,7 @@ def run_scene(scene, out_dir, device=None, precision=None, restart=None, dry_run
             # an "auto" run that had left the leapfrog goes on with TVD-RK2
             solver.use_rk2()
             solver.fallback = (int(a.get("fallback_step", a["step"])), float(a["time"]), "before the restart")
-        solver.restore(domains.local_snapshot(solver, snap) if comm is not None else snap, a)
+        solver.restore(domains.read_local_snapshot(solver, restart, a) if comm is not None else snap, a)
         # keep the series: previous snapshots of this run that exist on disk
         m = SNAPSHOT.match(os.path.basename(restart))
         index = int(m.group("index")) + 1 if m else 1
@@ -220,9 +221,8 @@ def run_scene(scene, out_dir, device=None, precision=None, restart=None, dry_run
         for k in range(index):
             pth = io.snapshot_path(out_dir, scene.name, k)
             if os.path.exists(pth):
-                sn = io.load(pth)
-                entries.append((os.path.basename(pth), float(sn["attrs"]["time"]), len(sn["m"]),
-                                sn["attrs"].get("parts")))
+                t_k, n_k, parts_k = io.snapshot_info(pth)  # attributes and shapes only
+                entries.append((os.path.basename(pth), t_k, n_k, parts_k))
         times = [t for t in times if t > a["time"] * (1 + 1e-12)]
     else:
         if lead:

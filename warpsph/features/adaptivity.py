@@ -218,13 +218,21 @@ class AdaptFeature(Feature):
         p.ds = src
         merged = 0
         if o.adapt_merge:
+            n_all = n + (s.n_halo if comm is not None else 0)
             partner = wp.empty(n, dtype=wp.int32, device=dev)
+            partner_id = wp.empty(n_all, dtype=wp.int64, device=dev)
             keep = wp.empty(n, dtype=wp.int32, device=dev)
-            wp.launch(ka.merge_partner, dim=n, inputs=[p.x, p.tag, p.m, p.rho, p.ds, nb.nbr, nb.count, s.period,
-                                                       1 if p.walls else 0, p.wd, p.wn,
+            if comm is not None:
+                # a pair may straddle two ranks: the halo's final spacing and entropy state, as their owners hold
+                # them, for the partner test and the merged particle
+                s.halo.exchange([p.ds, s.s_prev], n)
+            wp.launch(ka.merge_partner, dim=n, inputs=[p.x, p.tag, p.m, p.rho, p.ds, p.id, nb.nbr, nb.count,
+                                                       s.period, 1 if p.walls else 0, p.wd, p.wn,
                                                        s.dtype(merge_factor(o.merge_factor)), s.dtype(self.rho_ref),
-                                                       n, partner], device=dev)
-            wp.launch(ka.merge_apply, dim=n, inputs=[partner, s.period, s.lo, s.s_prev, p.x, p.v, p.m,
+                                                       partner, partner_id], device=dev)
+            if comm is not None:
+                s.halo.exchange([partner_id], n)  # the halo's choices, as their owners made them
+            wp.launch(ka.merge_apply, dim=n, inputs=[partner, partner_id, s.period, s.lo, s.s_prev, p.x, p.v, p.m,
                                                      p.rho, p.h, p.e, p.alpha, p.id, keep], device=dev)
             kept = compact(s, keep)
             # on several ranks the counters are the whole run's, the same on every rank
@@ -245,19 +253,28 @@ class AdaptFeature(Feature):
                                                      s.dtype(self.rho_ref), flag, self.ncrowd],
                       device=dev)
             scan, ns = flag_scan(s, flag)
-            id0, splits = s.next_id, ns
-            if comm is not None:
-                # the daughters' ids: this rank's after those of the ranks before it; the halo's slots are
-                # zeroed first, so daughters made there start from zeros as on one process
-                clear_halo(s)
-                counts = comm.allgather(ns)
-                id0 += sum(counts[: comm.rank]) * (ka.nd - 1)
-                splits = sum(counts)
+            splits, order = ns, None
+            # the daughters' ids: s.next_id on, in the order of their parents' ids among all the pass's parents
+            # (one host read of the ns parents' ids), so they are one process's on any number of ranks
+            mine = np.zeros(0, dtype=np.int64)
             if ns:
+                pid = wp.empty(ns, dtype=wp.int64, device=dev)
+                wp.launch(ka.flagged_ids, dim=n, inputs=[flag, scan, p.id, pid], device=dev)
+                mine = pid.numpy()
+            every = mine
+            if comm is not None:
+                # the halo's slots are zeroed first, so daughters made there start from zeros as on one process
+                clear_halo(s)
+                every = np.concatenate(comm.allgather(mine))
+                splits = len(every)
+            if ns:
+                every = np.sort(every)
+                order = wp.array(np.searchsorted(every, mine).astype(np.int32), dtype=wp.int32, device=dev)
                 new = ns * (ka.nd - 1)
                 make_room(s, new)
                 wp.launch(ka.split_apply, dim=n,
-                          inputs=[flag, scan, n, wp.int64(id0), s.dtype(o.eta), s.period, s.lo, s.s_prev, p.x,
+                          inputs=[flag, scan, order, n, wp.int64(s.next_id), s.dtype(o.eta), s.period, s.lo,
+                                  s.s_prev, p.x,
                                   p.v, p.m, p.rho, p.h, p.e, p.p, p.cs, p.div_v, p.shock, p.ds, p.alpha, p.tag, p.id],
                           device=dev)
                 p.n = n + new
