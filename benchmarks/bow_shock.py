@@ -2,13 +2,17 @@
 against adaptive, as the resolution grows.
 
   python -m benchmarks.bow_shock run [--scene cylinder|sphere3d] [--mach 2,3,4] [--dx 0.04,0.02] [--adapt 0,1]
-                                     [--t-end T] [-p name=value ...] [--device cpu|cuda] [--out DIR]
+                                     [--t-end T] [--samples 24] [--window 0.375] [-p name=value ...]
+                                     [--device cpu|cuda] [--out DIR]
   python -m benchmarks.bow_shock report DIR [--record]
 
 `run` writes one JSON line per case into DIR/cases.jsonl (appending, so a study can be run in parts, on
 several machines). Each case runs the scene with its defaults from the impulsive start to t_end (the scene's
-unless --t-end) and measures the bow shock (warpsph.analysis.bow_shock) on the last quarter of the run, at
-8 times; the stand-off and the nose pressure are the means over those times. A case records its fluid
+unless --t-end) and measures the bow shock (warpsph.analysis.bow_shock) over the last `window` of the run, at
+`samples` evenly spaced times (24 over the last 3/8 by default); the stand-off and the nose pressure are the
+means over those times, with the standard error of each mean (the samples' spread / sqrt(samples): single
+snapshots of the adaptive Mach 2 cylinder spread by 2.4 % in stand-off and 1.5-2 % in nose pressure, so 8
+samples left means uncertain by about 1 %). A case records its fluid
 particle count (mean over the samples), steps, wall time, and whether the default integrator fell back.
 `report` prints the table (one row per case) and, with --record, writes it into benchmarks/results/bow_shock.md.
 The question it answers: with how many particles does each mode reach a given error (the paper's claim of
@@ -26,7 +30,7 @@ from warpsph.errors import SimulationFailure
 from warpsph.run import build_scene, load_scene_module, parse_params
 
 
-def run_one(scene, mach, dx, adapt, device, t_end, samples=8, extra=None):
+def run_one(scene, mach, dx, adapt, device, t_end, samples=24, extra=None, window=0.375):
     import warp as wp
 
     from warpsph.solver import Solver
@@ -40,7 +44,10 @@ def run_one(scene, mach, dx, adapt, device, t_end, samples=8, extra=None):
     t0 = time.perf_counter()
     s.initialise()
     rows, ok, msg = [], True, ""
-    times = sc.t_end * (0.75 + 0.25 * np.arange(1, samples + 1) / samples)
+    if not (int(samples) >= 2 and 0.0 < float(window) <= 1.0):
+        raise SystemExit(f"bow_shock: samples = {samples} must be at least 2 and window = {window} in (0, 1]")
+    samples, window = int(samples), float(window)
+    times = sc.t_end * (1.0 - window + window * np.arange(1, samples + 1) / samples)
     try:
         for t in times:
             s.advance_to(float(t))
@@ -57,14 +64,20 @@ def run_one(scene, mach, dx, adapt, device, t_end, samples=8, extra=None):
         v = [r[k] for r in rows if np.isfinite(r[k])]
         return float(np.mean(v)) if v else float("nan")
 
+    def stderr(k):
+        v = [r[k] for r in rows if np.isfinite(r[k])]
+        return float(np.std(v, ddof=1) / np.sqrt(len(v))) if len(v) > 1 else float("nan")
+
     out = {"scene": scene, "mach": mach, "dx": dx, "adapt": bool(adapt), "completed": ok, "message": msg[:300],
            "params": dict(extra or {}),
            "t_end": sc.t_end, "steps": s.step_count, "wall": wall, "fallback": s.fallback is not None,
-           "card": card(s.device), "precision": sc.options.precision}
+           "card": card(s.device), "precision": sc.options.precision, "samples": samples, "window": window}
     for k in ("standoff", "standoff_exact", "nose", "nose_exact", "spacings", "N"):
         out[k] = mean(k)
     out["standoff_error"] = out["standoff"] / out["standoff_exact"] - 1.0
     out["nose_error"] = out["nose"] / out["nose_exact"] - 1.0
+    out["standoff_se"] = stderr("standoff") / out["standoff_exact"]
+    out["nose_se"] = stderr("nose") / out["nose_exact"]
     return out
 
 
@@ -76,17 +89,20 @@ def across(c):
 
 def table(cases):
     lines = ["| scene | Mach | dx | mode | fluid N | spacings across | stand-off / R (Billig) | error | "
-             "nose p / p_inf (pitot) | error | steps | wall s | fallback |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "nose p / p_inf (pitot) | error | samples | steps | wall s | fallback |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for c in sorted(cases, key=lambda c: (c["scene"], c["mach"], c["adapt"], -c["dx"])):
         if not c["completed"]:
             lines.append(f"| {c['scene']} | {c['mach']:g} | {c['dx']:g} | {'adaptive' if c['adapt'] else 'uniform'} "
-                         f"| | | failed: {c['message'][:80]} | | | | {c['steps']} | {c['wall']:.0f} | |")
+                         f"| | | failed: {c['message'][:80]} | | | | | {c['steps']} | {c['wall']:.0f} | |")
             continue
+        se_s = f" ± {100 * c['standoff_se']:.1f}" if "standoff_se" in c else ""
+        se_n = f" ± {100 * c['nose_se']:.2f}" if "nose_se" in c else ""
+        ns = f"{c['samples']} over the last {c['window']:g}" if "samples" in c else "8 over the last 0.25"
         lines.append(
             f"| {c['scene']} | {c['mach']:g} | {c['dx']:g} | {'adaptive' if c['adapt'] else 'uniform'} | {c['N']:.0f} | "
-            f"{across(c):.1f} | {c['standoff']:.3f} ({c['standoff_exact']:.3f}) | {100 * c['standoff_error']:+.1f} % | "
-            f"{c['nose']:.3f} ({c['nose_exact']:.3f}) | {100 * c['nose_error']:+.2f} % | {c['steps']} | "
+            f"{across(c):.1f} | {c['standoff']:.3f} ({c['standoff_exact']:.3f}) | {100 * c['standoff_error']:+.1f}{se_s} % | "
+            f"{c['nose']:.3f} ({c['nose_exact']:.3f}) | {100 * c['nose_error']:+.2f}{se_n} % | {ns} | {c['steps']} | "
             f"{c['wall']:.0f} | {'yes' if c['fallback'] else 'no'} |")
     return "\n".join(lines)
 
@@ -98,6 +114,9 @@ def main(argv=None):
         r.add_argument("--dx", default="0.04,0.02")
         r.add_argument("--adapt", default="0,1")
         r.add_argument("--t-end", type=float, default=0.0)
+        r.add_argument("--samples", type=int, default=24, help="snapshots measured per case (default 24)")
+        r.add_argument("--window", type=float, default=0.375,
+                       help="the last fraction of the run they are spread over (default 0.375)")
         r.add_argument("-p", dest="params", action="append", default=[],
                        help="scene parameter name=value (e.g. a smaller domain: upstream, downstream, half_width)")
 
@@ -106,7 +125,8 @@ def main(argv=None):
         for mach in [float(v) for v in a.mach.split(",")]:
             for dx in [float(v) for v in a.dx.split(",")]:
                 for adapt in [int(v) for v in a.adapt.split(",")]:
-                    c = run_one(a.scene, mach, dx, adapt, a.device, a.t_end, extra=parse_params(a.params))
+                    c = run_one(a.scene, mach, dx, adapt, a.device, a.t_end, samples=a.samples,
+                                extra=parse_params(a.params), window=a.window)
                     append_case(a.out, c)
                     print(table([c]).splitlines()[-1], flush=True)
         return 0

@@ -63,15 +63,29 @@ def test_lattice_inlet_is_the_first_column_of_a_banded_lattice():
     assert np.all(np.asarray(kept.template)[:, 1] > 0) and len(kept.template) < len(t)
 
 
-def test_body_in_stream_refined_inlet_strip_about_the_leading_point():
-    """refined_inlet (on by default with adapt and an integer refine): a strip about the body's leading point enters
-    at ds_min and a refine box keeps it so up to the body's front (the airfoil's and the corner's rule, for any
-    body); off by default with a non-integer refine; asked for with one, refused with the value named."""
-    dx, R = 0.04, 0.2
+def test_body_in_stream_refined_inlet_strip_covers_the_body_across_the_stream():
+    """refined_inlet (on by default with adapt and an integer refine): a strip as wide as the body across the
+    stream and the refined band beyond it enters at ds_min and a refine box keeps it so up to the body's front
+    (the airfoil's and the corner's rule, for any body), at every dx (a strip about the leading point only, 5 dx
+    and the grading wide, was narrower than the cylinder at dx = 0.032 and left its shock's subsonic part to a
+    split front: stand-off +5.4 % against +3.5 %, docs/decisions/refined-inlet.md); off by default with a
+    non-integer refine; asked for with one, refused with the value named."""
+    from warpsph.setup import inlet_band
+    R, y0 = 0.2, 0.1
+    for dx in (0.04, 0.02):
+        c = circle((0.0, y0), R, n=128)
+        sc = body_in_stream("c", [c], 3.0, dx, adapt=True)
+        (blo, bhi), = sc.options.boxes(2)
+        yb = inlet_band("c", dx, 2.0, 5 * dx, sc.options)
+        assert yb < R or dx > 0.03
+        assert abs(bhi[0] + R) < 1e-12
+        assert y0 - R - yb - dx - 1e-9 <= blo[1] <= y0 - R - yb + 1e-9, (dx, blo, yb)
+        assert y0 + R + yb - 1e-9 <= bhi[1] <= y0 + R + yb + dx + 1e-9, (dx, bhi, yb)
+    dx = 0.04
     c = circle((0.0, 0.0), R, n=128)
     sc = body_in_stream("c", [c], 3.0, dx, adapt=True)
     (lo, hi), = sc.options.boxes(2)
-    assert abs(hi[0] + R) < 1e-12 and abs(lo[1] + hi[1]) < 1e-12 and hi[1] > 0.1
+    assert abs(hi[0] + R) < 1e-12 and abs(lo[1] + hi[1]) < 1e-12 and hi[1] > R
     tmpl, vol = np.asarray(sc.open.inlet.template), sc.open.inlet.volumes(2)
     fine = vol < 0.5 * dx * dx
     rows = np.unique(np.round(tmpl[fine, 1], 9))

@@ -7,7 +7,7 @@ build their domains from these; the cylinder, the sphere and a user's own body u
 triangle meshes, warpsph.bodies) in a uniform stream along +x: the fluid lattice around them, their ghost
 layers, a supersonic inlet upstream, an outlet downstream and a periodic cross-stream (a row or lattice of
 bodies far apart), with local adaptivity next to the bodies and at shocks when `adapt` is set (split and merge by
-mass, a strip about the bodies' leading points entering refined in 2D, ghost layers as deep as the refined wall
+mass, a strip as wide as the bodies across the stream entering refined in 2D, ghost layers as deep as the refined wall
 fluid reaches: the rules the bow-shock study chose, benchmarks/results/bow_shock.md). The stream is
 rho = 1, p = 1/gamma (sound speed 1), so its speed is `mach`. The region is sized from the bodies' extent,
 unless given: `upstream` (inlet to the bodies' front, default twice the extent across the stream, at
@@ -146,8 +146,9 @@ def body_in_stream(name, bodies, mach, dx, t_end=2.0, upstream=0.0, downstream=0
     bodies (0: 5 dx); refine: with adapt, ds_max / ds_min (ds_max = dx); adapt_measure: with adapt, split and merge
     by "mass" (m / rho_ref, the default here: gas compressed behind a bow shock stays refined) or "volume" (m / rho,
     the paper's and SolverOptions' default, under which the shock layer merges what was split ahead of it;
-    docs/decisions/adapt-measure.md). refined_inlet: with adapt, a strip about the
-    bodies' leading points enters refined (rows at ds_min from the inlet, kept refined up to the bodies' front,
+    docs/decisions/adapt-measure.md). refined_inlet: with adapt, a strip as wide as
+    the bodies across the stream, and the refined band (body_distance and the grading) beyond each side, enters
+    refined (rows at ds_min from the inlet, kept refined up to the bodies' front,
     the rule of the airfoil and the corner), so the flow that meets the front never crossed a split front (split
     inside a bow shock instead, the cylinder's nose pressure read 3-4 % low, docs/decisions/refined-inlet.md);
     needs an integer refine. None, the default: on with adapt in 2D where refine is an integer (3D streams have no
@@ -229,14 +230,15 @@ def body_in_stream(name, bodies, mach, dx, t_end=2.0, upstream=0.0, downstream=0
     if refined_inlet is None:
         refined_inlet = bool(adapt) and dim == 2 and abs(refine - round(refine)) < 1e-9
     elif refined_inlet and adapt and dim != 2:
-        raise WarpsphError(f"{name}: refined_inlet is built for 2D streams (a strip about the leading points); "
+        raise WarpsphError(f"{name}: refined_inlet is built for 2D streams (a strip across the stream); "
                            f"pass refined_inlet=false in {dim}D")
     if adapt and refined_inlet:
-        # a strip about the bodies' leading points, on the lattice's cell faces, kept refined up to their front
+        # a strip as wide as the bodies across the stream and a band beyond, on the lattice's cell faces, kept
+        # refined up to their front: all the gas that meets a front face crossed the bow shock fine
         yb = inlet_band(name, dx, refine, opts.body_distance, opts)
-        lead = [b.vertices[np.argmin(b.vertices[:, 0])] for b in bodies]
-        faces = [lo[1] + round((float(p[1]) - lo[1]) / dx) * dx for p in lead]
-        band = (min(faces) - yb, max(faces) + yb)
+        f_lo = lo[1] + math.floor((float(lo_b[1]) - lo[1]) / dx + 1e-9) * dx
+        f_hi = lo[1] + math.ceil((float(hi_b[1]) - lo[1]) / dx - 1e-9) * dx
+        band = (f_lo - yb, f_hi + yb)
         boxes = tuple(opts.refine_boxes or ()) + (((lo[0] - dx, band[0]), (float(lo_b[0]), band[1])),)
         opts.update(refine_boxes=boxes)
     pts, spc = banded_lattice(lo, (x_in - buffer + nx * dx,) + (W,) * (dim - 1), dx, refine if band else 1, 1, band)
