@@ -11,6 +11,7 @@ def all_modules(dims=(1, 2, 3), dtypes=(wp.float32, wp.float64), kernels=KERNEL_
     from warpsph.kernels.adapt import adapt_kernels
     from warpsph.kernels.density import density_kernels
     from warpsph.kernels.open import open_kernels
+    from warpsph.kernels.shift import shift_kernels
     from warpsph.kernels.walls import wall_kernels
     from warpsph.kernels.forces import force_kernels
     from warpsph.kernels.gradients import gradient_kernels
@@ -33,6 +34,7 @@ def all_modules(dims=(1, 2, 3), dtypes=(wp.float32, wp.float64), kernels=KERNEL_
             add(density_kernels(dim, dt, kern))
             add(wall_kernels(dim, dt, kern))
             add(adapt_kernels(dim, dt, kern))
+            add(shift_kernels(dim, dt, kern))
             for order in orders:
                 add(gradient_kernels(dim, dt, kern, order))
                 add(force_kernels(dim, dt, kern, order))

@@ -17,6 +17,7 @@ from warpsph.domains import clear_halo
 from warpsph.errors import WarpsphError
 from warpsph.features import Feature, compact, flag_scan, make_room
 from warpsph.kernels.adapt import adapt_kernels, merge_factor, split_factor
+from warpsph.kernels.shift import shift_kernels
 from warpsph.kernels.common import SUPPORT
 from warpsph.stages import Stage, halo_state
 
@@ -138,6 +139,7 @@ class AdaptFeature(Feature):
         self.nbox = len(boxes)
         self.boxes = wp.array([c for b in boxes for c in b] if boxes else [[0.0] * dim], dtype=s.vec, device=s.device)
         self.shifting = bool(opts.shift)
+        self.ks = shift_kernels(dim, s.dtype, opts.kernel) if self.shifting else None
         self.vshift = wp.zeros(s.particles.capacity if self.shifting else 1, dtype=s.vec, device=s.device)
         self.notes = self.describe_pass(opts)
 
@@ -163,10 +165,10 @@ class AdaptFeature(Feature):
         # positions only (after the step, from the last evaluation's lists): not conservative of
         # anything but the particle order, so it is kept off near shocks
         p, dev = s.particles, s.device
-        wp.launch(self.ka.shift_velocity, dim=p.n,
+        wp.launch(self.ks.shift_velocity, dim=p.n,
                   inputs=[p.x, p.v, p.m, p.rho, p.h, p.tag, p.shock, s.dtype(s.opts.shock_threshold),
                           s.nb.nbr, s.nb.count, s.period, self.vshift], device=dev)
-        wp.launch(self.ka.shift_apply, dim=p.n, inputs=[s.clock, self.vshift, s.lo, s.period, p.x], device=dev)
+        wp.launch(self.ks.shift_apply, dim=p.n, inputs=[s.clock, self.vshift, s.lo, s.period, p.x], device=dev)
 
     def chunk_limit(self, s, chunk):
         return max(1, min(chunk, s.opts.adapt_every - (s.step_count - self.last)))
