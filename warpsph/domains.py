@@ -363,10 +363,7 @@ def read_local_snapshot(s, path, attrs):
             q = io.load_part(path, *parts[k])
             sel = dec.owners(np.asarray(q["x"], dtype=np.float64).reshape(-1, s.dim)) == comm.rank
             read.append({f: v[sel] for f, v in q.items()})
-    keys = [f for f in read[0] if all(f in q for q in read)]
-    joined = {f: np.concatenate([q[f] for q in read]) for f in keys}
-    order = np.argsort(joined["id"], kind="stable")
-    return {f: v[order] for f, v in joined.items()}
+    return io.join_parts(read)
 
 
 def local_snapshot(s, snap):

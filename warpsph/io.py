@@ -78,7 +78,8 @@ def write_snapshot(path, fields, attrs):
 
 
 def _read(path, names=None, attrs_only=False):
-    """A snapshot file's attributes and its particle fields (only `names` where given; none with attrs_only)."""
+    """A snapshot file's attributes and its particle fields (only `names` where given). attrs_only: the
+    attributes and the particle count from the datasets' shapes, reading no particle data."""
     if not os.path.exists(path):
         raise WarpsphError(f"snapshot {path!r} does not exist")
     try:
@@ -86,8 +87,7 @@ def _read(path, names=None, attrs_only=False):
             attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
             g = f["particles"] if "particles" in f else {}
             if attrs_only:
-                attrs["_n"] = int(g["m"].shape[0]) if "m" in g else 0
-                return attrs, {}
+                return attrs, (int(g["m"].shape[0]) if "m" in g else 0)
             out = {name: g[name][()] for name in g
                    if name not in ("zero", "vertex") and (names is None or name in names)}
     except OSError as exc:
@@ -98,25 +98,33 @@ def _read(path, names=None, attrs_only=False):
 def snapshot_info(path):
     """(time, particle count, parts) of a snapshot from its attributes and dataset shapes, reading no particle
     data: parts is the list of [part file, count] of a snapshot written in parts, else None."""
-    attrs, _ = _read(path, attrs_only=True)
+    attrs, n = _read(path, attrs_only=True)
     parts = json.loads(attrs["parts"]) if "parts" in attrs else None
-    n = sum(int(c) for _, c in parts) if parts else attrs["_n"]
+    if parts:
+        n = sum(int(c) for _, c in parts)
     return float(attrs["time"]), n, parts
 
 
 def load_part(path, name, n, names=None):
     """One part of a snapshot written in parts (`name` from its index at `path`), checked against its count."""
     _, q = _read(os.path.join(os.path.dirname(path), name), names)
-    if len(q.get("m", q.get("x", ()))) != int(n):
-        raise WarpsphError(f"snapshot part {name!r} holds {len(q.get('m', q.get('x', ())))} particles; {path!r} "
-                           f"says {int(n)}")
+    got = len(q.get("m", q.get("x", ())))
+    if got != int(n):
+        raise WarpsphError(f"snapshot part {name!r} holds {got} particles; {path!r} says {int(n)}")
     return q
+
+
+def join_parts(read):
+    """Rows read from several parts (dicts of fields) as one, in id order (the fields all of them have)."""
+    keys = [k for k in read[0] if all(k in q for q in read)]
+    joined = {k: np.concatenate([q[k] for q in read]) for k in keys}
+    order = np.argsort(joined["id"], kind="stable")
+    return {k: v[order] for k, v in joined.items()}
 
 
 def load_attrs(path):
     """A snapshot's attributes (params and parts decoded from JSON), reading no particle data."""
     attrs, _ = _read(path, attrs_only=True)
-    attrs.pop("_n", None)
     if "parts" in attrs:
         attrs["parts"] = json.loads(attrs["parts"])
     if "params" in attrs:
@@ -130,11 +138,7 @@ def load(path):
     attrs, out = _read(path)
     if "parts" in attrs:
         parts = json.loads(attrs["parts"])
-        read = [load_part(path, name, n) for name, n in parts]
-        keys = [k for k in read[0] if all(k in q for q in read)]
-        joined = {k: np.concatenate([q[k] for q in read]) for k in keys}
-        order = np.argsort(joined["id"], kind="stable")
-        out = {k: v[order] for k, v in joined.items()}
+        out = join_parts([load_part(path, name, n) for name, n in parts])
         attrs["parts"] = parts
     if "params" in attrs:
         attrs["params"] = json.loads(attrs["params"])
