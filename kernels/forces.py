@@ -265,4 +265,5 @@ def force_kernels(dim, dtype, kernel, order, fast_math=False):
                     dta = wp.min(dta, dv_cfl * ca / amag)
             wp.atomic_min(dt_min, 0, dta)
 
-    return SimpleNamespace(mi1=mi1, probe=probe)
+    return SimpleNamespace(mi1=mi1, probe=probe, noise_factor=noise_factor, limiter_v=limiter_v,
+                           limiter_e=limiter_e, jump_v=jump_v, jump_e=jump_e)

@@ -95,3 +95,41 @@ def test_h_envelope_matches_reference(dim, n):
     assert np.allclose(P["h"], h, rtol=1e-12)
     _, rho = density("cubic", dim, x, m, h, sc.period)
     assert np.allclose(P["rho"], rho, rtol=1e-12)
+
+
+@pytest.mark.parametrize("dim,n,order", [(1, 40, 2), (2, 100, 2), (2, 100, 0), (3, 512, 2)])
+def test_half_pair_force_pass_is_the_gather_pass(dim, n, order):
+    """The CPU's force pass (each pair once, kernels/forces_half.py) against CUDA's gather pass (kernels/forces.py
+    mi1, run here on the CPU) on one state, with a fifth of the particles frozen buffers or ghosts (no rates of
+    their own, but their pairs reach the fluid): the same rates, dE/dt and time-step limit to round-off."""
+    import warp as wp
+    from warpsph import stages
+    from warpsph.kernels.layout import BUFFER, GHOST
+
+    sc = random_scene(dim, n, "cubic", seed=3 * dim + n, order=order)
+    s = Solver(sc, device="cpu")
+    s.initialise()
+    p, o = s.particles, s.opts
+    tag = p.tag.numpy()
+    rng = np.random.default_rng(dim)
+    pick = rng.choice(p.n, p.n // 5, replace=False)
+    tag[pick[::2]], tag[pick[1::2]] = BUFFER, GHOST
+    p.tag.assign(tag)
+    for total in (0, 1):
+        s._total = total
+        stages.forces(s, stages.Eval(want_dt=True, switch=False, rebuild=False, init_switch=False))
+        half = s.acc.numpy()[: p.n].copy(), s.dedt.numpy()[: p.n].copy(), float(s.dt_min.numpy()[0])
+        acc, dedt = wp.zeros_like(s.acc), wp.zeros_like(s.dedt)
+        wp.launch(s.ki.reset_dt, dim=1, inputs=[s.dt_min, s.clock], device=s.device)
+        wp.launch(s.kf.mi1, dim=p.n,
+                  inputs=[p.x, p.v, p.e, p.m, p.rho, p.h, p.p, p.cs, p.alpha, s.C, s.dv, s.de, s.ddv, s.dde,
+                          s.nb.nbr, s.nb.count, s.period, s.dtype(o.beta), s.dtype(o.alpha_u), s.dtype(o.eps),
+                          s.dtype(o.eta_crit), s.dtype(o.eta_fold), s.dtype(o.cfl), s.dtype(o.dv_cfl), 1, total,
+                          s.clock, p.tag, acc, dedt, s.dt_min], device=s.device)
+        a_g, e_g = acc.numpy()[: p.n], dedt.numpy()[: p.n]
+        frozen = tag[: p.n] != 0
+        assert np.all(a_g[frozen] == 0) and np.all(half[0][frozen] == 0) and np.all(half[1][frozen] == 0)
+        assert np.abs(a_g).max() > 0
+        assert np.allclose(half[0], a_g, rtol=1e-11, atol=1e-12 * np.abs(a_g).max())
+        assert np.allclose(half[1], e_g, rtol=1e-11, atol=1e-12 * np.abs(e_g).max())
+        assert half[2] == pytest.approx(float(s.dt_min.numpy()[0]), rel=1e-12)

@@ -14,6 +14,7 @@ def all_modules(dims=(1, 2, 3), dtypes=(wp.float32, wp.float64), kernels=KERNEL_
     from warpsph.kernels.shift import shift_kernels
     from warpsph.kernels.walls import wall_kernels
     from warpsph.kernels.forces import force_kernels
+    from warpsph.kernels.forces_half import half_force_kernels
     from warpsph.kernels.gradients import gradient_kernels
     from warpsph.kernels.grid import grid_kernels
     from warpsph.kernels.integrate import integrate_kernels
@@ -38,6 +39,7 @@ def all_modules(dims=(1, 2, 3), dtypes=(wp.float32, wp.float64), kernels=KERNEL_
             for order in orders:
                 add(gradient_kernels(dim, dt, kern, order))
                 add(force_kernels(dim, dt, kern, order))
+                add(half_force_kernels(dim, dt, kern, order))
             if dt == wp.float32 and fast_math:
                 add(density_kernels(dim, dt, kern, True))
                 add(gradient_kernels(dim, dt, kern, 2, True))

@@ -20,6 +20,7 @@ from warpsph.features import GROW
 from warpsph.kernels.common import SUPPORT, mat_t, vec_t
 from warpsph.kernels.density import density_kernels
 from warpsph.kernels.forces import force_kernels
+from warpsph.kernels.forces_half import half_force_kernels
 from warpsph.kernels.gradients import gradient_kernels
 from warpsph.kernels.integrate import integrate_kernels
 from warpsph.kernels.layout import DT_FLOOR, DT_MAX, T, T_TARGET
@@ -104,6 +105,8 @@ class Solver:
         self.kd = density_kernels(dim, self.dtype, opts.kernel, fm)
         self.kg = gradient_kernels(dim, self.dtype, opts.kernel, opts.reconstruction, fm)
         self.kf = force_kernels(dim, self.dtype, opts.kernel, opts.reconstruction, fm)
+        # the CPU's force pass takes each pair once (kernels/forces_half.py); CUDA gathers (kf.mi1)
+        self.kh = None if self.device.is_cuda else half_force_kernels(dim, self.dtype, opts.kernel, opts.reconstruction)
         self.ki = integrate_kernels(dim, self.dtype)
         if self.walls is not None:
             self.features["walls"].attach(self)

@@ -47,6 +47,7 @@ def alloc_work(s, cap):
     s.dde = wp.zeros(cap if order2 else 1, dtype=sym, device=dev)
     s.acc = wp.zeros(cap, dtype=s.vec, device=dev)
     s.dedt = wp.zeros(cap, dtype=dt, device=dev)
+    s.vsig = wp.zeros(cap if not dev.is_cuda else 1, dtype=dt, device=dev)  # the CPU's half-pair force pass
     s.v0 = wp.zeros(cap, dtype=s.vec, device=dev)
     s.e0 = wp.zeros(cap, dtype=dt, device=dev)
     alloc_stage_copies(s, cap)
