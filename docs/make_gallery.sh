@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Re-makes the README gallery on the CPU (about 15 minutes on one core). Each block is the command
+# Re-makes the README gallery on the CPU (about 70 minutes on one core). Each block is the command
 # written under its picture in README.md.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -15,3 +15,7 @@ run scenes/compression_corner.py -p dx=0.02 --out out/g_corner && warpsph render
 run scenes/biconvex_airfoil.py -p dx=0.02 --t-end 1.6 --out out/g_airfoil && warpsph render out/g_airfoil --field mach --out $G/biconvex_airfoil.png
 run scenes/sphere3d.py -p dx=0.04 -p adapt=false --t-end 0.3 --out out/g_sphere && warpsph render out/g_sphere --field p --out $G/sphere3d.png
 run scenes/cylinder.py -p dx=0.04 --t-end 1.5 --out out/g_cylinder && warpsph render out/g_cylinder --field schlieren --out $G/cylinder_schlieren.png
+run scenes/double_mach.py -p ny=70 --out out/g_dmr && warpsph render out/g_dmr --field schlieren --out $G/double_mach.png
+run scenes/double_mach.py -p ny=100 -p adapt=true --out out/g_dmr_adapt && warpsph render out/g_dmr_adapt --field schlieren --out $G/double_mach_adaptive.png
+run scenes/compression_corner.py -p dx=0.02 -p adapt=true --out out/g_corner_adapt && warpsph render out/g_corner_adapt --field div_v --out $G/compression_corner_div_v.png
+run scenes/biconvex_airfoil.py -p dx=0.02 -p adapt=true --t-end 1.6 --out out/g_airfoil_adapt && warpsph render out/g_airfoil_adapt --field div_v --out $G/biconvex_airfoil_div_v.png

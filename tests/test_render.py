@@ -90,6 +90,10 @@ def test_interpolated_picture_has_no_holes_and_bad_options_are_named(tmp_path, c
     assert main(["render", snap, "--window", "0.2,0.6,0,0.1", "--cmap", "magma", "--pixels", "300",
                  "--out", str(tmp_path / "zoom.png")]) == 0
     _png_ok(str(tmp_path / "zoom.png"))
+    # a colour range and a window that start below zero are values, not options
+    assert main(["render", snap, "--field", "div_v", "--clim", "-3,1", "--window", "-0.5,0.6,-1,0.1",
+                 "--out", str(tmp_path / "neg.png")]) == 0
+    _png_ok(str(tmp_path / "neg.png"))
     capsys.readouterr()
     for args, words in ((["--cmap", "nocmap"], "unknown colour map 'nocmap'"),
                         (["--window", "5,6,5,6"], "misses the particles"),

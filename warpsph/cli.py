@@ -63,8 +63,21 @@ def _parser():
     return ap
 
 
+def _numbers_joined(argv):
+    """`--clim -39,14` as `--clim=-39,14`: argparse takes a value that starts with '-' and is no plain number for
+    an option, and a colour range or window below zero is common (div v, a window left of the origin)."""
+    out = []
+    for a in argv:
+        number = len(a) > 1 and a[0] == "-" and (a[1].isdigit() or a[1] == ".")
+        if out and out[-1] in ("--clim", "--window") and number:
+            out[-1] = f"{out[-1]}={a}"
+        else:
+            out.append(a)
+    return out
+
+
 def main(argv=None):
-    argv = sys.argv[1:] if argv is None else list(argv)
+    argv = _numbers_joined(sys.argv[1:] if argv is None else list(argv))
     from warpsph.errors import WarpsphError
     if len(argv) >= 3 and argv[0] == "run" and not argv[1].startswith("-") and ("-h" in argv or "--help" in argv):
         try:
