@@ -7,7 +7,7 @@ Each case is a Riemann problem run by `scenes/shock_tube.py` at nx = 400 (1D): o
 start-up rule of `shock_tube.startup_time`) and once with `t_start = 0` (the sharp jump at t = 0). The L1 errors
 of rho, u and p are particle means over [0.1, 0.9] (`benchmarks.common.tube_errors`). With `--pysph PYTHON` (the
 interpreter of a PySPH 1.0b2 venv, built as in benchmarks/peers/README.md) the default's initial particles are also written
-to DIR/setup_<case>.npz and run by PySPH's MAGMA2 through `benchmarks/peers/pysph_tube.py`: the identical
+to DIR/setup_<case>.npz and run by PySPH's MAGMA2 through `benchmarks/peers/pysph_run.py`: the identical
 set-up, the same window and norm. `run` appends to DIR/cases.jsonl.
 """
 import json
@@ -34,7 +34,7 @@ CASES = {
     "lax": ((0.445, 0.698, 3.528), (0.5, 0.0, 0.571), 0.5, 0.14, 1.4, "Lax"),
     "collision": ((1.0, 1.0, 1.0), (1.0, -1.0, 1.0), 0.5, 0.2, 1.4, "two shocks from colliding streams"),
 }
-PEER = os.path.join(os.path.dirname(os.path.abspath(__file__)), "peers", "pysph_tube.py")
+PEER = os.path.join(os.path.dirname(os.path.abspath(__file__)), "peers", "pysph_run.py")
 
 
 def params(name, nx):
@@ -135,7 +135,7 @@ def main(argv=None):
         record_study("riemann_startup", "The shock tube's start-up on many Riemann problems "
                      "(benchmarks/riemann_startup.py)",
                      "python -m benchmarks.riemann_startup run --pysph ../pysph-venv/bin/python", cases, text,
-                     note=" (nx = 400, 1D, L1 over [0.1, 0.9]; PySPH 1.0b2 MAGMA2 through benchmarks/peers/pysph_tube.py)")
+                     note=" (nx = 400, 1D, L1 over [0.1, 0.9]; PySPH 1.0b2 MAGMA2 through benchmarks/peers/pysph_run.py)")
     return 0
 
 
