@@ -1,12 +1,14 @@
 """Time against error, side by side: warpsph and its peers on Sod 1D and Sedov 2D, on the same machine in one go.
 
   python -m benchmarks.pareto run [--sod 100,...,3200] [--sedov 56,80,113,160] [--pysph PYTHON] [--wire WIRE]
-                                  [--peer-max-sod NX] [--wire-max-sod NX] [--device cpu] [--out DIR]
+                                  [--ranks R] [--peer-max-sod NX] [--wire-max-sod NX] [--device cpu] [--out DIR]
   python -m benchmarks.pareto report DIR [--record]
 
 Each problem is written once, by warpsph's scene (`scenes/shock_tube.py` with Sod's states; `scenes/sedov.py`, the
 free disc, gamma 5/3, t = 0.1), and every code runs the identical initial particles:
-- `warpsph`: this project on DEVICE (on the CPU, one Warp thread), its defaults;
+- `warpsph`: this project on DEVICE (on the CPU, one Warp thread), its defaults; with `--ranks R` Sedov also on R
+  MPI ranks (`mpiexec -n R warpsph run ...`; the wall time is its run.json's, which includes about a second of
+  set-up and kernel loading);
 - `pysph`, `pysph-omp`: PySPH 1.0b2's MAGMA2 (`benchmarks/peers/pysph_run.py`, in the venv of PYTHON, built as in
   benchmarks/peers/README.md), serial and with OpenMP on every core (OMP_NUM_THREADS = the machine's cores). Sod
   as PySPH's own example sets it, with its fixed dt scaled with the spacing (that example's dt = 1e-4 at 1280
@@ -37,8 +39,8 @@ import tempfile
 
 import numpy as np
 
-from benchmarks.common import ROOT, append_case, card, load_cases, record_study, run_case, study_args, tube_errors, \
-    blast_metrics
+from benchmarks.common import ROOT, SCENES, append_case, blast_metrics, build_scene, card, load_cases, record_study, \
+    run_case, study_args, tube_errors
 
 PEER = os.path.join(os.path.dirname(os.path.abspath(__file__)), "peers", "pysph_run.py")
 LEVELS = {"sod": 5e-3, "sedov": 0.25}
@@ -133,6 +135,32 @@ def wire_sod(wire, res, sc, warm=False):
     return row
 
 
+def ours_ranks(problem, res, ranks):
+    """warpsph on `ranks` MPI processes (one Warp thread each) through its command line; the wall time is its
+    run.json's, which includes the set-up (small beside these runs' stepping)."""
+    import sys
+    from warpsph import io
+    f, prm = scene_of(problem, res)
+    out = tempfile.mkdtemp(prefix="pareto_ranks_")
+    cmd = [os.path.join(os.path.dirname(sys.executable), "mpiexec"), "-n", str(ranks), sys.executable, "-m",
+           "warpsph", "run", os.path.join(SCENES, f)] + [a for k, v in prm.items() for a in ("-p", f"{k}={v}")] + \
+        ["--device", "cpu", "--out", out, "--quiet", "--overwrite"]
+    done = subprocess.run(cmd, capture_output=True, text=True)
+    row = {"problem": problem, "res": res, "code": f"warpsph-cpu-{ranks}ranks", "completed": False, "error": None,
+           "card": f"CPU, {ranks} MPI ranks of one Warp thread ({card('cpu').split('(')[-1]}"}
+    info = os.path.join(out, "run.json")
+    if done.returncode != 0 or not os.path.exists(info):
+        row["message"] = " / ".join((done.stderr or done.stdout).strip().splitlines()[-3:])
+        return row
+    rec = json.load(open(info))
+    sc = build_scene(os.path.join(SCENES, f), dict(prm))
+    snaps = sorted(n for n in os.listdir(out) if n.endswith(".h5") and ".r" not in n)
+    d = io.load(os.path.join(out, snaps[-1]))
+    row.update(completed=rec["status"] == "completed", error=error(problem, sc, d, rec["time"], res),
+               N=rec["particles"], steps=rec["steps"], wall=rec["wall_s"])
+    return row
+
+
 def time_to(rows, level):
     """Wall time at which the error first reaches `level`, interpolated in log-log between resolutions; with a
     note when it is reached at the coarsest (an upper bound) or not at all."""
@@ -158,13 +186,15 @@ def figure(cases, path):
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    codes_all = sorted({c["code"] for c in cases})
+    colour = {code: f"C{k}" for k, code in enumerate(codes_all)}  # one colour per code in both panels
     for ax, problem in zip(axes, ("sod", "sedov")):
         codes = sorted({c["code"] for c in cases if c["problem"] == problem})
         for code in codes:
             pts = sorted((c["res"], c["wall"], c["error"]) for c in cases if c["problem"] == problem and
                          c["code"] == code and c["completed"] and c["error"] is not None and c["error"] > 0)
             if pts:
-                ax.loglog([p[1] for p in pts], [p[2] for p in pts], "o-", label=code)
+                ax.loglog([p[1] for p in pts], [p[2] for p in pts], "o-", label=code, color=colour[code])
                 for res, w, e in pts:
                     ax.annotate(str(res), (w, e), textcoords="offset points", xytext=(3, 3), fontsize=7)
         ax.axhline(LEVELS[problem], color="grey", lw=0.8, ls="--")
@@ -195,6 +225,7 @@ def main(argv=None):
         r.add_argument("--sod", default="100,200,400,800,1600,3200")
         r.add_argument("--sedov", default="56,80,113,160")
         r.add_argument("--pysph", default=None, help="python of a PySPH 1.0b2 venv: run its MAGMA2 on each set-up")
+        r.add_argument("--ranks", type=int, default=0, help="also run warpsph on this many MPI ranks (mpi4py)")
         r.add_argument("--wire", default=None, help="warpsph-run of a wi-re/warpSPH venv: run its Sod case too")
         r.add_argument("--peer-max-sod", type=int, default=3200, help="largest Sod nx PySPH runs")
         r.add_argument("--wire-max-sod", type=int, default=1600,
@@ -211,6 +242,10 @@ def main(argv=None):
                 row, setup, sc = ours(problem, res, a.device)
                 append_case(a.out, row)
                 print(json.dumps(row), flush=True)
+                if a.ranks > 1 and problem == "sedov":  # a 1D tube of a few thousand particles gains nothing
+                    row = ours_ranks(problem, res, a.ranks)
+                    append_case(a.out, row)
+                    print(json.dumps(row), flush=True)
                 if a.wire and problem == "sod" and res <= a.wire_max_sod:
                     row = wire_sod(a.wire, res, sc)
                     append_case(a.out, row)
@@ -228,7 +263,7 @@ def main(argv=None):
     figure(cases, png)
     if a.record:
         record_study("pareto", "Time against error: warpsph, PySPH and wi-re/warpSPH (benchmarks/pareto.py)",
-                     "python -m benchmarks.pareto run --pysph ../pysph-venv/bin/python "
+                     "python -m benchmarks.pareto run --ranks 2 --pysph ../pysph-venv/bin/python "
                      "--wire ../wire-venv/bin/warpsph-run", cases,
                      text + "\n\n![pareto](../../docs/gallery/pareto.png)",
                      note=" (wall time of the time stepping; errors as in the module's docstring)")
