@@ -34,6 +34,7 @@ come in parts (a GPU's rows later).
 import json
 import os
 import re
+import shutil
 import subprocess
 import tempfile
 
@@ -114,7 +115,7 @@ def wire_sod(wire, res, sc, warm=False):
     row = {"problem": "sod", "res": res, "code": "wire-compsph", "completed": False, "error": None,
            "card": f"CPU, PyTorch's own threads ({card('cpu').split('(')[-1]}"}
     final = os.path.join(root, "01-sodShockTube", "trajectory", "finalState.h5")
-    loop = re.search(r"\|\s*(?:(\d+)m\s*)?([\d.]+)s in the loop", done.stdout)
+    loop = re.search(r"\|\s*(?:(\d+)m\s+)?([\d.]+)\s*(ms|s) in the loop", done.stdout)  # "1m 28s", "47.45s"
     steps = re.search(r"steps\s+([\d,]+)\s*\|", done.stdout)  # it prints 1,316
     if done.returncode != 0 or not os.path.exists(final) or not loop:
         row["message"] = " / ".join((done.stderr or done.stdout).strip().splitlines()[-3:])
@@ -124,6 +125,7 @@ def wire_sod(wire, res, sc, warm=False):
         d = {"x": st["positions"][()].reshape(-1, 1), "v": st["velocities"][()].reshape(-1, 1),
              "rho": st["densities"][()], "p": st["pressures"][()], "m": st["masses"][()]}
         t = float(f.attrs["time"])
+    shutil.rmtree(root, ignore_errors=True)
     d["tag"] = np.zeros(len(d["m"]), dtype=np.int32)
     blew = "velocity alarm raised" in done.stdout  # its own watch: |v| past 100 x the initial sound speed
     ok = bool(np.all(np.isfinite(d["rho"])) and np.all(np.isfinite(d["x"]))) and not blew
@@ -131,7 +133,7 @@ def wire_sod(wire, res, sc, warm=False):
         row["message"] = "blew up (its velocity alarm: |v| past 100 x the initial sound speed)"
     row.update(completed=ok, error=tube_errors(sc, d, t)["rho"] if ok else None, N=len(d["m"]), t=t,
                steps=int(steps.group(1).replace(",", "")) if steps else None,
-               wall=60.0 * float(loop.group(1) or 0) + float(loop.group(2)))
+               wall=60.0 * float(loop.group(1) or 0) + float(loop.group(2)) * (1e-3 if loop.group(3) == "ms" else 1.0))
     return row
 
 
@@ -156,6 +158,7 @@ def ours_ranks(problem, res, ranks):
     sc = build_scene(os.path.join(SCENES, f), dict(prm))
     snaps = sorted(n for n in os.listdir(out) if n.endswith(".h5") and ".r" not in n)
     d = io.load(os.path.join(out, snaps[-1]))
+    shutil.rmtree(out, ignore_errors=True)
     row.update(completed=rec["status"] == "completed", error=error(problem, sc, d, rec["time"], res),
                N=rec["particles"], steps=rec["steps"], wall=rec["wall_s"])
     return row
