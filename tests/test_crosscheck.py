@@ -109,7 +109,7 @@ def test_half_pair_force_pass_is_the_gather_pass(dim, n, order):
     sc = random_scene(dim, n, "cubic", seed=3 * dim + n, order=order)
     s = Solver(sc, device="cpu")
     s.initialise()
-    p, o = s.particles, s.opts
+    p = s.particles
     tag = p.tag.numpy()
     rng = np.random.default_rng(dim)
     pick = rng.choice(p.n, p.n // 5, replace=False)
@@ -121,11 +121,7 @@ def test_half_pair_force_pass_is_the_gather_pass(dim, n, order):
         half = s.acc.numpy()[: p.n].copy(), s.dedt.numpy()[: p.n].copy(), float(s.dt_min.numpy()[0])
         acc, dedt = wp.zeros_like(s.acc), wp.zeros_like(s.dedt)
         wp.launch(s.ki.reset_dt, dim=1, inputs=[s.dt_min, s.clock], device=s.device)
-        wp.launch(s.kf.mi1, dim=p.n,
-                  inputs=[p.x, p.v, p.e, p.m, p.rho, p.h, p.p, p.cs, p.alpha, s.C, s.dv, s.de, s.ddv, s.dde,
-                          s.nb.nbr, s.nb.count, s.period, s.dtype(o.beta), s.dtype(o.alpha_u), s.dtype(o.eps),
-                          s.dtype(o.eta_crit), s.dtype(o.eta_fold), s.dtype(o.cfl), s.dtype(o.dv_cfl), 1, total,
-                          s.clock, p.tag, acc, dedt, s.dt_min], device=s.device)
+        stages.gather_forces(s, True, acc, dedt)  # CUDA's pass, launched on the CPU
         a_g, e_g = acc.numpy()[: p.n], dedt.numpy()[: p.n]
         frozen = tag[: p.n] != 0
         assert np.all(a_g[frozen] == 0) and np.all(half[0][frozen] == 0) and np.all(half[1][frozen] == 0)

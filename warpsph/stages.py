@@ -130,13 +130,8 @@ def forces(s, ev):
     want_dt = ev.want_dt
     if want_dt:
         wp.launch(s.ki.reset_dt, dim=1, inputs=[s.dt_min, s.clock], device=s.device)
-    if s.device.is_cuda:  # one thread per particle, gathering every pair it lists
-        wp.launch(s.kf.mi1, dim=p.n,
-                  inputs=[p.x, p.v, p.e, p.m, p.rho, p.h, p.p, p.cs, p.alpha, s.C, s.dv, s.de,
-                          s.ddv, s.dde, s.nb.nbr, s.nb.count, s.period,
-                          s.dtype(o.beta), s.dtype(o.alpha_u), s.dtype(o.eps), s.dtype(o.eta_crit),
-                          s.dtype(o.eta_fold), s.dtype(o.cfl), s.dtype(o.dv_cfl), int(want_dt), s._total, s.clock,
-                          p.tag, s.acc, s.dedt, s.dt_min], device=s.device)
+    if s.device.is_cuda:
+        gather_forces(s, want_dt, s.acc, s.dedt)
         return
     # the CPU runs a kernel on one thread: each pair once, added to both sides (kernels/forces_half.py)
     wp.launch(s.kh.mi1_zero, dim=p.n, inputs=[int(want_dt), s.clock, s.acc, s.dedt, s.vsig], device=s.device)
@@ -148,6 +143,17 @@ def forces(s, ev):
     wp.launch(s.kh.mi1_finish, dim=p.n,
               inputs=[p.v, p.h, p.cs, s.dtype(o.cfl), s.dtype(o.dv_cfl), int(want_dt), s._total, s.clock, p.tag,
                       s.acc, s.dedt, s.vsig, s.dt_min], device=s.device)
+
+
+def gather_forces(s, want_dt, acc, dedt):
+    """CUDA's force pass (one thread per particle, gathering every pair it lists) into acc and dedt."""
+    p, o = s.particles, s.opts
+    wp.launch(s.kf.mi1, dim=p.n,
+              inputs=[p.x, p.v, p.e, p.m, p.rho, p.h, p.p, p.cs, p.alpha, s.C, s.dv, s.de,
+                      s.ddv, s.dde, s.nb.nbr, s.nb.count, s.period,
+                      s.dtype(o.beta), s.dtype(o.alpha_u), s.dtype(o.eps), s.dtype(o.eta_crit),
+                      s.dtype(o.eta_fold), s.dtype(o.cfl), s.dtype(o.dv_cfl), int(want_dt), s._total, s.clock,
+                      p.tag, acc, dedt, s.dt_min], device=s.device)
 
 
 def evaluation_stages(s):
