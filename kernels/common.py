@@ -149,30 +149,31 @@ def sph_kernel(name, dim, dtype):
     # would be evaluated in float32)
     c35_12 = 35.0 / 12.0
     c56_12 = 56.0 / 12.0
+    # written without branches (max(., 0) for the pieces): the pair loops' q is random from pair to pair, and a
+    # mispredicted branch per piece cost more than the arithmetic
     if name == "cubic":
         @wp.func
         def f(q: dtype):
-            if q < dtype(1.0):
-                return dtype(1.0) - dtype(1.5) * q * q + dtype(0.75) * q * q * q
-            if q < dtype(2.0):
-                t = dtype(2.0) - q
-                return dtype(0.25) * t * t * t
-            return dtype(0.0)
+            # (2 - q)_+^3 / 4 - (1 - q)_+^3: 1 - 3q^2/2 + 3q^3/4 below 1, (2 - q)^3 / 4 up to 2
+            t2 = wp.max(dtype(2.0) - q, dtype(0.0))
+            t1 = wp.max(dtype(1.0) - q, dtype(0.0))
+            return dtype(0.25) * t2 * t2 * t2 - t1 * t1 * t1
 
         @wp.func
         def df(q: dtype):
-            if q < dtype(1.0):
-                return dtype(-3.0) * q + dtype(2.25) * q * q
-            if q < dtype(2.0):
-                t = dtype(2.0) - q
-                return dtype(-0.75) * t * t
-            return dtype(0.0)
+            t2 = wp.max(dtype(2.0) - q, dtype(0.0))
+            t1 = wp.max(dtype(1.0) - q, dtype(0.0))
+            return dtype(3.0) * t1 * t1 - dtype(0.75) * t2 * t2
+
+        @wp.func
+        def ddf(q: dtype):
+            t2 = wp.max(dtype(2.0) - q, dtype(0.0))
+            t1 = wp.max(dtype(1.0) - q, dtype(0.0))
+            return dtype(1.5) * t2 - dtype(6.0) * t1
     elif name == "wendland2":
         @wp.func
         def f(q: dtype):
-            if q >= dtype(2.0):
-                return dtype(0.0)
-            t = dtype(1.0) - dtype(0.5) * q
+            t = wp.max(dtype(1.0) - dtype(0.5) * q, dtype(0.0))
             if wp.static(D == 1):
                 return t * t * t * (dtype(1.5) * q + dtype(1.0))
             else:
@@ -180,19 +181,23 @@ def sph_kernel(name, dim, dtype):
 
         @wp.func
         def df(q: dtype):
-            if q >= dtype(2.0):
-                return dtype(0.0)
-            t = dtype(1.0) - dtype(0.5) * q
+            t = wp.max(dtype(1.0) - dtype(0.5) * q, dtype(0.0))
             if wp.static(D == 1):
                 return dtype(-3.0) * q * t * t
             else:
                 return dtype(-5.0) * q * t * t * t
+
+        @wp.func
+        def ddf(q: dtype):
+            t = wp.max(dtype(1.0) - dtype(0.5) * q, dtype(0.0))
+            if wp.static(D == 1):
+                return dtype(3.0) * t * (q - t)
+            else:
+                return t * t * (dtype(7.5) * q - dtype(5.0) * t)
     elif name == "wendland4":
         @wp.func
         def f(q: dtype):
-            if q >= dtype(2.0):
-                return dtype(0.0)
-            t = dtype(1.0) - dtype(0.5) * q
+            t = wp.max(dtype(1.0) - dtype(0.5) * q, dtype(0.0))
             t2 = t * t
             if wp.static(D == 1):
                 return t2 * t2 * t * (dtype(2.0) * q * q + dtype(2.5) * q + dtype(1.0))
@@ -201,14 +206,24 @@ def sph_kernel(name, dim, dtype):
 
         @wp.func
         def df(q: dtype):
-            if q >= dtype(2.0):
-                return dtype(0.0)
-            t = dtype(1.0) - dtype(0.5) * q
+            t = wp.max(dtype(1.0) - dtype(0.5) * q, dtype(0.0))
             t2 = t * t
             if wp.static(D == 1):
                 return dtype(-3.5) * q * t2 * t2 * (dtype(2.0) * q + dtype(1.0))
             else:
                 return -dtype(c56_12) * q * t2 * t2 * t * (dtype(2.5) * q + dtype(1.0))
+
+        @wp.func
+        def ddf(q: dtype):
+            # d/dq of q t^k (c q + 1) = t^(k-1) [t (c q + 1) - (k / 2) q (c q + 1) + c q t]
+            t = wp.max(dtype(1.0) - dtype(0.5) * q, dtype(0.0))
+            t2 = t * t
+            if wp.static(D == 1):
+                u = dtype(2.0) * q + dtype(1.0)
+                return dtype(-3.5) * t2 * t * (t * u - dtype(2.0) * q * u + dtype(2.0) * q * t)
+            else:
+                u = dtype(2.5) * q + dtype(1.0)
+                return -dtype(c56_12) * t2 * t2 * (t * u - dtype(2.5) * q * u + dtype(2.5) * q * t)
     else:
         raise ValueError(f"unknown smoothing kernel {name!r}; choose one of {KERNEL_NAMES}")
 
@@ -237,7 +252,10 @@ def sph_kernel(name, dim, dtype):
         q = r / h
         return -dtype(s) * (dtype(D) * f(q) + q * df(q)) / (hpow(h) * h)
 
-    return SimpleNamespace(W=W, Wi=Wi, dWdr=dWdr, dWdh=dWdh, hpow=hpow, support=SUPPORT, name=name)
+    # f, df, ddf: the kernel's shape f(q) and its derivatives, W = sigma f(r / h) / h^d (pair loops that factor
+    # sigma / h^d out)
+    return SimpleNamespace(W=W, Wi=Wi, dWdr=dWdr, dWdh=dWdh, hpow=hpow, support=SUPPORT, name=name, f=f, df=df,
+                           ddf=ddf, sigma=s)
 
 
 @functools.lru_cache(maxsize=None)
@@ -250,7 +268,8 @@ def geometry(dim, dtype):
         d = xa - xb
         for k in range(wp.static(dim)):
             L = period[k]
-            if L > dtype(0.0):
+            # the division only for a pair at least half a period apart along k: nearer, round(d / L) is 0
+            if L > dtype(0.0) and wp.abs(d[k]) >= dtype(0.5) * L:
                 d[k] = d[k] - L * wp.round(d[k] / L)
         return d
 

@@ -1,12 +1,15 @@
 """Smoothing length from number density (Hopkins 2013) and summation density.
 
 Each pass evaluates, for every particle not yet converged, the number density
-n_a = sum_b W(x_ab, h_a) (self included), its derivative dn/dh and rho_a = sum_b m_b W(x_ab, h_a)
-at the current h_a, then takes one Newton step on F(h) = n(h) (h / eta)^d - 1 = 0, limited to a
-factor [0.8, 1.25] per step and to the range covered by the neighbour list. A particle whose step
-is below tol * h keeps its h and is flagged converged after taking that last step, with rho and n carried to the new h by their h-derivatives
-(error O(dh^2)), so h never lags the flow by the tolerance (that lag made the time integration
-first order).
+n_a = sum_b W(x_ab, h_a) (self included), its first and second h-derivatives and rho_a = sum_b m_b W(x_ab, h_a)
+with its two, at the current h_a, then takes one Newton step s = -F / F' on F(h) = n(h) (h / eta)^d - 1 = 0,
+limited to a factor [0.8, 1.25] per step and to the range covered by the neighbour list. A particle is converged
+when the step is below tol * h, or when the step is at most STEP2 h and its own error, F'' s^2 / (2 F') (the
+distance from h + s to the root, to O(s^3)), is below tol * h: it then takes that step less its error, and rho and
+n are carried to the new h by their h-derivatives to second order (error O(dh^3)), so h never lags the flow by the
+tolerance (that lag made the time integration first order). The second criterion ends most evaluations after one
+pass: a time step moves h by some 1e-4 to 1e-2 of itself, so a step below tol took a second pass
+(docs/decisions/cpu-pair-loops.md).
 On the final pass h is left alone and particles still not converged are counted.
 With `gvol`, ghost particles (walls) count in n by their volume relative to the particle's own,
 V_g / V_a with V_a = (h_a / eta)^d at the start of the evaluation, instead of one each: the ghost
@@ -26,13 +29,15 @@ from types import SimpleNamespace
 
 import warp as wp
 
-from .common import SUPPORT, geometry, module_name, sph_kernel, vec_t
+from .common import geometry, module_name, sph_kernel, vec_t
 from .layout import FLUID, GHOST, T, T_TARGET
 
 
 @functools.lru_cache(maxsize=None)
 def density_kernels(dim, dtype, kernel, fast_math=False):
     K = sph_kernel(kernel, dim, dtype)
+    SIG = K.sigma  # W = SIG f(q) / h^d
+    STEP2 = 0.01   # the largest Newton step (relative to h) whose second-order error may end the iteration
     sep = geometry(dim, dtype).separation
     vec = vec_t(dim, dtype)
     mod = module_name(f"warpsph_density_{dim}d_{dtype.__name__}_{kernel}", fast_math)
@@ -53,12 +58,17 @@ def density_kernels(dim, dtype, kernel, fast_math=False):
             return
         xa = x[a]
         ha = h[a]
-        R = dtype(SUPPORT) * ha
-        w0 = K.W(dtype(0.0), ha)
-        n = w0
-        dn = K.dWdh(dtype(0.0), ha)
-        r = m[a] * w0
-        dr = m[a] * dn
+        # the sums of f(q), of g = d f(q) + q f'(q) and of g2 = (d + 1) (d f + 2 q f') + q^2 f'' over the pairs,
+        # q = r / h_a, then times sigma / h^d (W), -sigma / h^(d+1) (dW/dh) and sigma / h^(d+2) (d2W/dh2): no
+        # division in the pair loop
+        ih = dtype(1.0) / ha
+        f0 = K.f(dtype(0.0))
+        sn = f0
+        sg = dtype(dim) * f0
+        sgg = dtype(dim * (dim + 1)) * f0
+        sr = m[a] * f0
+        sdr = m[a] * sg
+        sddr = m[a] * sgg
         # gvol: a ghost counts in the number density by its volume relative to a's (a ghost lattice
         # finer than the fluid's then does not shrink the first fluid layer's h)
         inv_va = dtype(0.0)
@@ -68,19 +78,33 @@ def density_kernels(dim, dtype, kernel, fast_math=False):
         for k in range(count[a]):
             b = nbr[k, a]
             dx = sep(xa, x[b], period)
-            r2 = wp.dot(dx, dx)
-            if r2 < R * R:
-                rr = wp.sqrt(r2)
-                w = K.W(rr, ha)
-                dw = K.dWdh(rr, ha)
-                cw = dtype(1.0)
-                if gvol != 0:
-                    if tag[b] == GHOST:
-                        cw = vol[b] * inv_va
-                n += cw * w
-                dn += cw * dw
-                r += m[b] * w
-                dr += m[b] * dw
+            # no test of the support: f and f' vanish beyond it (a branch here, random from pair to pair, cost
+            # more than the pair's arithmetic)
+            q = wp.sqrt(wp.dot(dx, dx)) * ih
+            fq = K.f(q)
+            dfq = K.df(q)
+            g = dtype(dim) * fq + q * dfq
+            g2 = dtype(dim + 1) * (dtype(dim) * fq + dtype(2.0) * q * dfq) + q * q * K.ddf(q)
+            cw = dtype(1.0)
+            if gvol != 0:
+                if tag[b] == GHOST:
+                    cw = vol[b] * inv_va
+            sn += cw * fq
+            sg += cw * g
+            sgg += cw * g2
+            mb = m[b]
+            sr += mb * fq
+            sdr += mb * g
+            sddr += mb * g2
+        sw = dtype(SIG) * K.hpow(ih)
+        sd = -sw * ih
+        sdd = sw * ih * ih
+        n = sw * sn
+        dn = sd * sg
+        ddn = sdd * sgg
+        r = sw * sr
+        dr = sd * sdr
+        ddr = sdd * sddr
         rho[a] = r
         numden[a] = n
         hd = K.hpow(ha / eta)
@@ -93,8 +117,18 @@ def density_kernels(dim, dtype, kernel, fast_math=False):
             hn = ha * dtype(1.25)
         else:
             hn = ha * dtype(0.8)
-        # converged only on an unclamped Newton step below tolerance
+        # converged on an unclamped Newton step below tolerance, or on a small one (at most STEP2 h) whose own
+        # error, F'' s^2 / (2 F'), is: the root then lies at h + s - F'' s^2 / (2 F') to O(s^3), and taking that
+        # (third-order) step ends the iteration one pass sooner than waiting for a step below tol
         done = wp.abs(hn - ha) <= tol * ha
+        if not done and Fp > dtype(0.0):
+            st = hn - ha
+            if wp.abs(st) <= dtype(STEP2) * ha:
+                Fpp = ddn * hd + dtype(2 * dim) * dn * hd * ih + dtype(dim * (dim - 1)) * n * hd * ih * ih
+                dl = dtype(0.5) * Fpp * st * st / Fp
+                if wp.abs(dl) <= tol * ha:
+                    done = True
+                    hn = hn - dl
         if hn >= hcap:
             # the largest h the domain allows (periodic minimum image): stop there, counted
             if ha >= hcap * (dtype(1.0) - tol):
@@ -105,12 +139,13 @@ def density_kernels(dim, dtype, kernel, fast_math=False):
         hn = wp.clamp(hn, dtype(0.8) * ha, dtype(1.25) * ha)
         hn = wp.min(hn, hlim[a] * skin)
         if done:
-            # take the last (small) Newton step too, so h never lags the flow by up to tol * h,
-            # and carry rho and n to the new h to first order (the residual is O(dh^2))
+            # take the last (small) step too, so h never lags the flow by up to tol * h, and carry rho and n to the
+            # new h to second order (the residual is O(dh^3))
             conv[a] = 1
             h[a] = hn
-            rho[a] = r + (hn - ha) * dr
-            numden[a] = n + (hn - ha) * dn
+            dh = hn - ha
+            rho[a] = r + dh * (dr + dtype(0.5) * dh * ddr)
+            numden[a] = n + dh * (dn + dtype(0.5) * dh * ddn)
         elif final != 0:
             wp.atomic_add(nfail, 0, 1)
         else:
@@ -150,18 +185,17 @@ def density_kernels(dim, dtype, kernel, fast_math=False):
             return
         xa = x[a]
         ha = h[a]
-        R = dtype(SUPPORT) * ha
-        n = K.W(dtype(0.0), ha)
-        r = m[a] * n
+        ih = dtype(1.0) / ha
+        sn = K.f(dtype(0.0))
+        sr = m[a] * sn
         for k in range(count[a]):
             b = nbr[k, a]
             dx = sep(xa, x[b], period)
-            r2 = wp.dot(dx, dx)
-            if r2 < R * R:
-                w = K.W(wp.sqrt(r2), ha)
-                n += w
-                r += m[b] * w
-        rho[a] = r
-        numden[a] = n
+            fq = K.f(wp.sqrt(wp.dot(dx, dx)) * ih)
+            sn += fq
+            sr += m[b] * fq
+        sw = dtype(SIG) * K.hpow(ih)
+        rho[a] = sw * sr
+        numden[a] = sw * sn
 
     return SimpleNamespace(newton=newton, copy_h=copy_h, envelope=envelope, rho_at_h=rho_at_h)

@@ -83,13 +83,15 @@ def force_kernels(dim, dtype, kernel, order, fast_math=False):
         """v_a^rec - v_b^rec at the pair midpoint: the linear terms, plus for order 2 the quadratic ones (corr_i =
         (H_a,i - H_b,i) : half half), which may not outgrow the linear ones
         (docs/decisions/quadratic-term-bound.md)."""
-        vh = vab - phi * ((ga + gb) * half)
+        lin = (ga + gb) * half
+        vh = vab - phi * lin
         if wp.static(order > 1):
+            # |cq| <= phi |lin|, compared squared: one square root, and only where the bound cuts
             cq = (dtype(0.5) * phi) * corr
-            ll = phi * wp.length((ga + gb) * half)
-            lq = wp.length(cq)
-            if lq > ll:
-                cq = cq * (ll / lq)
+            ll2 = phi * phi * wp.dot(lin, lin)
+            lq2 = wp.dot(cq, cq)
+            if lq2 > ll2:
+                cq = cq * wp.sqrt(ll2 / lq2)
             vh = vh + cq
         return vh
 
@@ -246,8 +248,9 @@ def force_kernels(dim, dtype, kernel, order, fast_math=False):
             ae += mb * Pa * wp.dot(vab, Ga)
             # artificial conductivity
             irab = dtype(2.0) / (ra + rb)
-            vsu = wp.sqrt(wp.abs(pa - pb) * irab)
-            ae -= alpha_u * mb * vsu * eh * wp.length(dtype(0.5) * (Ga + Gb)) * irab
+            Gm = dtype(0.5) * (Ga + Gb)
+            # v_u |G_ab| under one square root
+            ae -= alpha_u * mb * wp.sqrt(wp.abs(pa - pb) * irab * wp.dot(Gm, Gm)) * eh * irab
             # signal speed
             vs = ca + cb - dtype(3.0) * wp.min(dtype(0.0), vdx / r)
             vsmax = wp.max(vsmax, vs)

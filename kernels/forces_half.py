@@ -32,7 +32,7 @@ def half_force_kernels(dim, dtype, kernel, order):
 
     @wp.func
     def pair(a: int, b: int, dx: vec, r2: dtype, va: vec, ea: dtype, ia: dtype, ra: dtype, pa: dtype, ca: dtype,
-             ala: dtype, Ca: sym, ga: mat, gea: vec, v: wp.array(dtype=vec), e: wp.array(dtype=dtype),
+             ala: dtype, ira2: dtype, Ca: sym, ga: mat, gea: vec, v: wp.array(dtype=vec), e: wp.array(dtype=dtype),
              rho: wp.array(dtype=dtype), h: wp.array(dtype=dtype), p: wp.array(dtype=dtype),
              cs: wp.array(dtype=dtype), alpha: wp.array(dtype=dtype), C: wp.array(dtype=sym),
              dv: wp.array(dtype=mat), de: wp.array(dtype=vec), ddv: wp.array2d(dtype=sym),
@@ -69,15 +69,18 @@ def half_force_kernels(dim, dtype, kernel, order):
             eh = jump_e(eh, gea, geb, half, dq, limiter_e(gea, geb, dx, fd))
         mua = dtype(0.0)
         mub = dtype(0.0)
+        vs = ca + cb
         if vdx < dtype(0.0):
             vhdx = wp.dot(vh, dx)
             mua = wp.min(dtype(0.0), vhdx * ia / (r2 * ia * ia + eps2))
             mub = wp.min(dtype(0.0), vhdx * ib / (r2 * ib * ib + eps2))
-        Pa = (pa + ra * mua * (-ala * ca + beta * mua)) / (ra * ra)
-        Pb = (pb + rb * mub * (-alpha[b] * cb + beta * mub)) / (rb * rb)
+            vs = vs - dtype(3.0) * vdx / r
+        irb = dtype(1.0) / rb
+        Pa = (pa + ra * mua * (-ala * ca + beta * mua)) * ira2
+        Pb = (pb + rb * mub * (-alpha[b] * cb + beta * mub)) * (irb * irb)
         irab = dtype(2.0) / (ra + rb)
-        k = alpha_u * wp.sqrt(wp.abs(pa - pb) * irab) * eh * wp.length(dtype(0.5) * (Ga + Gb)) * irab
-        vs = ca + cb - dtype(3.0) * wp.min(dtype(0.0), vdx / r)
+        Gm = dtype(0.5) * (Ga + Gb)
+        k = alpha_u * wp.sqrt(wp.abs(pa - pb) * irab * wp.dot(Gm, Gm)) * eh * irab
         return Pa * Ga + Pb * Gb, Pa * wp.dot(vab, Ga), Pb * wp.dot(vab, Gb), k, vs
 
     @wp.kernel(module=mod)
@@ -111,6 +114,7 @@ def half_force_kernels(dim, dtype, kernel, order):
         ma = m[a]
         Ra = dtype(SUPPORT) * ha
         ia = dtype(1.0) / ha
+        ira2 = dtype(1.0) / (ra * ra)
         eps2 = eps * eps
         av = vec()
         ae = dtype(0.0)
@@ -127,8 +131,8 @@ def half_force_kernels(dim, dtype, kernel, order):
             r2 = wp.dot(dx, dx)
             if r2 >= R * R or r2 == dtype(0.0):
                 continue
-            Fab, wa, wb, k, vs = pair(a, b, dx, r2, va, ea, ia, ra, pa, ca, ala, Ca, ga, gea, v, e, rho, h, p, cs,
-                                    alpha, C, dv, de, ddv, dde, beta, alpha_u, eps2, eta_crit, eta_fold)
+            Fab, wa, wb, k, vs = pair(a, b, dx, r2, va, ea, ia, ra, pa, ca, ala, ira2, Ca, ga, gea, v, e, rho, h, p,
+                                    cs, alpha, C, dv, de, ddv, dde, beta, alpha_u, eps2, eta_crit, eta_fold)
             if fa:
                 mb = m[b]
                 av -= mb * Fab

@@ -30,6 +30,54 @@ from .layout import DT_SWITCH
 SINGULAR_DET = 1.0e-6  # det(tau) / (tr(tau)/d)^d below this counts as near-singular
 
 
+def fit_moments(dim):
+    """The quadratic fit's normal matrix as moments. The basis P(d) = (d_k, d_k^2 / 2, d_i d_j for i < j) makes
+    every entry of P P^T a coefficient times a monomial of degree 2 to 4; the pair loop sums each distinct monomial
+    once (31 in 3D against the 45 entries of the packed matrix). Returned: mono (exponent tuples), left/right (the
+    monomial as a product of two earlier entries of V = (d, monomials)), coef/index (the packed normal matrix's
+    entries), second[k][l] (d_k d_l's monomial: tau), quad/qcoef (the basis' quadratic entries: V index and 1/2)."""
+    def unit(k):
+        return tuple(1 if i == k else 0 for i in range(dim))
+
+    def add(e1, e2):
+        return tuple(a + b for a, b in zip(e1, e2))
+
+    terms = [(1.0, unit(k)) for k in range(dim)] + [(0.5, add(unit(k), unit(k))) for k in range(dim)]
+    terms += [(1.0, add(unit(i), unit(j))) for i, j in sym_pairs(dim)]
+    mono, left, right = [], [], []
+    where = {unit(k): k for k in range(dim)}
+
+    def need(ex):
+        if ex in where:
+            return where[ex]
+        # split off one power of the first variable present: ex = (ex - e_k) + e_k, both already known
+        k = next(i for i in range(dim) if ex[i])
+        rest = tuple(ex[i] - (1 if i == k else 0) for i in range(dim))
+        if sum(rest) >= 2:
+            half = need(rest)
+            lo = k
+        else:
+            half, lo = where[rest], k
+        where[ex] = dim + len(mono)
+        mono.append(ex)
+        left.append(half)
+        right.append(lo)
+        return where[ex]
+
+    NP = len(terms)
+    coef, index = [], []
+    for i in range(NP):
+        for j in range(i + 1):
+            c = terms[i][0] * terms[j][0]
+            coef.append(c)
+            index.append(need(add(terms[i][1], terms[j][1])) - dim)
+    second = [[need(add(unit(k), unit(l))) - dim for l in range(dim)] for k in range(dim)]
+    quad = [need(t[1]) for t in terms[dim:]]
+    qcoef = [t[0] for t in terms[dim:]]
+    return SimpleNamespace(mono=mono, left=left, right=right, coef=coef, index=index, second=second, quad=quad,
+                           qcoef=qcoef)
+
+
 @functools.lru_cache(maxsize=None)
 def gradient_kernels(dim, dtype, kernel, order=2, fast_math=False):
     K = sph_kernel(kernel, dim, dtype)
@@ -44,63 +92,51 @@ def gradient_kernels(dim, dtype, kernel, order=2, fast_math=False):
     matP = wp.types.matrix((NP, NP), dtype)
     NT = NP * (NP + 1) // 2                # the normal matrix is symmetric: its lower triangle, packed
     vecT = wp.types.vector(NT, dtype)
-    TI = [i for i in range(NP) for j in range(i + 1)]
-    TJ = [j for i in range(NP) for j in range(i + 1)]
     matPF = wp.types.matrix((NP, NF), dtype)
     vecP = wp.types.vector(NP, dtype)
+    vecF = wp.types.vector(NF, dtype)
     chol_eps = 1.0e-10 if dtype == wp.float64 else 1.0e-5
-    pairs = sym_pairs(dim)  # the fit's cross terms in the packed Hessian's order (hessian_of)
-    PI = [p[0] for p in pairs] + [0]
-    PJ = [p[1] for p in pairs] + [0]
+    MON = fit_moments(dim)
+    NM = len(MON.mono)
+    vecV = wp.types.vector(dim + NM, dtype)
     mod = module_name(f"warpsph_gradients_{dim}d_{dtype.__name__}_{kernel}_o{order}", fast_math)
 
     @wp.func
-    def basis(d: vec):
-        P = vecP()
-        for i in range(wp.static(dim)):
-            P[i] = d[i]
-            P[dim + i] = dtype(0.5) * d[i] * d[i]
-        for q in range(wp.static(len(pairs))):
-            P[2 * dim + q] = d[wp.static(PI[q])] * d[wp.static(PJ[q])]
-        return P
-
-    @wp.func
     def cholesky(T: vecT):
-        """Lower factor L of M = L L^T (M given by its packed lower triangle T, row by row);
-        L[0, 0] = 0 flags a singular system."""
-        M = matP()
-        for q in range(wp.static(NT)):
-            M[wp.static(TI[q]), wp.static(TJ[q])] = T[q]
+        """Lower factor L of M = L L^T (M given by its packed lower triangle T, row by row), with 1 / L[j, j] in
+        place of L[j, j] (the solves multiply); L[0, 0] = 0 flags a singular system. Unrolled: NP is 3 to 9."""
         L = matP()
-        for j in range(NP):
-            sj = M[j, j]
-            for k in range(j):
+        for j in range(wp.static(NP)):
+            sj = T[wp.static(j * (j + 1) // 2 + j)]
+            for k in range(wp.static(j)):
                 sj -= L[j, k] * L[j, k]
-            if not (sj > dtype(chol_eps) * M[j, j]):
+            if not (sj > dtype(chol_eps) * T[wp.static(j * (j + 1) // 2 + j)]):
                 return matP()
-            L[j, j] = wp.sqrt(sj)
-            for i in range(j + 1, NP):
-                t = M[i, j]
-                for k in range(j):
+            inv = dtype(1.0) / wp.sqrt(sj)
+            L[j, j] = inv
+            for i in range(wp.static(j + 1), wp.static(NP)):
+                t = T[wp.static(i * (i + 1) // 2 + j)]
+                for k in range(wp.static(j)):
                     t -= L[i, k] * L[j, k]
-                L[i, j] = t / L[j, j]
+                L[i, j] = t * inv
         return L
 
     @wp.func
     def chol_solve(L: matP, R: matPF, col: int):
+        """(L L^T)^-1 R[:, col] for cholesky's factor (its diagonal holds the reciprocals)."""
         y = vecP()
-        for i in range(NP):
+        for i in range(wp.static(NP)):
             t = R[i, col]
-            for k in range(i):
+            for k in range(wp.static(i)):
                 t -= L[i, k] * y[k]
-            y[i] = t / L[i, i]
+            y[i] = t * L[i, i]
         c = vecP()
-        for ii in range(NP):
-            i = NP - 1 - ii
+        for ii in range(wp.static(NP)):
+            i = wp.static(NP - 1 - ii)
             t = y[i]
-            for k in range(i + 1, NP):
+            for k in range(wp.static(NP - ii), wp.static(NP)):
                 t -= L[k, i] * c[k]
-            c[i] = t / L[i, i]
+            c[i] = t * L[i, i]
         return c
 
     @wp.func
@@ -188,8 +224,8 @@ def gradient_kernels(dim, dtype, kernel, order=2, fast_math=False):
         tau = mat()
         Mv = mat()
         me = vec()
-        MP = vecT()
-        RP = matPF()
+        mom = vecV()
+        RQ = matPF()
         inv_h = dtype(1.0) / ha
         for k in range(count[a]):
             b = nbr[k, a]
@@ -199,26 +235,68 @@ def gradient_kernels(dim, dtype, kernel, order=2, fast_math=False):
                 w = K.Wi(wp.sqrt(r2), inv_h) * m[b] / rho[b]
                 vb = v[b]
                 eb = e[b]
-                tau += w * wp.outer(dx, dx)
-                Mv += w * wp.outer(va - vb, dx)
-                me += (w * (ea - eb)) * dx
                 if wp.static(order > 1):
-                    P = basis(-inv_h * dx)
-                    for q in range(wp.static(NT)):
-                        MP[q] = MP[q] + w * (P[wp.static(TI[q])] * P[wp.static(TJ[q])])
-                    wP = w * P
+                    # the fit's moments sum_b w d^n (n = 2, 3, 4; d = (x_b - x_a) / h_a) and right-hand sides
+                    # sum_b w P(d) (f_b - f_a); tau, the velocity and the energy brackets are among them
+                    V = vecV()
+                    d = -inv_h * dx
                     for i in range(wp.static(dim)):
-                        for q in range(wp.static(NP)):
-                            RP[q, i] = RP[q, i] + wP[q] * (vb[i] - va[i])
-                    for q in range(wp.static(NP)):
-                        RP[q, dim] = RP[q, dim] + wP[q] * (eb - ea)
+                        V[i] = d[i]
+                    for q in range(wp.static(NM)):
+                        V[dim + q] = V[wp.static(MON.left[q])] * V[wp.static(MON.right[q])]
+                    if wp.static(dim < 3):
+                        # whole-vector sums (mom's first d entries, sum w d, go unused): faster in 1D and 2D, where
+                        # the vectors are short; in 3D (34 and 9 x 4 entries) the entry-by-entry sums below are
+                        mom += w * V
+                        P = vecP()
+                        for i in range(wp.static(dim)):
+                            P[i] = d[i]
+                        for q in range(wp.static(NH)):
+                            P[dim + q] = V[wp.static(MON.quad[q])]
+                        df = vecF()
+                        for i in range(wp.static(dim)):
+                            df[i] = vb[i] - va[i]
+                        df[dim] = eb - ea
+                        RQ += wp.outer(P, w * df)
+                    else:
+                        for q in range(wp.static(NM)):
+                            mom[dim + q] = mom[dim + q] + w * V[dim + q]
+                        for j in range(wp.static(NF)):
+                            fj = eb - ea
+                            if wp.static(j < dim):
+                                fj = vb[wp.static(j % dim)] - va[wp.static(j % dim)]
+                            wf = w * fj
+                            for i in range(wp.static(dim)):
+                                RQ[i, j] = RQ[i, j] + wf * d[i]
+                            for q in range(wp.static(NH)):
+                                RQ[dim + q, j] = RQ[dim + q, j] + wf * V[wp.static(MON.quad[q])]
+                else:
+                    tau += w * wp.outer(dx, dx)
+                    Mv += w * wp.outer(va - vb, dx)
+                    me += (w * (ea - eb)) * dx
         if wp.static(order > 1):
+            # the normal matrix from the moments (MP = sum w P P^T, its entries coefficient x moment), the
+            # quadratic basis' 1/2 on the right-hand sides, and tau = h^2 sum w d d^T, Mv = h [sum w d dv^T]^T
+            MP = vecT()
+            for q in range(wp.static(NT)):
+                MP[q] = dtype(wp.static(MON.coef[q])) * mom[wp.static(dim + MON.index[q])]
+            h2 = ha * ha
+            for k in range(wp.static(dim)):
+                for l in range(wp.static(dim)):
+                    tau[k, l] = h2 * mom[wp.static(dim + MON.second[k][l])]
+            for i in range(wp.static(dim)):
+                me[i] = ha * RQ[i, dim]
+                for l in range(wp.static(dim)):
+                    Mv[i, l] = ha * RQ[l, i]
+            for j in range(wp.static(NF)):
+                for q in range(wp.static(NH)):
+                    RQ[dim + q, j] = dtype(wp.static(MON.qcoef[q])) * RQ[dim + q, j]
             L = cholesky(MP)
             inv_h2 = inv_h * inv_h
             if L[0, 0] > dtype(0.0):
                 for i in range(wp.static(dim)):
-                    ddv[a, i] = hessian_of(chol_solve(L, RP, i), inv_h2)
-                dde[a] = hessian_of(chol_solve(L, RP, dim), inv_h2)
+                    ddv[a, i] = hessian_of(chol_solve(L, RQ, i), inv_h2)
+                dde[a] = hessian_of(chol_solve(L, RQ, dim), inv_h2)
             else:
                 wp.atomic_add(nsing, 1, 1)
                 for i in range(wp.static(dim)):

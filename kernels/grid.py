@@ -1,7 +1,7 @@
 """Neighbour search: a cell-sorted, modular hash grid and fixed-stride neighbour lists.
 
-Cells of width w (at least half the largest search radius R; a query scans the 5 cells per axis
-around its own, skipping those whose nearest point is farther than R) are hashed into a table of
+Cells of width w (on CUDA the largest search radius R, a query scanning the 3 cells per axis around its own:
+`build_plain`; on the CPU R / sub with sub = 2 or more, scanned by kernels/grid_half.py) are hashed into a table of
 D_x * D_y * D_z buckets by wrapping the integer cell coordinates modulo D on each axis. On a
 periodic axis D divides the period exactly, so wrapping *is* the periodic image; on an open axis
 it folds far-away cells onto the same bucket, which only adds candidates that the distance test
@@ -14,7 +14,8 @@ so the grid follows a changing h without a round trip to the host.
 A pair (a, b) is listed when |x_ab| < skin * max(R_a, R_b), R = SUPPORT * h: the relation is
 symmetric, so a gather over the list from either side sees the same pairs (needed for exact
 conservation), and the skin leaves room for h to grow inside the Newton iteration.
-Lists are stored column-major, nbr[k, a], so that neighbouring threads read neighbouring words.
+Lists are indexed nbr[k, a]: stored column-major on CUDA, so that neighbouring threads read neighbouring words,
+and row-major on the CPU (warpsph/neighbors.py).
 """
 import functools
 from types import SimpleNamespace
@@ -125,103 +126,6 @@ def grid_kernels(dim, dtype):
         s = wp.tid()
         idx[s] = s
 
-    @wp.func
-    def scan_cell(cell: int, a: int, xa: vec, Ra: dtype, x: wp.array(dtype=vec), h: wp.array(dtype=dtype),
-                  skin: dtype, period: vec, start: wp.array(dtype=wp.int32), end: wp.array(dtype=wp.int32),
-                  idx: wp.array(dtype=wp.int32), kmax: int, nbr: wp.array2d(dtype=wp.int32), cnt: int):
-        """List the particles of one bucket within skin max(R_a, R_b) of a; returns the new count."""
-        c = cnt
-        for s in range(start[cell], end[cell]):
-            b = idx[s]
-            if b != a:
-                dx = sep(xa, x[b], period)
-                R = wp.max(Ra, dtype(SUPPORT) * h[b] * skin)
-                if wp.dot(dx, dx) < R * R:
-                    if c < kmax:
-                        nbr[c, a] = b
-                    c += 1
-        return c
-
-    v3 = wp.types.vector(3, dtype)
-
-    @wp.func
-    def stencil_cell(ck: int, o: int, S: int, dk: int):
-        """Wrapped cell coordinate of stencil offset o - S on an axis of dk cells (every cell, o itself,
-        when the axis has fewer than the 2 S + 1 the stencil spans)."""
-        c = o
-        if dk >= 2 * S + 1:
-            c = (ck + o - S + dk) % dk
-        return c
-
-    @wp.func
-    def stencil_gap(xk: dtype, ok: dtype, wk: dtype, cuk: int, o: int, S: int, dk: int):
-        """Distance along one axis from xk to the stencil cell of offset o - S (0 for the own cell,
-        and 0 where the axis is scanned whole)."""
-        g = dtype(0.0)
-        if dk >= 2 * S + 1:
-            q = o - S
-            if q > 0:
-                g = ok + dtype(cuk + q) * wk - xk
-            elif q < 0:
-                g = xk - (ok + dtype(cuk + q + 1) * wk)
-        return g
-
-    @wp.kernel(module=mod)
-    def build(x: wp.array(dtype=vec), h: wp.array(dtype=dtype), skin: dtype, period: vec, origin: vec,
-              width: wp.array(dtype=vec), dims: wp.array(dtype=wp.vec3i),
-              start: wp.array(dtype=wp.int32), end: wp.array(dtype=wp.int32), idx: wp.array(dtype=wp.int32),
-              kmax: int, rmax: wp.array(dtype=dtype), subs: wp.array(dtype=wp.int32), hcell: wp.array(dtype=wp.float32),
-              nbr: wp.array2d(dtype=wp.int32), count: wp.array(dtype=wp.int32), maxcount: wp.array(dtype=wp.int32)):
-        a = wp.tid()
-        xa = x[a]
-        d = dims[0]
-        w = width[0]
-        # unwrapped cell coordinates of a (for the distance to a stencil cell) and wrapped ones
-        cu = wp.vec3i(0, 0, 0)
-        xs = v3()
-        ws = v3(dtype(1.0), dtype(1.0), dtype(1.0))
-        os_ = v3()
-        for k in range(wp.static(dim)):
-            cu[k] = int(wp.floor((xa[k] - origin[k]) / w[k]))
-            xs[k] = xa[k]
-            ws[k] = w[k]
-            os_[k] = origin[k]
-        ca = cell_coords(xa, origin, w, d)
-        Ra = dtype(SUPPORT) * h[a] * skin
-        Rm = rmax[0] * dtype(1.0001)
-        Rm2 = Rm * Rm
-        # per axis: 2 SUB + 1 neighbouring cells, or every cell when the axis has fewer; stencil cells
-        # farther than the largest search radius from x_a are skipped, and so is a cell farther than both
-        # a's radius and the largest radius among its bucket's particles (no pair can reach across)
-        S = subs[0]
-        sk = dtype(SUPPORT) * skin
-        NS = 2 * S + 1
-        n0 = wp.min(NS, d[0])
-        n1 = wp.min(NS, d[1])
-        n2 = wp.min(NS, d[2])
-        cnt = int(0)
-        for o2 in range(n2):
-            c2 = stencil_cell(ca[2], o2, S, d[2])
-            g2 = stencil_gap(xs[2], os_[2], ws[2], cu[2], o2, S, d[2])
-            for o1 in range(n1):
-                c1 = stencil_cell(ca[1], o1, S, d[1])
-                g1 = stencil_gap(xs[1], os_[1], ws[1], cu[1], o1, S, d[1])
-                if g2 * g2 + g1 * g1 > Rm2:
-                    continue
-                for o0 in range(n0):
-                    c0 = stencil_cell(ca[0], o0, S, d[0])
-                    g0 = stencil_gap(xs[0], os_[0], ws[0], cu[0], o0, S, d[0])
-                    gap2 = g2 * g2 + g1 * g1 + g0 * g0
-                    if gap2 > Rm2:
-                        continue
-                    cell = flat(wp.vec3i(c0, c1, c2), d)
-                    Rc = wp.max(Ra, sk * dtype(hcell[cell])) * dtype(1.0001)
-                    if gap2 > Rc * Rc:
-                        continue
-                    cnt = scan_cell(cell, a, xa, Ra, x, h, skin, period, start, end, idx, kmax, nbr, cnt)
-        count[a] = wp.min(cnt, kmax)
-        wp.atomic_max(maxcount, 0, cnt)
-
     @wp.kernel(module=mod)
     def build_plain(x: wp.array(dtype=vec), h: wp.array(dtype=dtype), skin: dtype, period: vec, origin: vec,
               width: wp.array(dtype=vec), dims: wp.array(dtype=wp.vec3i),
@@ -239,7 +143,7 @@ def grid_kernels(dim, dtype):
         n1 = wp.min(3, d[1])
         n2 = wp.min(3, d[2])
         cnt = int(0)
-        # written out, not through stencil_cell/scan_cell: the helper-function form measured slower
+        # written out, not through helper functions: the helper-function form measured slower
         # on an H100 (3D list build 15.9 -> 18.0 ms at 4M particles, alternating runs)
         for o2 in range(n2):
             c2 = o2
@@ -300,9 +204,9 @@ def grid_kernels(dim, dtype):
                     cnt += 1
         count[a] = cnt
 
-    return SimpleNamespace(h_range=h_range, bucket_h=bucket_h, setup=setup, assign=assign, ranges=ranges, build=build,
+    return SimpleNamespace(h_range=h_range, bucket_h=bucket_h, setup=setup, assign=assign, ranges=ranges,
                            build_plain=build_plain, prune=prune, identity_index=identity_index,
-                           brute_force_count=brute_force_count)
+                           brute_force_count=brute_force_count, cell_coords=cell_coords, flat=flat)
 
 
 @functools.lru_cache(maxsize=None)

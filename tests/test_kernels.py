@@ -52,3 +52,36 @@ def test_kernel_matches_reference_and_is_normalised(name, dim):
     total = np.sum([W(a, 1.0) for a in rr] * area) * 2.0 / n
     assert abs(total - 1.0) < 1e-6
     assert W(2.0, 1.0) == 0.0 and W(2.5, 1.0) == 0.0
+
+
+@pytest.mark.parametrize("name", KERNEL_NAMES)
+@pytest.mark.parametrize("dim", [1, 2, 3])
+def test_shape_functions_and_their_derivatives(name, dim):
+    """The pair loops' shape functions f, f', f'' (kernels/common.py, written without branches): f against the
+    Python reference, f' and f'' against central differences of the Warp f and f', all zero beyond the support."""
+    K = sph_kernel(name, dim, wp.float64)
+
+    @wp.kernel(module=f"test_kernel_shape_{name}_{dim}")
+    def k(q: wp.array(dtype=wp.float64), out: wp.array2d(dtype=wp.float64)):
+        i = wp.tid()
+        out[i, 0] = K.f(q[i])
+        out[i, 1] = K.df(q[i])
+        out[i, 2] = K.ddf(q[i])
+
+    eps = 1e-5
+    q0 = np.concatenate([np.linspace(0.01, 2.5, 251), [0.0]])
+    q0 = q0[np.abs(q0 - 1.0) > 2 * eps]  # the cubic's f'' jumps at q = 1
+    qs = np.concatenate([q0, q0 + eps, q0 - eps])
+    out = wp.zeros((len(qs), 3), dtype=wp.float64, device="cpu")
+    wp.launch(k, dim=len(qs), inputs=[wp.array(qs, dtype=wp.float64, device="cpu"), out], device="cpu")
+    v = out.numpy()
+    n = len(q0)
+    f, _ = _py_shape(name, dim)
+    assert np.allclose(v[:n, 0], [f(q) for q in q0], rtol=1e-13, atol=1e-15)
+    inner = (q0 > eps) & (np.abs(q0 - 2.0) > 2 * eps)
+    fd1 = (v[n:2 * n, 0] - v[2 * n:, 0]) / (2 * eps)
+    fd2 = (v[n:2 * n, 1] - v[2 * n:, 1]) / (2 * eps)
+    assert np.allclose(v[:n, 1][inner], fd1[inner], rtol=1e-6, atol=1e-8)
+    assert np.allclose(v[:n, 2][inner], fd2[inner], rtol=1e-6, atol=1e-8)
+    far = q0 >= 2.0
+    assert far.any() and not v[:n][far].any()

@@ -91,7 +91,8 @@ CASES = {
     # the reflected shock next to the wall: reordering one process moves v by 1e-9
     "wall shock 2D": ("wall_shock", {"dim": 2, "nx": 60}, 0.3, False, None),
     # walls, an inlet and an outlet (particles made on every rank, each keeping its own): reordering one
-    # process moves the state by 3e-7 here
+    # process moves the state by 2e-8 to 1.4e-6 here (the growth of round-off is chaotic: changes of the code at
+    # round-off, such as the order of the neighbour lists, moved it over that range)
     "compression corner": ("compression_corner", {"dx": 0.05}, 0.33, False, None),
     # driven layers laid down afresh on every rank, each keeping its own (the double Mach reflection)
     "double Mach reflection": ("double_mach", {"ny": 20}, 0.035, False, 1e-10),
@@ -110,7 +111,7 @@ def test_ranks_give_the_one_process_answer(case, tmp_path):
     assert one["attrs"]["step"] >= 100
     if bound is None:
         floor = reordered_diff(name, params, t_end)
-        assert 0 < floor < 1e-6, floor
+        assert 0 < floor < 1e-5, floor
         bound = 10 * floor
     for ranks in (2, 3):
         out = tmp_path / f"r{ranks}"

@@ -158,3 +158,31 @@ def test_prune_keeps_exactly_the_pairs_inside_the_support(dim):
     for a in range(0, n, 37):
         kept = [b for b in order_before[a] if b in ref[a]]
         assert ns.nbr.numpy()[: ns.count.numpy()[a], a].tolist() == kept
+
+
+@pytest.mark.parametrize("dim,periodic", [(2, (True, False)), (3, (False, True, False))])
+def test_lists_with_a_halo_match_brute_force(dim, periodic):
+    """A rank's lists (warpsph.domains): its n particles list every particle among the first n + halo, the halo
+    particles get no lists of their own. On the CPU each pair is met once and listed on both sides
+    (kernels/grid_half.py), so a pair of an own particle and a halo one must be listed whichever of the two
+    meets it, and halo-halo pairs not at all."""
+    rng = np.random.default_rng(7 + dim)
+    n, halo = {2: 400, 3: 500}[dim], {2: 150, 3: 200}[dim]
+    L = np.array([2.0, 1.6, 1.3][:dim])
+    x = rng.uniform(0.0, 1.0, size=(n + halo, dim)) * L
+    h0 = 0.5 * (L.prod() / (n + halo)) ** (1.0 / dim)
+    h = h0 * rng.uniform(1.0, 1.6, size=n + halo)
+    skin = 1.1
+    period = tuple(float(L[k]) if periodic[k] else 0.0 for k in range(dim))
+    ref = brute_pairs(x, h, period, skin)
+    kmax = max(len(r) for r in ref) + 8
+    for sub in (1, 2):
+        ns = NeighborSearch(dim, wp.float64, n + halo, period, (0.0,) * dim, L, h0, skin=skin, kmax=kmax,
+                            device="cpu", sub=sub)
+        ns.update(wp.array(x, dtype=wp.types.vector(dim, wp.float64), device="cpu"),
+                  wp.array(h, dtype=wp.float64, device="cpu"), n, halo=halo)
+        assert ns.check() == (0, max(len(ref[a]) for a in range(n)))
+        got = ns.pairs_numpy(n)
+        assert [a for a in range(n) if got[a] != ref[a]] == []
+        assert any(b >= n for a in range(n) for b in got[a])
+        assert (ns.count.numpy()[n:n + halo] == 0).all()

@@ -4,6 +4,7 @@ import warp as wp
 
 from warpsph.kernels.common import SUPPORT
 from warpsph.kernels.grid import STATUS_PERIOD_TOO_SMALL, SUB_CAP, SUB_CPU, SUB_CUDA, grid_kernels
+from warpsph.kernels.grid_half import grid_half_kernels
 
 
 class NeighborSearch:
@@ -18,6 +19,7 @@ class NeighborSearch:
         self.dim, self.dtype = dim, dtype
         self.device = wp.get_device(device)
         self.k = grid_kernels(dim, dtype)
+        self.kh = None if self.device.is_cuda else grid_half_kernels(dim, dtype)  # the lists of sub > 1
         self.vec = wp.types.vector(dim, dtype)
         self.period = self.vec(*[float(p) for p in period])
         self.origin = self.vec(*[float(o) for o in origin])
@@ -27,6 +29,9 @@ class NeighborSearch:
         R0 = SUPPORT * h_hint * self.skin
         # cells per search radius: measured best per backend (kernels/grid.py); tests set both
         self.sub = SUB = int(sub) if sub else (SUB_CUDA if self.device.is_cuda else SUB_CPU)
+        if SUB > 1 and self.device.is_cuda:
+            # finer cells are the CPU's path (kernels/grid_half.py appends to other particles' lists)
+            raise ValueError(f"sub = {SUB}: cells finer than the search radius are built on the CPU only")
         dalloc = [1, 1, 1]
         # the table: cells of R / SUB at the starting h (periodic axes: room for h to halve), at most
         # about three buckets per particle (wider cells when capped: slower queries, same lists)
@@ -72,7 +77,15 @@ class NeighborSearch:
         self.capacity = capacity
         self.keys = wp.zeros(2 * capacity, dtype=wp.int32, device=dev)
         self.idx = wp.zeros(2 * capacity, dtype=wp.int32, device=dev)
-        self.nbr = wp.zeros((self.kmax, capacity), dtype=wp.int32, device=dev)
+        # indexed nbr[k, a] everywhere: column-major on CUDA (neighbouring threads read neighbouring words), and on
+        # the CPU a transposed view of row-major storage, so that its one thread walks each list through contiguous
+        # memory (the 3D step 9 % faster: docs/decisions/cpu-pair-loops.md)
+        if dev.is_cuda:
+            self.nbr = self.nbr_rows = wp.zeros((self.kmax, capacity), dtype=wp.int32, device=dev)
+        else:
+            # the storage kept by name as well (a view's own capacity does not count it: warpsph.estimate)
+            self.nbr_rows = wp.zeros((capacity, self.kmax), dtype=wp.int32, device=dev)
+            self.nbr = self.nbr_rows.transpose()
         self.count = wp.zeros(capacity, dtype=wp.int32, device=dev)
 
     def ensure(self, capacity, kmax=None):
@@ -105,19 +118,21 @@ class NeighborSearch:
         """After the particle data was permuted into sorted order, the sorted order is the identity."""
         wp.launch(self.k.identity_index, dim=n, inputs=[self.idx], device=self.device)
 
-    def build(self, x, h, n):
-        """Fill nbr/count for the first n particles (call sort first)."""
+    def build(self, x, h, n, halo=0):
+        """Fill nbr/count for the first n particles (call sort first; the halo particles after them, sorted too, are
+        listed as neighbours). On the CPU each pair is found once (kernels/grid_half.py)."""
         if self.sub == 1:
             wp.launch(self.k.build_plain, dim=n,
                       inputs=[x, h, self.dtype(self.skin), self.period, self.origin, self.width, self.dims,
                               self.start, self.end, self.idx, self.kmax, self.nbr, self.count, self.maxcount],
                       device=self.device)
         else:
-            wp.launch(self.k.build, dim=n,
+            self.count.zero_()
+            wp.launch(self.kh.build_half, dim=n + halo,
                       inputs=[x, h, self.dtype(self.skin), self.period, self.origin, self.width, self.dims,
-                              self.start, self.end, self.idx, self.kmax, self.rmax, self.subs, self.hcell, self.nbr,
-                              self.count, self.maxcount],
-                      device=self.device)
+                              self.start, self.end, self.idx, n, self.kmax, self.rmax, self.subs, self.hcell, self.nbr,
+                              self.count], device=self.device)
+            wp.launch(self.kh.finish, dim=n, inputs=[self.kmax, self.count, self.maxcount], device=self.device)
 
     def prune(self, x, h, n):
         """Drop the listed pairs outside the kernel support at the current x and h."""
@@ -127,7 +142,7 @@ class NeighborSearch:
         """Lists for the first n particles among the first n + halo (a rank's halo follows its own particles:
         warpsph.domains)."""
         self.sort(x, h, n + halo)
-        self.build(x, h, n)
+        self.build(x, h, n, halo)
 
     def check(self):
         """Host-side check (a synchronisation): raises if a list overflowed or a period is too short."""
