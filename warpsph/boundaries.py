@@ -5,6 +5,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from warpsph.errors import WarpsphError
+from warpsph.launches import launch
 
 
 @dataclass
@@ -146,11 +147,11 @@ class MovingShock:
         big = 1e30
         lo = [lo_ for lo_, _ in self.void] if self.void is not None else [big] * dim
         hi = [hi_ for _, hi_ in self.void] if self.void is not None else [-big] * dim
-        wp.launch(open_kernels(dim, dt).drive_moving_shock, dim=p.n,
-                  inputs=[p.x, p.tag, p.vol, s.clock, wp.vec3d(*n3), wp.float64(self.offset), wp.float64(self.speed),
-                          dt(rb), vec(*vb), dt(pb / (g1 * rb)), dt(ra), vec(*va), dt(pa / (g1 * ra)),
-                          vec(*lo), vec(*hi), 1 if self.void is not None else 0, p.v, p.e, p.rho, p.m],
-                  device=s.device)
+        launch(open_kernels(dim, dt).drive_moving_shock, dim=p.n,
+               inputs=[p.x, p.tag, p.vol, s.clock, wp.vec3d(*n3), wp.float64(self.offset), wp.float64(self.speed),
+                       dt(rb), vec(*vb), dt(pb / (g1 * rb)), dt(ra), vec(*va), dt(pa / (g1 * ra)),
+                       vec(*lo), vec(*hi), 1 if self.void is not None else 0, p.v, p.e, p.rho, p.m],
+               device=s.device)
 
 
 @dataclass

@@ -13,6 +13,7 @@ import warp as wp
 
 from warpsph.errors import WarpsphError
 from warpsph.kernels.common import vec_t
+from warpsph.launches import launch
 
 
 class Interval:
@@ -221,7 +222,7 @@ class Walls:
         x = wp.array(pts, dtype=vec, device=dev)
         dist = wp.zeros(len(pts), dtype=wp.float64, device=dev)
         nrm = wp.zeros(len(pts), dtype=vec, device=dev)
-        wp.launch(k.classify, dim=len(pts), inputs=[x, seg, nseg, mesh, float(max_dist), dist, nrm], device=dev)
+        launch(k.classify, dim=len(pts), inputs=[x, seg, nseg, mesh, float(max_dist), dist, nrm], device=dev)
         return dist.numpy(), nrm.numpy().reshape(-1, self.dim)
 
     def nearest(self, point):

@@ -13,6 +13,7 @@ import sys
 import warp as wp
 
 from warpsph.domains import global_dt
+from warpsph.launches import launch
 from warpsph.stages import evaluate
 
 
@@ -44,13 +45,13 @@ def kdk_step(s):
         s._stale = False
     if s.comm is not None:
         global_dt(s)
-    wp.launch(k.choose_dt, dim=1, inputs=[s.dt_min, s.clock, s.fail, s.step_dev, 1], device=dev)
-    wp.launch(k.kdk_drift, dim=p.n, inputs=[s.clock, s.lo, s.period, p.tag, s.acc, s.dedt, s._total, dual] + sh +
-              [s.v0, s.e0, s.e1, p.x, p.v, p.e], device=dev)
+    launch(k.choose_dt, dim=1, inputs=[s.dt_min, s.clock, s.fail, s.step_dev, 1], device=dev)
+    launch(k.kdk_drift, dim=p.n, inputs=[s.clock, s.lo, s.period, p.tag, s.acc, s.dedt, s._total, dual] + sh +
+           [s.v0, s.e0, s.e1, p.x, p.v, p.e], device=dev)
     _project(s)
     evaluate(s, want_dt=2, switch=True)
-    wp.launch(k.kdk_kick, dim=p.n, inputs=[s.clock, p.tag, s.acc, s.dedt, s._total, dual,
-                                           s.v0, s.e0, s.e1, p.v, p.e], device=dev)
+    launch(k.kdk_kick, dim=p.n, inputs=[s.clock, p.tag, s.acc, s.dedt, s._total, dual,
+                                        s.v0, s.e0, s.e1, p.v, p.e], device=dev)
 
 
 def rk2_step(s):
@@ -59,15 +60,15 @@ def rk2_step(s):
     dual = s.dtype(s.opts.dual_energy)
     if s.comm is not None:
         global_dt(s)
-    wp.launch(k.choose_dt, dim=1, inputs=[s.dt_min, s.clock, s.fail, s.step_dev, 0], device=dev)
-    wp.launch(k.save, dim=p.n, inputs=[p.x, p.v, p.e, s._total, s.x0, s.v0, s.e0], device=dev)
+    launch(k.choose_dt, dim=1, inputs=[s.dt_min, s.clock, s.fail, s.step_dev, 0], device=dev)
+    launch(k.save, dim=p.n, inputs=[p.x, p.v, p.e, s._total, s.x0, s.v0, s.e0], device=dev)
     evaluate(s, want_dt=False, switch=True)
-    wp.launch(k.stage1, dim=p.n, inputs=[s.clock, s.lo, s.period, p.tag, s.acc, s.dedt, s._total, dual] + sh +
-              [p.x, p.v, p.e], device=dev)
+    launch(k.stage1, dim=p.n, inputs=[s.clock, s.lo, s.period, p.tag, s.acc, s.dedt, s._total, dual] + sh +
+           [p.x, p.v, p.e], device=dev)
     _project(s)
     evaluate(s, want_dt=True, switch=False)
-    wp.launch(k.stage2, dim=p.n, inputs=[s.clock, s.lo, s.period, p.tag, s.acc, s.dedt, s._total, dual] + sh +
-              [s.x0, s.v0, s.e0, p.x, p.v, p.e], device=dev)
+    launch(k.stage2, dim=p.n, inputs=[s.clock, s.lo, s.period, p.tag, s.acc, s.dedt, s._total, dual] + sh +
+           [s.x0, s.v0, s.e0, p.x, p.v, p.e], device=dev)
     _project(s)
 
 
@@ -76,9 +77,9 @@ def step(s):
     (kdk_step if s.kdk else rk2_step)(s)
     _after_step(s)
     k, dev = s.ki, s.device
-    wp.launch(k.advance_clock, dim=1, inputs=[s.clock, s.step_dev], device=dev)
+    launch(k.advance_clock, dim=1, inputs=[s.clock, s.step_dev], device=dev)
     p = s.particles
-    wp.launch(k.health, dim=p.n, inputs=[p.x, p.v, p.e, p.rho, p.tag, s.step_dev, s.fail], device=dev)
+    launch(k.health, dim=p.n, inputs=[p.x, p.v, p.e, p.rho, p.tag, s.step_dev, s.fail], device=dev)
 
 
 def step_names(s):

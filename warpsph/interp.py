@@ -19,6 +19,7 @@ import numpy as np
 import warp as wp
 
 from warpsph.errors import WarpsphError
+from warpsph.launches import launch
 
 MODES = {"plain": 0, "shepard": 1, "linear": 2}
 
@@ -50,13 +51,13 @@ def interpolate(x, h, vol, values, points, mode="shepard", kernel="cubic", devic
     k = interp_kernels(dim, dtype, kernel)
     out = wp.zeros(len(points), dtype=dtype, device=dev)
     cover = wp.zeros(len(points), dtype=dtype, device=dev)
-    wp.launch(k, dim=len(points),
-              inputs=[wp.array(points, dtype=vec, device=dev), xa, ha,
-                      wp.array(np.asarray(vol, dtype=np.float64), dtype=dtype, device=dev),
-                      wp.array(np.asarray(values, dtype=np.float64), dtype=dtype, device=dev),
-                      wp.zeros(1, dtype=dtype, device=dev),  # the table of a projection (not read here)
-                      nb.period, nb.origin, nb.width, nb.dims, nb.start, nb.end, nb.idx, MODES[mode], out, cover],
-              device=dev)
+    launch(k, dim=len(points),
+           inputs=[wp.array(points, dtype=vec, device=dev), xa, ha,
+                   wp.array(np.asarray(vol, dtype=np.float64), dtype=dtype, device=dev),
+                   wp.array(np.asarray(values, dtype=np.float64), dtype=dtype, device=dev),
+                   wp.zeros(1, dtype=dtype, device=dev),  # the table of a projection (not read here)
+                   nb.period, nb.origin, nb.width, nb.dims, nb.start, nb.end, nb.idx, MODES[mode], out, cover],
+           device=dev)
     return out.numpy(), cover.numpy()
 
 
@@ -117,11 +118,11 @@ def project(x, h, vol, values, points, axis, mode="integral", kernel="cubic", de
     nb.sort(xa, ha, n)
     out = wp.zeros(len(points), dtype=dtype, device=dev)
     cover = wp.zeros(len(points), dtype=dtype, device=dev)
-    wp.launch(projection_kernel(dtype), dim=len(points),
-              inputs=[wp.array(points, dtype=vec, device=dev), xa, ha,
-                      wp.array(np.asarray(vol, dtype=np.float64), dtype=dtype, device=dev),
-                      wp.array(np.asarray(values, dtype=np.float64), dtype=dtype, device=dev),
-                      wp.array(column_table(kernel), dtype=dtype, device=dev),
-                      nb.period, nb.origin, nb.width, nb.dims, nb.start, nb.end, nb.idx, modes[mode], out, cover],
-              device=dev)
+    launch(projection_kernel(dtype), dim=len(points),
+           inputs=[wp.array(points, dtype=vec, device=dev), xa, ha,
+                   wp.array(np.asarray(vol, dtype=np.float64), dtype=dtype, device=dev),
+                   wp.array(np.asarray(values, dtype=np.float64), dtype=dtype, device=dev),
+                   wp.array(column_table(kernel), dtype=dtype, device=dev),
+                   nb.period, nb.origin, nb.width, nb.dims, nb.start, nb.end, nb.idx, modes[mode], out, cover],
+           device=dev)
     return out.numpy(), cover.numpy()

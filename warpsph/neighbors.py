@@ -5,6 +5,7 @@ import warp as wp
 from warpsph.kernels.common import SUPPORT
 from warpsph.kernels.grid import STATUS_PERIOD_TOO_SMALL, SUB_CAP, SUB_CPU, SUB_CUDA, grid_kernels
 from warpsph.kernels.grid_half import grid_half_kernels
+from warpsph.launches import launch
 
 
 class NeighborSearch:
@@ -99,44 +100,44 @@ class NeighborSearch:
         """Bucket the first n particles; afterwards idx[s] is the particle at sorted position s."""
         k, dev = self.k, self.device
         wp.copy(self.hrange, self._hrange0)
-        wp.launch(k.h_range, dim=n, inputs=[h, self.hrange], device=dev)
-        wp.launch(k.setup, dim=1, inputs=[self.hrange, self.dtype(self.skin), self.period, self.dalloc,
-                                          self.width, self.dims, self.status, self.rmax, self.sub, self.sub_cap,
-                                          self.subs],
-                  device=dev)
-        wp.launch(k.assign, dim=n, inputs=[x, self.origin, self.width, self.dims, self.keys, self.idx],
-                  device=dev)
+        launch(k.h_range, dim=n, inputs=[h, self.hrange], device=dev)
+        launch(k.setup, dim=1, inputs=[self.hrange, self.dtype(self.skin), self.period, self.dalloc,
+                                       self.width, self.dims, self.status, self.rmax, self.sub, self.sub_cap,
+                                       self.subs],
+               device=dev)
+        launch(k.assign, dim=n, inputs=[x, self.origin, self.width, self.dims, self.keys, self.idx],
+               device=dev)
         if self.sub > 1:
             self.hcell.zero_()
-            wp.launch(k.bucket_h, dim=n, inputs=[self.keys, h, self.hcell], device=dev)
+            launch(k.bucket_h, dim=n, inputs=[self.keys, h, self.hcell], device=dev)
         wp.utils.radix_sort_pairs(self.keys, self.idx, n)
         self.start.zero_()
         self.end.zero_()
-        wp.launch(k.ranges, dim=n, inputs=[self.keys, n, self.start, self.end], device=dev)
+        launch(k.ranges, dim=n, inputs=[self.keys, n, self.start, self.end], device=dev)
 
     def mark_sorted(self, n):
         """After the particle data was permuted into sorted order, the sorted order is the identity."""
-        wp.launch(self.k.identity_index, dim=n, inputs=[self.idx], device=self.device)
+        launch(self.k.identity_index, dim=n, inputs=[self.idx], device=self.device)
 
     def build(self, x, h, n, halo=0):
         """Fill nbr/count for the first n particles (call sort first; the halo particles after them, sorted too, are
         listed as neighbours). On the CPU each pair is found once (kernels/grid_half.py)."""
         if self.sub == 1:
-            wp.launch(self.k.build_plain, dim=n,
-                      inputs=[x, h, self.dtype(self.skin), self.period, self.origin, self.width, self.dims,
-                              self.start, self.end, self.idx, self.kmax, self.nbr, self.count, self.maxcount],
-                      device=self.device)
+            launch(self.k.build_plain, dim=n,
+                   inputs=[x, h, self.dtype(self.skin), self.period, self.origin, self.width, self.dims,
+                           self.start, self.end, self.idx, self.kmax, self.nbr, self.count, self.maxcount],
+                   device=self.device)
         else:
             self.count.zero_()
-            wp.launch(self.kh.build_half, dim=n + halo,
-                      inputs=[x, h, self.dtype(self.skin), self.period, self.origin, self.width, self.dims,
-                              self.start, self.end, self.idx, n, self.kmax, self.rmax, self.subs, self.hcell, self.nbr,
-                              self.count], device=self.device)
-            wp.launch(self.kh.finish, dim=n, inputs=[self.kmax, self.count, self.maxcount], device=self.device)
+            launch(self.kh.build_half, dim=n + halo,
+                   inputs=[x, h, self.dtype(self.skin), self.period, self.origin, self.width, self.dims,
+                           self.start, self.end, self.idx, n, self.kmax, self.rmax, self.subs, self.hcell, self.nbr,
+                           self.count], device=self.device)
+            launch(self.kh.finish, dim=n, inputs=[self.kmax, self.count, self.maxcount], device=self.device)
 
     def prune(self, x, h, n):
         """Drop the listed pairs outside the kernel support at the current x and h."""
-        wp.launch(self.k.prune, dim=n, inputs=[x, h, self.period, self.nbr, self.count], device=self.device)
+        launch(self.k.prune, dim=n, inputs=[x, h, self.period, self.nbr, self.count], device=self.device)
 
     def update(self, x, h, n, halo=0):
         """Lists for the first n particles among the first n + halo (a rank's halo follows its own particles:

@@ -6,6 +6,7 @@ from warpsph.kernels.common import dtype_of, vec_t
 from warpsph.kernels.grid import permute_kernel
 
 from warpsph.kernels.layout import Tag
+from warpsph.launches import launch
 
 # the tags by their old names (kernels/layout.py holds them)
 TAG_FLUID, TAG_GHOST, TAG_WALL, TAG_BUFFER, TAG_INLET, TAG_DRIVEN = (int(t) for t in Tag)
@@ -157,7 +158,7 @@ class Particles:
         for obj, name in targets:
             src = getattr(obj, name)
             dst = wp.zeros_like(src)
-            wp.launch(permute_kernel(src.dtype), dim=self.n, inputs=[src, idx, dst], device=self.device)
+            launch(permute_kernel(src.dtype), dim=self.n, inputs=[src, idx, dst], device=self.device)
             setattr(obj, name, dst)
 
     def nbytes(self):

@@ -15,6 +15,8 @@ from collections import namedtuple
 
 import warp as wp
 
+from warpsph.launches import launch
+
 Stage = namedtuple("Stage", "name run")
 # the order in which the features' stages join: in an evaluation the driven boundary's state comes before the
 # ghosts (which read it); after a step, shifting moves particles before the open and driven boundaries retag
@@ -74,15 +76,15 @@ def halo_gradients(s, ev):
 def density(s, ev=None):
     """Newton iterations for h on the number density (Hopkins), then the summation density at that h."""
     p, o, dev = s.particles, s.opts, s.device
-    wp.launch(s.kd.copy_h, dim=p.n, inputs=[p.h, p.tag, s.hlim, s.conv], device=dev)
+    launch(s.kd.copy_h, dim=p.n, inputs=[p.h, p.tag, s.hlim, s.conv], device=dev)
     iters = o.h_iterations
     count_ghost_volume = 1 if (o.ghost_volume_count and s.walls is not None) else 0
     for it in range(iters):
         final = 1 if (it == iters - 1) else 0
-        wp.launch(s.kd.newton, dim=p.n,
-                  inputs=[p.x, p.m, s.nb.nbr, s.nb.count, s.period, s.dtype(o.eta), s.hlim, s.dtype(o.skin),
-                          s.dtype(o.h_tol), final, s.clock, s.dtype(s.h_cap), s.ncap, count_ghost_volume, p.tag, p.vol,
-                          p.h, p.rho, s.numden, s.conv, s.nfail], device=dev)
+        launch(s.kd.newton, dim=p.n,
+               inputs=[p.x, p.m, s.nb.nbr, s.nb.count, s.period, s.dtype(o.eta), s.hlim, s.dtype(o.skin),
+                       s.dtype(o.h_tol), final, s.clock, s.dtype(s.h_cap), s.ncap, count_ghost_volume, p.tag, p.vol,
+                       p.h, p.rho, s.numden, s.conv, s.nfail], device=dev)
 
 
 def h_envelope(s, ev=None):
@@ -95,13 +97,13 @@ def h_envelope(s, ev=None):
     for k in range(o.h_envelope_passes):
         if k and s.comm is not None:
             s.halo.exchange([src], p.n)  # the halo's envelope of the pass before, as its owners found it
-        wp.launch(s.kd.envelope, dim=p.n, inputs=[p.x, src, s.nb.nbr, s.nb.count, s.period, s.dtype(o.h_envelope),
-                                                  s.hlim, s.dtype(o.skin), s.dtype(s.h_cap), p.tag, dst], device=dev)
+        launch(s.kd.envelope, dim=p.n, inputs=[p.x, src, s.nb.nbr, s.nb.count, s.period, s.dtype(o.h_envelope),
+                                               s.hlim, s.dtype(o.skin), s.dtype(s.h_cap), p.tag, dst], device=dev)
         src, dst = dst, src
     if src is not p.h:
         wp.copy(p.h, src, count=p.n)
-    wp.launch(s.kd.rho_at_h, dim=p.n, inputs=[p.x, p.m, p.h, s.nb.nbr, s.nb.count, s.period, p.tag, p.rho, s.numden],
-              device=dev)
+    launch(s.kd.rho_at_h, dim=p.n, inputs=[p.x, p.m, p.h, s.nb.nbr, s.nb.count, s.period, p.tag, p.rho, s.numden],
+           device=dev)
     if s.comm is not None:
         halo_density(s, ev)
 
@@ -116,12 +118,12 @@ def gradients(s, ev):
     the quadratic reconstruction) the Hessian fit."""
     p, o = s.particles, s.opts
     do_sw = 2 if ev.init_switch else (1 if (ev.switch and o.switch) else 0)
-    wp.launch(s.kg.first, dim=p.n,
-              inputs=[p.x, p.v, p.e, p.m, p.rho, p.h, s.nb.nbr, s.nb.count, s.period, s.dtype(s.scene.gamma),
-                      s.C, s.dv, s.de, p.div_v, p.p, p.cs, s.ddv, s.dde, s.nsing,
-                      do_sw, s.clock, s.s_prev, p.alpha, s.dtype(o.alpha_min), s.dtype(o.alpha_max), s.dtype(o.l0),
-                      s.dtype(o.l1), s.dtype(o.decay)],
-              device=s.device)
+    launch(s.kg.first, dim=p.n,
+           inputs=[p.x, p.v, p.e, p.m, p.rho, p.h, s.nb.nbr, s.nb.count, s.period, s.dtype(s.scene.gamma),
+                   s.C, s.dv, s.de, p.div_v, p.p, p.cs, s.ddv, s.dde, s.nsing,
+                   do_sw, s.clock, s.s_prev, p.alpha, s.dtype(o.alpha_min), s.dtype(o.alpha_max), s.dtype(o.l0),
+                   s.dtype(o.l1), s.dtype(o.decay)],
+           device=s.device)
 
 
 def forces(s, ev):
@@ -129,31 +131,31 @@ def forces(s, ev):
     p, o = s.particles, s.opts
     want_dt = ev.want_dt
     if want_dt:
-        wp.launch(s.ki.reset_dt, dim=1, inputs=[s.dt_min, s.clock], device=s.device)
+        launch(s.ki.reset_dt, dim=1, inputs=[s.dt_min, s.clock], device=s.device)
     if s.device.is_cuda:
         gather_forces(s, want_dt, s.acc, s.dedt)
         return
     # the CPU runs a kernel on one thread: each pair once, added to both sides (kernels/forces_half.py)
-    wp.launch(s.kh.mi1_zero, dim=p.n, inputs=[int(want_dt), s.clock, s.acc, s.dedt, s.vsig], device=s.device)
-    wp.launch(s.kh.mi1_half, dim=p.n,
-              inputs=[p.x, p.v, p.e, p.m, p.rho, p.h, p.p, p.cs, p.alpha, s.C, s.dv, s.de, s.ddv, s.dde,
-                      s.nb.nbr, s.nb.count, s.period, p.n, s.dtype(o.beta), s.dtype(o.alpha_u), s.dtype(o.eps),
-                      s.dtype(o.eta_crit), s.dtype(o.eta_fold), int(want_dt), s.clock, p.tag, s.acc, s.dedt, s.vsig],
-              device=s.device)
-    wp.launch(s.kh.mi1_finish, dim=p.n,
-              inputs=[p.v, p.h, p.cs, s.dtype(o.cfl), s.dtype(o.dv_cfl), int(want_dt), s._total, s.clock, p.tag,
-                      s.acc, s.dedt, s.vsig, s.dt_min], device=s.device)
+    launch(s.kh.mi1_zero, dim=p.n, inputs=[int(want_dt), s.clock, s.acc, s.dedt, s.vsig], device=s.device)
+    launch(s.kh.mi1_half, dim=p.n,
+           inputs=[p.x, p.v, p.e, p.m, p.rho, p.h, p.p, p.cs, p.alpha, s.C, s.dv, s.de, s.ddv, s.dde,
+                   s.nb.nbr, s.nb.count, s.period, p.n, s.dtype(o.beta), s.dtype(o.alpha_u), s.dtype(o.eps),
+                   s.dtype(o.eta_crit), s.dtype(o.eta_fold), int(want_dt), s.clock, p.tag, s.acc, s.dedt, s.vsig],
+           device=s.device)
+    launch(s.kh.mi1_finish, dim=p.n,
+           inputs=[p.v, p.h, p.cs, s.dtype(o.cfl), s.dtype(o.dv_cfl), int(want_dt), s._total, s.clock, p.tag,
+                   s.acc, s.dedt, s.vsig, s.dt_min], device=s.device)
 
 
 def gather_forces(s, want_dt, acc, dedt):
     """CUDA's force pass (one thread per particle, gathering every pair it lists) into acc and dedt."""
     p, o = s.particles, s.opts
-    wp.launch(s.kf.mi1, dim=p.n,
-              inputs=[p.x, p.v, p.e, p.m, p.rho, p.h, p.p, p.cs, p.alpha, s.C, s.dv, s.de,
-                      s.ddv, s.dde, s.nb.nbr, s.nb.count, s.period,
-                      s.dtype(o.beta), s.dtype(o.alpha_u), s.dtype(o.eps), s.dtype(o.eta_crit),
-                      s.dtype(o.eta_fold), s.dtype(o.cfl), s.dtype(o.dv_cfl), int(want_dt), s._total, s.clock,
-                      p.tag, acc, dedt, s.dt_min], device=s.device)
+    launch(s.kf.mi1, dim=p.n,
+           inputs=[p.x, p.v, p.e, p.m, p.rho, p.h, p.p, p.cs, p.alpha, s.C, s.dv, s.de,
+                   s.ddv, s.dde, s.nb.nbr, s.nb.count, s.period,
+                   s.dtype(o.beta), s.dtype(o.alpha_u), s.dtype(o.eps), s.dtype(o.eta_crit),
+                   s.dtype(o.eta_fold), s.dtype(o.cfl), s.dtype(o.dv_cfl), int(want_dt), s._total, s.clock,
+                   p.tag, acc, dedt, s.dt_min], device=s.device)
 
 
 def evaluation_stages(s):

@@ -15,6 +15,8 @@ is below.
 import numpy as np
 import warp as wp
 
+from warpsph.launches import launch
+
 GROW = 1.1  # particle arrays are sized (and regrown) to this factor over the live count
 
 
@@ -44,7 +46,7 @@ def flag_scan(s, flag):
     n = s.particles.n
     scan = wp.empty(n, dtype=wp.int32, device=s.device)
     wp.utils.array_scan(flag, scan, inclusive=False)
-    wp.launch(s.kc.count_kept, dim=1, inputs=[flag, scan, n, s._cnt], device=s.device)
+    launch(s.kc.count_kept, dim=1, inputs=[flag, scan, n, s._cnt], device=s.device)
     return scan, int(s._cnt.numpy()[0])
 
 
@@ -54,7 +56,7 @@ def compact(s, keep):
     scan, kept = flag_scan(s, keep)
     if kept < p.n:
         idx = wp.empty(kept, dtype=wp.int32, device=dev)
-        wp.launch(s.kc.compact_index, dim=p.n, inputs=[keep, scan, idx], device=dev)
+        launch(s.kc.compact_index, dim=p.n, inputs=[keep, scan, idx], device=dev)
         p.n = kept
         p.n_dev.assign(np.array([kept], dtype=np.int32))
         p.permute(idx, extra=s.carried())

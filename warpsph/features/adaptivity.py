@@ -19,6 +19,7 @@ from warpsph.features import Feature, compact, flag_scan, make_room
 from warpsph.kernels.adapt import adapt_kernels, merge_factor, split_factor
 from warpsph.kernels.shift import shift_kernels
 from warpsph.kernels.common import SUPPORT
+from warpsph.launches import launch
 from warpsph.stages import Stage, halo_state
 
 
@@ -165,10 +166,10 @@ class AdaptFeature(Feature):
         # positions only (after the step, from the last evaluation's lists): not conservative of
         # anything but the particle order, so it is kept off near shocks
         p, dev = s.particles, s.device
-        wp.launch(self.ks.shift_velocity, dim=p.n,
-                  inputs=[p.x, p.v, p.m, p.rho, p.h, p.tag, p.shock, s.dtype(s.opts.shock_threshold),
-                          s.nb.nbr, s.nb.count, s.period, self.vshift], device=dev)
-        wp.launch(self.ks.shift_apply, dim=p.n, inputs=[s.clock, self.vshift, s.lo, s.period, p.x], device=dev)
+        launch(self.ks.shift_velocity, dim=p.n,
+               inputs=[p.x, p.v, p.m, p.rho, p.h, p.tag, p.shock, s.dtype(s.opts.shock_threshold),
+                       s.nb.nbr, s.nb.count, s.period, self.vshift], device=dev)
+        launch(self.ks.shift_apply, dim=p.n, inputs=[s.clock, self.vshift, s.lo, s.period, p.x], device=dev)
 
     def chunk_limit(self, s, chunk):
         return max(1, min(chunk, s.opts.adapt_every - (s.step_count - self.last)))
@@ -199,23 +200,23 @@ class AdaptFeature(Feature):
         self._lists(s)
         if o.adapt_shock:
             self.dmin.zero_()
-            wp.launch(ka.min_div, dim=n, inputs=[p.div_v, p.tag, self.dmin], device=dev)
+            launch(ka.min_div, dim=n, inputs=[p.div_v, p.tag, self.dmin], device=dev)
             if comm is not None:
                 self.dmin.assign(np.array([comm.min(float(self.dmin.numpy()[0]))]))
-            wp.launch(ka.indicator, dim=n, inputs=[p.div_v, p.tag, self.dmin, p.h, p.cs, s.dtype(1.0e-3),
-                                                   nb.nbr, nb.count, p.shock], device=dev)
+            launch(ka.indicator, dim=n, inputs=[p.div_v, p.tag, self.dmin, p.h, p.cs, s.dtype(1.0e-3),
+                                                nb.nbr, nb.count, p.shock], device=dev)
         seg, nseg, mesh, _ = self.refine_geo
-        wp.launch(ka.target, dim=n, inputs=[p.x, p.tag, p.shock, s.dtype(self.ds_min), s.dtype(self.ds_max),
-                                            s.dtype(o.shock_threshold), 1 if o.adapt_shock else 0,
-                                            s.dtype(self.refine_dist),
-                                            seg, nseg, mesh, self.boxes, self.nbox, p.ds], device=dev)
+        launch(ka.target, dim=n, inputs=[p.x, p.tag, p.shock, s.dtype(self.ds_min), s.dtype(self.ds_max),
+                                         s.dtype(o.shock_threshold), 1 if o.adapt_shock else 0,
+                                         s.dtype(self.refine_dist),
+                                         seg, nseg, mesh, self.boxes, self.nbox, p.ds], device=dev)
         tmp = wp.empty_like(p.ds)
         src, dst = p.ds, tmp
         for _ in range(self.grade_passes):
             if comm is not None:
                 s.halo.exchange([src], n)  # the halo's spacing of the pass before, as its owners graded it
-            wp.launch(ka.grade, dim=n, inputs=[p.x, p.tag, nb.nbr, nb.count, s.period, s.dtype(o.c_r), src, dst],
-                      device=dev)
+            launch(ka.grade, dim=n, inputs=[p.x, p.tag, nb.nbr, nb.count, s.period, s.dtype(o.c_r), src, dst],
+                   device=dev)
             src, dst = dst, src
         p.ds = src
         merged = 0
@@ -228,14 +229,14 @@ class AdaptFeature(Feature):
                 # a pair may straddle two ranks: the halo's final spacing and entropy state, as their owners hold
                 # them, for the partner test and the merged particle
                 s.halo.exchange([p.ds, s.s_prev], n)
-            wp.launch(ka.merge_partner, dim=n, inputs=[p.x, p.tag, p.m, p.rho, p.ds, p.id, nb.nbr, nb.count,
-                                                       s.period, 1 if p.walls else 0, p.wd, p.wn,
-                                                       s.dtype(merge_factor(o.merge_factor)), s.dtype(self.rho_ref),
-                                                       partner, partner_id], device=dev)
+            launch(ka.merge_partner, dim=n, inputs=[p.x, p.tag, p.m, p.rho, p.ds, p.id, nb.nbr, nb.count,
+                                                    s.period, 1 if p.walls else 0, p.wd, p.wn,
+                                                    s.dtype(merge_factor(o.merge_factor)), s.dtype(self.rho_ref),
+                                                    partner, partner_id], device=dev)
             if comm is not None:
                 s.halo.exchange([partner_id], n)  # the halo's choices, as their owners made them
-            wp.launch(ka.merge_apply, dim=n, inputs=[partner, partner_id, s.period, s.lo, s.s_prev, p.x, p.v, p.m,
-                                                     p.rho, p.h, p.e, p.alpha, p.id, keep], device=dev)
+            launch(ka.merge_apply, dim=n, inputs=[partner, partner_id, s.period, s.lo, s.s_prev, p.x, p.v, p.m,
+                                                  p.rho, p.h, p.e, p.alpha, p.id, keep], device=dev)
             kept = compact(s, keep)
             # on several ranks the counters are the whole run's, the same on every rank
             merged = int(comm.sum(n - kept)) if comm is not None else n - kept
@@ -248,12 +249,12 @@ class AdaptFeature(Feature):
             if o.split_crowd > 0 and merged:
                 self._lists(s)  # merges moved and compacted particles: the lists (and the halo) must follow
             self.ncrowd.zero_()
-            wp.launch(ka.split_flags, dim=n, inputs=[p.tag, p.m, p.rho, p.ds, 1 if p.walls else 0, p.wd, p.x, p.h,
-                                                     s.dtype(o.eta), s.dtype(o.split_crowd),
-                                                     s.dtype(split_factor(s.dim, o.split_factor, o.merge_factor)),
-                                                     nb.nbr, nb.count, s.period, s.dtype(self.m_floor),
-                                                     s.dtype(self.rho_ref), flag, self.ncrowd],
-                      device=dev)
+            launch(ka.split_flags, dim=n, inputs=[p.tag, p.m, p.rho, p.ds, 1 if p.walls else 0, p.wd, p.x, p.h,
+                                                  s.dtype(o.eta), s.dtype(o.split_crowd),
+                                                  s.dtype(split_factor(s.dim, o.split_factor, o.merge_factor)),
+                                                  nb.nbr, nb.count, s.period, s.dtype(self.m_floor),
+                                                  s.dtype(self.rho_ref), flag, self.ncrowd],
+                   device=dev)
             scan, ns = flag_scan(s, flag)
             splits, order = ns, None
             # the daughters' ids: s.next_id on, in the order of their parents' ids among all the pass's parents
@@ -261,7 +262,7 @@ class AdaptFeature(Feature):
             mine = np.zeros(0, dtype=np.int64)
             if ns:
                 pid = wp.empty(ns, dtype=wp.int64, device=dev)
-                wp.launch(ka.flagged_ids, dim=n, inputs=[flag, scan, p.id, pid], device=dev)
+                launch(ka.flagged_ids, dim=n, inputs=[flag, scan, p.id, pid], device=dev)
                 mine = pid.numpy()
             every = mine
             if comm is not None:
@@ -274,11 +275,11 @@ class AdaptFeature(Feature):
                 order = wp.array(np.searchsorted(every, mine).astype(np.int32), dtype=wp.int32, device=dev)
                 new = ns * (ka.nd - 1)
                 make_room(s, new)
-                wp.launch(ka.split_apply, dim=n,
-                          inputs=[flag, scan, order, n, wp.int64(s.next_id), s.dtype(o.eta), s.period, s.lo,
-                                  s.s_prev, p.x,
-                                  p.v, p.m, p.rho, p.h, p.e, p.p, p.cs, p.div_v, p.shock, p.ds, p.alpha, p.tag, p.id],
-                          device=dev)
+                launch(ka.split_apply, dim=n,
+                       inputs=[flag, scan, order, n, wp.int64(s.next_id), s.dtype(o.eta), s.period, s.lo,
+                               s.s_prev, p.x,
+                               p.v, p.m, p.rho, p.h, p.e, p.p, p.cs, p.div_v, p.shock, p.ds, p.alpha, p.tag, p.id],
+                       device=dev)
                 p.n = n + new
                 p.n_dev.assign(np.array([p.n], dtype=np.int32))
             s.next_id += splits * (ka.nd - 1)

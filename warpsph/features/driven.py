@@ -11,6 +11,7 @@ import warp as wp
 
 from warpsph.features import Feature, compact, make_room
 from warpsph.kernels.walls import FAR
+from warpsph.launches import launch
 from warpsph.particles import TAG_DRIVEN
 from warpsph.stages import Stage
 
@@ -42,8 +43,8 @@ class DrivenFeature(Feature):
 
     def convert(self, s, ev=None):
         p = s.particles
-        wp.launch(s.kc.driven_convert, dim=p.n, inputs=[p.x, self.box_lo, self.box_hi, p.m, p.rho, p.tag, p.vol],
-                  device=s.device)
+        launch(s.kc.driven_convert, dim=p.n, inputs=[p.x, self.box_lo, self.box_hi, p.m, p.rho, p.tag, p.vol],
+               device=s.device)
 
     def chunk_limit(self, s, chunk):
         d = self.driven
@@ -56,7 +57,7 @@ class DrivenFeature(Feature):
         p, dev = s.particles, s.device
         s._stale = True
         keep = wp.empty(p.n, dtype=wp.int32, device=dev)
-        wp.launch(s.kc.keep_untagged, dim=p.n, inputs=[p.tag, TAG_DRIVEN, keep], device=dev)
+        launch(s.kc.keep_untagged, dim=p.n, inputs=[p.tag, TAG_DRIVEN, keep], device=dev)
         compact(s, keep)
         new = dict(self.driven.refill(s.time))
         k = len(np.asarray(new["m"]))

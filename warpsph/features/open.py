@@ -12,6 +12,7 @@ import warp as wp
 
 from warpsph.features import Feature, compact, make_room
 from warpsph.kernels.common import SUPPORT
+from warpsph.launches import launch
 from warpsph.stages import Stage
 
 
@@ -44,7 +45,7 @@ class OpenFeature(Feature):
 
     def convert(self, s, ev=None):
         p = s.particles
-        wp.launch(s.kc.convert, dim=p.n, inputs=[p.x, self.x_in, self.out_lo, self.out_hi, p.tag], device=s.device)
+        launch(s.kc.convert, dim=p.n, inputs=[p.x, self.x_in, self.out_lo, self.out_hi, p.tag], device=s.device)
 
     def chunk_limit(self, s, chunk):
         inl = self.open.inlet
@@ -62,14 +63,14 @@ class OpenFeature(Feature):
         if (o.outlet_lo or o.outlet_hi) and p.n > 0:
             n = p.n
             keep = wp.empty(n, dtype=wp.int32, device=dev)
-            wp.launch(ko.keep_flags, dim=n, inputs=[p.x, p.tag, self.rm_lo, self.rm_hi, keep], device=dev)
+            launch(ko.keep_flags, dim=n, inputs=[p.x, p.tag, self.rm_lo, self.rm_hi, keep], device=dev)
             gone = n - compact(s, keep)
             s.stats["outflow"] += s.comm.sum(gone) if s.comm is not None else gone
         inl = o.inlet
         if inl is None:
             return
         self.tail.fill_(s.dtype(1e30))
-        wp.launch(ko.inlet_tail, dim=p.n, inputs=[p.x, p.tag, self.tail], device=dev)
+        launch(ko.inlet_tail, dim=p.n, inputs=[p.x, p.tag, self.tail], device=dev)
         tail = float(self.tail.numpy()[0])
         if s.comm is not None:
             tail = s.comm.min(tail)  # the inlet's last layer on any rank: every rank emits the same layers
@@ -84,12 +85,12 @@ class OpenFeature(Feature):
         new = layers * per
         make_room(s, new)
         o_ = s.opts
-        wp.launch(ko.emit, dim=new,
-                  inputs=[p.n, per, s.dtype(tail - inl.spacing), s.dtype(inl.spacing), self.template,
-                          s.vec(*inl.v), s.dtype(inl.e), s.dtype(inl.rho), self.template_vol,
-                          self.template_h, s.dtype(o_.alpha_min if o_.switch else o_.alpha_max),
-                          wp.int64(s.next_id), p.x, p.v, p.e, p.rho, p.m, p.h, p.alpha, p.tag, p.id, p.div_v],
-                  device=dev)
+        launch(ko.emit, dim=new,
+               inputs=[p.n, per, s.dtype(tail - inl.spacing), s.dtype(inl.spacing), self.template,
+                       s.vec(*inl.v), s.dtype(inl.e), s.dtype(inl.rho), self.template_vol,
+                       self.template_h, s.dtype(o_.alpha_min if o_.switch else o_.alpha_max),
+                       wp.int64(s.next_id), p.x, p.v, p.e, p.rho, p.m, p.h, p.alpha, p.tag, p.id, p.div_v],
+               device=dev)
         s.next_id += new
         s.stats["inflow"] += new
         p.n += new

@@ -8,12 +8,12 @@ particle that crossed a wall back into the fluid (after each drift or stage).
 from dataclasses import dataclass
 
 import numpy as np
-import warp as wp
 
 from warpsph.errors import WarpsphError
 
 from warpsph.features import Feature
 from warpsph.kernels.walls import FAR, wall_kernels
+from warpsph.launches import launch
 from warpsph.stages import Stage
 
 
@@ -61,15 +61,15 @@ class WallFeature(Feature):
     def update(self, s, ev=None):
         p, o = s.particles, s.opts
         seg, nseg, mesh, _ = self.geo
-        wp.launch(self.kw.update, dim=p.n,
-                  inputs=[p.x, p.tag, s.nb.nbr, s.nb.count, s.period, s.dtype(s.scene.gamma - 1.0),
-                          0 if self.walls.slip else 1, s.hlim, s.dtype(o.skin), s.dtype(self.hmax),
-                          seg, nseg, mesh, s.clock,
-                          p.v, p.e, p.m, p.rho, p.h, p.vol, p.wn, p.wd, s.npen], device=s.device)
+        launch(self.kw.update, dim=p.n,
+               inputs=[p.x, p.tag, s.nb.nbr, s.nb.count, s.period, s.dtype(s.scene.gamma - 1.0),
+                       0 if self.walls.slip else 1, s.hlim, s.dtype(o.skin), s.dtype(self.hmax),
+                       seg, nseg, mesh, s.clock,
+                       p.v, p.e, p.m, p.rho, p.h, p.vol, p.wn, p.wd, s.npen], device=s.device)
 
     def project(self, s, ev=None):
         p = s.particles
         seg, nseg, mesh, _ = self.geo
-        wp.launch(self.kw.project, dim=p.n, inputs=[p.tag, p.wd, p.m, p.rho, p.h, seg, nseg, mesh,
-                                                    s.dtype(0.5 * s.opts.shield), s.clock, p.x, s.nproj],
-                  device=s.device)
+        launch(self.kw.project, dim=p.n, inputs=[p.tag, p.wd, p.m, p.rho, p.h, seg, nseg, mesh,
+                                                 s.dtype(0.5 * s.opts.shield), s.clock, p.x, s.nproj],
+               device=s.device)

@@ -1,0 +1,49 @@
+"""Recorded launches (warpsph.launches): a replayed command must do what a fresh wp.launch would, whatever changed
+between two launches of the same kernel."""
+import gc
+
+import numpy as np
+import warp as wp
+
+from warpsph import launches
+from warpsph.launches import launch
+
+
+@wp.kernel(module="test_launches")
+def _axpy(a: wp.array(dtype=wp.float64), x: wp.float64, k: int, out: wp.array(dtype=wp.float64)):
+    i = wp.tid()
+    out[i] = a[i] * x + wp.float64(k)
+
+
+def test_replayed_launches_follow_every_change_of_their_inputs():
+    a = wp.array(np.arange(8, dtype=np.float64), dtype=wp.float64, device="cpu")
+    out = wp.zeros(8, dtype=wp.float64, device="cpu")
+    launches._cache.clear()
+
+    def run(arr, x, k, n, dst):
+        dst.zero_()
+        launch(_axpy, dim=n, inputs=[arr, wp.float64(x), k, dst], device="cpu")
+        return dst.numpy()
+
+    ref = np.arange(8.0)
+    assert np.array_equal(run(a, 2.0, 1, 8, out), 2 * ref + 1)
+    assert np.array_equal(run(a, 3.0, 1, 8, out), 3 * ref + 1)        # a scalar changed
+    assert np.array_equal(run(a, 2.0, 1, 8, out), 2 * ref + 1)        # back to a recorded command
+    assert np.array_equal(run(a, 2.0, 5, 8, out), 2 * ref + 5)        # an int argument
+    got = run(a, 2.0, 1, 3, out)                                      # a smaller launch
+    assert np.array_equal(got[:3], 2 * ref[:3] + 1) and not got[3:].any()
+    assert np.array_equal(run(a, 2.0, 1, 8, out), 2 * ref + 1)        # and the full one again
+    b = wp.array(np.full(8, 10.0), dtype=wp.float64, device="cpu")
+    assert np.array_equal(run(b, 2.0, 1, 8, out), np.full(8, 21.0))   # another array
+    other = wp.zeros(8, dtype=wp.float64, device="cpu")
+    out.zero_()
+    assert np.array_equal(run(a, 2.0, 1, 8, other), 2 * ref + 1) and not out.numpy().any()  # another output
+    slots = launches._cache[(_axpy, "cpu")]
+    assert 1 <= len(slots) <= launches.SLOTS
+    # a command recorded with an array that was freed never matches again, even where a new array takes its place
+    c = wp.array(np.ones(8), dtype=wp.float64, device="cpu")
+    run(c, 1.0, 0, 8, out)
+    del c
+    gc.collect()
+    d = wp.array(np.full(8, 7.0), dtype=wp.float64, device="cpu")
+    assert np.array_equal(run(d, 1.0, 0, 8, out), np.full(8, 7.0))
