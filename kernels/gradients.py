@@ -50,18 +50,13 @@ def fit_moments(dim):
     def need(ex):
         if ex in where:
             return where[ex]
-        # split off one power of the first variable present: ex = (ex - e_k) + e_k, both already known
+        # split off one power of the first variable present: ex = (ex - e_k) + e_k, the rest found first
         k = next(i for i in range(dim) if ex[i])
-        rest = tuple(ex[i] - (1 if i == k else 0) for i in range(dim))
-        if sum(rest) >= 2:
-            half = need(rest)
-            lo = k
-        else:
-            half, lo = where[rest], k
+        rest = need(tuple(ex[i] - (1 if i == k else 0) for i in range(dim)))
         where[ex] = dim + len(mono)
         mono.append(ex)
-        left.append(half)
-        right.append(lo)
+        left.append(rest)
+        right.append(k)
         return where[ex]
 
     NP = len(terms)

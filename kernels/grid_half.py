@@ -1,15 +1,15 @@
 """The CPU's list build: each pair found once, listed on both sides.
 
-The lists are the same as kernels/grid.py's `build` makes (every pair with |x_ab| < skin max(R_a, R_b), on the
-same cells of R / sub and with the same cell skipping), but a query scans only the forward half of its stencil:
+The lists hold every pair with |x_ab| < skin max(R_a, R_b), as kernels/grid.py's `build_plain` does, on cells of
+R / sub (skipping the cells no pair can reach across), but a query scans only the forward half of its stencil:
 the cells whose offset (q_2, q_1, q_0) from its own is lexicographically positive, and in its own cell only the
 particles of higher index. The offset of b's cell seen from a is minus the offset of a's cell seen from b (on an
 axis of at least 2 sub + 1 cells the stencil offsets wrap to distinct cells; on a shorter axis, scanned whole,
 the offset is the difference of the wrapped cell coordinates), so every pair is met by exactly one of its two
 particles, which appends each to the other's list. That halves the distance tests. Warp's CPU backend runs a
 kernel on one thread, so the appends to another particle's list do not race; CUDA keeps the gather build.
-Entries land in the order the pairs are met, not in the order of `build`: the sums over a list change at
-round-off only. A rank's halo particles (index n and above) scan as well but have no list of their own.
+Entries land in the order the pairs are met, not stencil cell by stencil cell as a gather would list them: the
+sums over a list change at round-off only. A rank's halo particles (index n and above) scan as well but have no list of their own.
 """
 import functools
 from types import SimpleNamespace
