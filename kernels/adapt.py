@@ -1,12 +1,7 @@
 """Adaptive resolution: reference spacing, split and merge (Sun et al. 2021, volume based), run in
 parallel on the device in the manner of Haftu et al. (2022). Shock-limited shifting: kernels/shift.py.
 
-Reference spacing (Villodi & Ramachandran, eq. 1-3). The shock indicator of a fluid particle is
-s_i = div_v_i / min_j div_v_j where the divergence is negative (0 elsewhere), widened to the
-largest value among its neighbours; a compression slower than 1e-3 c / h counts as none. ds = ds_min where the widened indicator exceeds the threshold
-or within `body_distance` of a wall, ds_max elsewhere; then a few grading passes take
-ds_a = min(ds_a, C_r min_b ds_b), so ds grows by C_r per neighbour ring away from refined zones.
-V_ref = ds^d.
+Reference spacing (the shock indicator, the target spacing and its grading): kernels/spacing.py.
 
 Split: a fluid particle with V = m / rho > 8 V_ref / 5 becomes 2^d daughters of mass m / 2^d at the
 centres of the 2^d sub-cells of its cell (side min(V^(1/d), h / eta)), with its velocity, e, rho and switch
@@ -22,7 +17,10 @@ are broken by id, and a pair may straddle two ranks: both see it, the smaller id
 particle); the pair becomes one particle at the centre of mass with the summed mass, the mass-weighted velocity
 and the specific internal energy that keeps the total energy, and volume V_a + V_b. Daughters' ids follow
 their parents' id order, so splits and merges pick the same particles and ids on any number of ranks.
-Both conserve mass, momentum and total energy to round-off. Slots come from prefix sums over
+Both conserve mass, momentum and total energy to round-off, and hand the leapfrog's pending rates on: the
+daughters take their parent's acceleration and energy rate, a merged particle its pair's mass-weighted sums (so
+the summed momentum and energy rates are kept), and split_flags bounds the next step by the daughters' h.
+Slots come from prefix sums over
 flags rather than atomic counters, so where each new particle lands, and so the whole run, does not
 depend on thread scheduling.
 """
@@ -31,9 +29,10 @@ from types import SimpleNamespace
 
 import warp as wp
 
-from .common import geometry, module_name, vec_t
+from .common import SUPPORT, gas, geometry, module_name, vec_t
 from .layout import FLUID
-from .walls import FAR, HALF_FAR, geometry_query
+from .spacing import spacing_kernels
+from .walls import FAR, HALF_FAR
 
 SPLIT_FACTOR = 8.0 / 5.0
 MERGE_FACTOR = 2.0 / 3.0
@@ -59,8 +58,8 @@ def split_factor(dim, requested=0.0, merge=0.0):
 @functools.lru_cache(maxsize=None)
 def adapt_kernels(dim, dtype, kernel="cubic"):
     sep = geometry(dim, dtype).separation
+    G = gas(dtype)
     vec = vec_t(dim, dtype)
-    query = geometry_query(dim, dtype)
     nd = 2 ** dim
     nd_minus_1 = nd - 1  # hoisted: in-kernel literal arithmetic is float32
     # merge pairing: squared distances within this relative margin of the nearest tie (far above the round-off
@@ -68,78 +67,9 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
     TIE = 1.0e-6 if dtype == wp.float64 else 1.0e-3
     inv_nd = 1.0 / nd
     inv_dim = 1.0 / dim
+    sp = spacing_kernels(dim, dtype)
+    within = sp.within
     mod = module_name(f"warpsph_adapt_{dim}d_{dtype.__name__}_{kernel}")
-
-    @wp.kernel(module=mod)
-    def min_div(div_v: wp.array(dtype=dtype), tag: wp.array(dtype=wp.int32), out: wp.array(dtype=dtype)):
-        i = wp.tid()
-        if tag[i] == FLUID:
-            wp.atomic_min(out, 0, div_v[i])
-
-    @wp.kernel(module=mod)
-    def indicator(div_v: wp.array(dtype=dtype), tag: wp.array(dtype=wp.int32), dmin: wp.array(dtype=dtype),
-                  h: wp.array(dtype=dtype), cs: wp.array(dtype=dtype), floor: dtype,
-                  nbr: wp.array2d(dtype=wp.int32), count: wp.array(dtype=wp.int32), shock: wp.array(dtype=dtype)):
-        # compression slower than `floor` times the sound-crossing rate c / h is not a shock (so
-        # round-off in a uniform flow never refines)
-        a = wp.tid()
-        dm = dmin[0]
-        s = dtype(0.0)
-        if dm < dtype(0.0):
-            if tag[a] == FLUID and div_v[a] * h[a] < -floor * cs[a]:
-                s = div_v[a] / dm
-            for k in range(count[a]):
-                b = nbr[k, a]
-                if tag[b] == FLUID and div_v[b] * h[b] < -floor * cs[b]:
-                    s = wp.max(s, div_v[b] / dm)
-        shock[a] = s
-
-    @wp.kernel(module=mod)
-    def target(x: wp.array(dtype=vec), tag: wp.array(dtype=wp.int32), shock: wp.array(dtype=dtype),
-               ds_min: dtype, ds_max: dtype, threshold: dtype, use_shock: int, body_distance: dtype,
-               seg: wp.array(dtype=wp.vec4d), nseg: int, mesh: wp.uint64, boxes: wp.array(dtype=vec), nbox: int,
-               ds: wp.array(dtype=dtype)):
-        a = wp.tid()
-        if tag[a] != FLUID:
-            return
-        d = ds_max
-        if use_shock != 0 and shock[a] > threshold:
-            d = ds_min
-        xa = x[a]
-        for j in range(nbox):
-            lo = boxes[2 * j]
-            hi = boxes[2 * j + 1]
-            inside = True
-            for k in range(wp.static(dim)):
-                if xa[k] < lo[k] or xa[k] > hi[k]:
-                    inside = False
-            if inside:
-                d = ds_min
-        if body_distance > dtype(0.0) and d > ds_min:
-            r = query(xa, seg, nseg, mesh, body_distance)
-            if r[0] < body_distance:
-                d = ds_min
-        ds[a] = d
-
-    @wp.kernel(module=mod)
-    def grade(x: wp.array(dtype=vec), tag: wp.array(dtype=wp.int32), nbr: wp.array2d(dtype=wp.int32),
-              count: wp.array(dtype=wp.int32), period: vec, c_r: dtype, ds_in: wp.array(dtype=dtype),
-              ds_out: wp.array(dtype=dtype)):
-        # ds grows by c_r per particle layer away from a refined zone: after layers of widths
-        # ds_0, c_r ds_0, ... the distance covered is d = ds_0 (c_r^k - 1) / (c_r - 1), so
-        # ds(d) = ds_0 + (c_r - 1) d. One pass relaxes this along every listed pair; repeated
-        # passes give the distance transform over chains of neighbours.
-        a = wp.tid()
-        d = ds_in[a]
-        if tag[a] == FLUID:
-            xa = x[a]
-            g = c_r - dtype(1.0)
-            for k in range(count[a]):
-                b = nbr[k, a]
-                if tag[b] == FLUID:
-                    r = wp.length(sep(xa, x[b], period))
-                    d = wp.min(d, ds_in[b] + g * r)
-        ds_out[a] = d
 
     @wp.func
     def vol_ratio(m: dtype, rho: dtype, ds: dtype):
@@ -180,18 +110,19 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
     @wp.kernel(module=mod)
     def merge_partner(x: wp.array(dtype=vec), tag: wp.array(dtype=wp.int32), m: wp.array(dtype=dtype),
                       rho: wp.array(dtype=dtype), ds: wp.array(dtype=dtype), ids: wp.array(dtype=wp.int64),
-                      nbr: wp.array2d(dtype=wp.int32), count: wp.array(dtype=wp.int32), period: vec, walls: int,
-                      wd: wp.array(dtype=dtype), wn: wp.array(dtype=vec), merge_v: dtype, rho_ref: dtype,
+                      h: wp.array(dtype=dtype), nbr: wp.array2d(dtype=wp.int32), count: wp.array(dtype=wp.int32),
+                      period: vec, walls: int, wd: wp.array(dtype=dtype), wn: wp.array(dtype=vec), merge_v: dtype, rho_ref: dtype,
                       partner: wp.array(dtype=wp.int32), partner_id: wp.array(dtype=wp.int64)):
         a = wp.tid()
         partner[a] = -1
         partner_id[a] = wp.int64(-1)
         if tag[a] != FLUID or vol_ratio(m[a], wp.where(rho_ref > dtype(0.0), rho_ref, rho[a]), ds[a]) >= merge_v:
             return
+        # within the pair's kernel support only: the pairing is then the same on any lists that cover it
         best = dtype(FAR)
         for k in range(count[a]):
             b = nbr[k, a]
-            if tag[b] == FLUID:
+            if tag[b] == FLUID and within(x, h, period, a, b):
                 dx = sep(x[a], x[b], period)
                 best = wp.min(best, wp.dot(dx, dx))
         # the nearest fluid neighbour; distances within a relative TIE of the nearest count as equal, and among
@@ -202,7 +133,7 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
         kb = int(0)
         for k in range(count[a]):
             b = nbr[k, a]
-            if tag[b] == FLUID:
+            if tag[b] == FLUID and within(x, h, period, a, b):
                 dx = sep(x[a], x[b], period)
                 if wp.dot(dx, dx) <= lim:
                     kk = pair_key(ids[a], ids[b])
@@ -230,7 +161,8 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
                     lo: vec, s_prev: wp.array(dtype=dtype), x: wp.array(dtype=vec), v: wp.array(dtype=vec),
                     m: wp.array(dtype=dtype), rho: wp.array(dtype=dtype), h: wp.array(dtype=dtype),
                     e: wp.array(dtype=dtype), alpha: wp.array(dtype=dtype), ids: wp.array(dtype=wp.int64),
-                    keep: wp.array(dtype=wp.int32)):
+                    gamma: dtype, total: int, p: wp.array(dtype=dtype), cs: wp.array(dtype=dtype),
+                    acc: wp.array(dtype=vec), dedt: wp.array(dtype=dtype), keep: wp.array(dtype=wp.int32)):
         # a mutual pair (each the other's choice, by id: on several ranks b may be a halo particle, whose choice
         # its owner made and the halo carries) becomes one particle in the slot of the smaller id; the other
         # slot is dropped, by this rank or by b's owner, which sees the same pair from b's side
@@ -269,6 +201,16 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
         h[a] = wp.pow(wp.pow(h[a], dtype(dim)) + wp.pow(h[b], dtype(dim)), dtype(inv_dim))
         alpha[a] = wp.max(alpha[a], alpha[b])
         s_prev[a] = (ma * s_prev[a] + mb * s_prev[b]) / mt
+        pn, cn = G.ideal_gas(rho[a], en, gamma)
+        p[a] = pn
+        cs[a] = cn
+        # the pair's summed momentum and energy rates, for the leapfrog's opening kick (dedt: dE/dt of E = e + v^2/2
+        # where total != 0, else de/dt)
+        an = (ma * acc[a] + mb * acc[b]) / mt
+        ka = wp.where(total == 0, wp.dot(va, acc[a]), dtype(0.0))
+        kb = wp.where(total == 0, wp.dot(vb, acc[b]), dtype(0.0))
+        dedt[a] = (ma * (dedt[a] + ka) + mb * (dedt[b] + kb)) / mt - wp.where(total == 0, wp.dot(vn, an), dtype(0.0))
+        acc[a] = an
 
     @wp.kernel(module=mod)
     def flagged_ids(flag: wp.array(dtype=wp.int32), scan: wp.array(dtype=wp.int32), ids: wp.array(dtype=wp.int64),
@@ -282,11 +224,16 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
                     ds: wp.array(dtype=dtype), walls: int, wd: wp.array(dtype=dtype),
                     x: wp.array(dtype=vec), h: wp.array(dtype=dtype), eta: dtype, crowd: dtype, split_f: dtype,
                     nbr: wp.array2d(dtype=wp.int32), count: wp.array(dtype=wp.int32), period: vec,
-                    m_floor: dtype, rho_ref: dtype, flag: wp.array(dtype=wp.int32), ncrowd: wp.array(dtype=wp.int32)):
+                    m_floor: dtype, rho_ref: dtype, v: wp.array(dtype=vec), cs: wp.array(dtype=dtype),
+                    acc: wp.array(dtype=vec), cfl: dtype, dv_cfl: dtype, keep: wp.array(dtype=wp.int32),
+                    flag: wp.array(dtype=wp.int32), ncrowd: wp.array(dtype=wp.int32), dt_min: wp.array(dtype=dtype)):
+        # run after the merges and before their compaction, on the pass's lists: a merged particle is in the slot of
+        # its smaller id (at the pair's centre of mass), and the slot a merge emptied (keep = 0) is passed over
         a = wp.tid()
         f = int(0)
         ra = wp.where(rho_ref > dtype(0.0), rho_ref, rho[a])
-        if tag[a] == FLUID and vol_ratio(m[a], ra, ds[a]) > split_f and m[a] * dtype(inv_nd) >= m_floor:
+        if tag[a] == FLUID and keep[a] != 0 and vol_ratio(m[a], ra, ds[a]) > split_f and \
+                m[a] * dtype(inv_nd) >= m_floor:
             if not too_close_to_split(walls, wd, m, rho, a):
                 f = 1
                 if crowd > dtype(0.0):
@@ -299,12 +246,29 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
                     xa = x[a]
                     crowded = int(0)
                     for k in range(count[a]):
-                        dx = sep(xa, x[nbr[k, a]], period)
-                        if wp.dot(dx, dx) < lim2:
+                        b = nbr[k, a]
+                        dx = sep(xa, x[b], period)
+                        if wp.dot(dx, dx) < lim2 and keep[b] != 0:
                             crowded = 1
                     if crowded != 0:
                         f = 0
                         wp.atomic_add(ncrowd, 0, 1)
+        if f != 0:
+            # the step the daughters allow (h / 2, the parent's rates and signal speed over its neighbours, as
+            # the force pass finds them): the next step starts from the carried rates, not a fresh evaluation
+            xa = x[a]
+            va = v[a]
+            ca = cs[a]
+            Ra = dtype(SUPPORT) * h[a]
+            vmax = ca
+            for k in range(count[a]):
+                b = nbr[k, a]
+                dx = sep(xa, x[b], period)
+                r2 = wp.dot(dx, dx)
+                R = wp.max(Ra, dtype(SUPPORT) * h[b])
+                if r2 < R * R and r2 > dtype(0.0) and keep[b] != 0:
+                    vmax = wp.max(vmax, G.signal_speed(ca, cs[b], wp.dot(va - v[b], dx), wp.sqrt(r2)))
+            wp.atomic_min(dt_min, 0, G.dt_limit(dtype(0.5) * h[a], ca, vmax, wp.length(acc[a]), cfl, dv_cfl))
         flag[a] = f
 
     @wp.kernel(module=mod)
@@ -315,7 +279,8 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
                     rho: wp.array(dtype=dtype), h: wp.array(dtype=dtype), e: wp.array(dtype=dtype),
                     p: wp.array(dtype=dtype), cs: wp.array(dtype=dtype), div_v: wp.array(dtype=dtype),
                     shock: wp.array(dtype=dtype), ds: wp.array(dtype=dtype), alpha: wp.array(dtype=dtype),
-                    tag: wp.array(dtype=wp.int32), ids: wp.array(dtype=wp.int64)):
+                    tag: wp.array(dtype=wp.int32), ids: wp.array(dtype=wp.int64), acc: wp.array(dtype=vec),
+                    dedt: wp.array(dtype=dtype)):
         a = wp.tid()
         if flag[a] == 0:
             return
@@ -351,6 +316,8 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
                 alpha[j] = alpha[a]
                 tag[j] = tag[a]
                 s_prev[j] = s_prev[a]
+                acc[j] = acc[a]  # the parent's rates (per unit mass): the daughters' opening kick
+                dedt[j] = dedt[a]
                 # by the parent's place among all the parents of the pass in id order, not by its slot: the
                 # daughters' ids are then those of one process on any number of ranks
                 ids[j] = id0 + wp.int64(order[scan[a]]) * wp.int64(nd_minus_1) + wp.int64(c - 1)
@@ -358,6 +325,6 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
             m[j] = md
             h[j] = hd
 
-    return SimpleNamespace(min_div=min_div, indicator=indicator, target=target, grade=grade,
+    return SimpleNamespace(min_div=sp.min_div, indicator=sp.indicator, target=sp.target, grade=sp.grade,
                            merge_partner=merge_partner, merge_apply=merge_apply, flagged_ids=flagged_ids,
                            split_flags=split_flags, split_apply=split_apply, nd=nd)

@@ -276,6 +276,35 @@ def geometry(dim, dtype):
     return SimpleNamespace(separation=separation)
 
 
+@functools.lru_cache(maxsize=None)
+def gas(dtype):
+    """One particle's equation of state, signal speed against a neighbour and time-step limit: shared by the
+    gradient and force passes and by the adaptivity pass, which sets them for the particles it makes."""
+
+    @wp.func
+    def ideal_gas(ra: dtype, ea: dtype, gamma: dtype):
+        """p = (gamma - 1) rho e and c = sqrt(gamma max(p, 0) / rho)."""
+        pa = (gamma - dtype(1.0)) * ra * ea
+        return pa, wp.sqrt(gamma * wp.max(pa, dtype(0.0)) / ra)
+
+    @wp.func
+    def signal_speed(ca: dtype, cb: dtype, vdx: dtype, r: dtype):
+        """c_a + c_b - 3 min(0, v_ab . x_ab / r), the pair's signal speed."""
+        return ca + cb - dtype(3.0) * wp.min(dtype(0.0), vdx / r)
+
+    @wp.func
+    def dt_limit(ha: dtype, ca: dtype, vsig: dtype, amag: dtype, cfl: dtype, dv_cfl: dtype):
+        """The step one particle allows: cfl h / max(vsig, c), 0.25 sqrt(h / |a|) and (dv_cfl > 0) dv_cfl c / |a|."""
+        dta = cfl * ha / wp.max(vsig, ca)
+        if amag > dtype(0.0):
+            dta = wp.min(dta, dtype(0.25) * wp.sqrt(ha / amag))
+            if dv_cfl > dtype(0.0):
+                dta = wp.min(dta, dv_cfl * ca / amag)
+        return dta
+
+    return SimpleNamespace(ideal_gas=ideal_gas, signal_speed=signal_speed, dt_limit=dt_limit)
+
+
 def sym_pairs(dim):
     """The off-diagonal entries (i, j), i < j, of a packed symmetric matrix, in storage order."""
     return [(i, j) for i in range(dim) for j in range(i + 1, dim)]

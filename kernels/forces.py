@@ -27,7 +27,7 @@ from types import SimpleNamespace
 
 import warp as wp
 
-from .common import SUPPORT, geometry, mat_t, module_name, sph_kernel, sym_funcs, vec_t
+from .common import SUPPORT, gas, geometry, mat_t, module_name, sph_kernel, sym_funcs, vec_t
 from .layout import DT, FLUID, T, T_TARGET
 
 
@@ -35,6 +35,7 @@ from .layout import DT, FLUID, T, T_TARGET
 def force_kernels(dim, dtype, kernel, order, fast_math=False):
     K = sph_kernel(kernel, dim, dtype)
     sep = geometry(dim, dtype).separation
+    G = gas(dtype)
     vec = vec_t(dim, dtype)
     mat = mat_t(dim, dtype)
     SY = sym_funcs(dim, dtype)
@@ -252,7 +253,7 @@ def force_kernels(dim, dtype, kernel, order, fast_math=False):
             # v_u |G_ab| under one square root
             ae -= alpha_u * mb * wp.sqrt(wp.abs(pa - pb) * irab * wp.dot(Gm, Gm)) * eh * irab
             # signal speed
-            vs = ca + cb - dtype(3.0) * wp.min(dtype(0.0), vdx / r)
+            vs = G.signal_speed(ca, cb, vdx, r)
             vsmax = wp.max(vsmax, vs)
         acc[a] = av
         if total != 0:
@@ -260,13 +261,7 @@ def force_kernels(dim, dtype, kernel, order, fast_math=False):
         else:
             dedt[a] = ae
         if want_dt != 0 and clock[T] < clock[T_TARGET]:
-            dta = cfl * ha / vsmax
-            amag = wp.length(av)
-            if amag > dtype(0.0):
-                dta = wp.min(dta, dtype(0.25) * wp.sqrt(ha / amag))
-                if dv_cfl > dtype(0.0):
-                    dta = wp.min(dta, dv_cfl * ca / amag)
-            wp.atomic_min(dt_min, 0, dta)
+            wp.atomic_min(dt_min, 0, G.dt_limit(ha, ca, vsmax, wp.length(av), cfl, dv_cfl))
 
     return SimpleNamespace(mi1=mi1, probe=probe, noise_factor=noise_factor, limiter_v=limiter_v,
                            limiter_e=limiter_e, jump_v=jump_v, jump_e=jump_e)

@@ -12,7 +12,7 @@ from types import SimpleNamespace
 
 import warp as wp
 
-from .common import SUPPORT, geometry, mat_t, module_name, sph_kernel, sym_funcs, vec_t
+from .common import SUPPORT, gas, geometry, mat_t, module_name, sph_kernel, sym_funcs, vec_t
 from .forces import force_kernels
 from .layout import DT, FLUID, T, T_TARGET
 
@@ -21,6 +21,7 @@ from .layout import DT, FLUID, T, T_TARGET
 def half_force_kernels(dim, dtype, kernel, order):
     K = sph_kernel(kernel, dim, dtype)
     sep = geometry(dim, dtype).separation
+    G = gas(dtype)
     vec = vec_t(dim, dtype)
     mat = mat_t(dim, dtype)
     SY = sym_funcs(dim, dtype)
@@ -172,14 +173,6 @@ def half_force_kernels(dim, dtype, kernel, order):
         if total != 0:
             dedt[a] = dedt[a] + wp.dot(v[a], av)
         if want_dt != 0 and clock[T] < clock[T_TARGET]:
-            ha = h[a]
-            ca = cs[a]
-            dta = cfl * ha / wp.max(vsig[a], ca)
-            amag = wp.length(av)
-            if amag > dtype(0.0):
-                dta = wp.min(dta, dtype(0.25) * wp.sqrt(ha / amag))
-                if dv_cfl > dtype(0.0):
-                    dta = wp.min(dta, dv_cfl * ca / amag)
-            wp.atomic_min(dt_min, 0, dta)
+            wp.atomic_min(dt_min, 0, G.dt_limit(h[a], cs[a], vsig[a], wp.length(av), cfl, dv_cfl))
 
     return SimpleNamespace(mi1_half=mi1_half, mi1_zero=mi1_zero, mi1_finish=mi1_finish)

@@ -1,5 +1,5 @@
 """MI1 correction matrix and derivatives (Rosswog 2020, MAGMA2), plus EOS and dissipation switch (the funcs
-ideal_gas and entropy_switch).
+ideal_gas, from kernels/common.py, and entropy_switch).
 
 With V_b = m_b / rho_b, W_a = W(|x_ab|, h_a):
   tau_a = sum_b V_b x_ab (x) x_ab W_a,   C_a = tau_a^-1
@@ -24,7 +24,7 @@ from types import SimpleNamespace
 
 import warp as wp
 
-from .common import SUPPORT, geometry, mat_t, module_name, sph_kernel, sym_funcs, sym_pairs, sym_size, vec_t
+from .common import SUPPORT, gas, geometry, mat_t, module_name, sph_kernel, sym_funcs, sym_pairs, sym_size, vec_t
 from .layout import DT_SWITCH
 
 SINGULAR_DET = 1.0e-6  # det(tau) / (tr(tau)/d)^d below this counts as near-singular
@@ -77,6 +77,7 @@ def fit_moments(dim):
 def gradient_kernels(dim, dtype, kernel, order=2, fast_math=False):
     K = sph_kernel(kernel, dim, dtype)
     sep = geometry(dim, dtype).separation
+    ideal_gas = gas(dtype).ideal_gas
     vec = vec_t(dim, dtype)
     mat = mat_t(dim, dtype)
     SY = sym_funcs(dim, dtype)
@@ -173,12 +174,6 @@ def gradient_kernels(dim, dtype, kernel, order=2, fast_math=False):
                 wp.atomic_add(nsing, 0, 1)
                 return inverse_d(t + dtype(1.0e-3) * s * identity_d())
             return inverse_d(t)
-
-    @wp.func
-    def ideal_gas(ra: dtype, ea: dtype, gamma: dtype):
-        """The equation of state: p = (gamma - 1) rho e and c = sqrt(gamma max(p, 0) / rho)."""
-        pa = (gamma - dtype(1.0)) * ra * ea
-        return pa, wp.sqrt(gamma * wp.max(pa, dtype(0.0)) / ra)
 
     @wp.func
     def entropy_switch(al: dtype, sp: dtype, snew: dtype, dtp: dtype, tau_a: dtype, alpha_min: dtype,

@@ -64,7 +64,7 @@ def test_split_and_merge_conserve_to_round_off():
 
 @pytest.mark.parametrize("integrator", ["rk2", "kdk"])
 def test_adaptive_run_conserves_to_round_off(integrator):
-    # steps and adaptivity passes together; the leapfrog re-evaluates its rates after each pass
+    # steps and adaptivity passes together; the leapfrog carries its rates through each pass
     sc = two_resolution_box(seed=2)
     sc.options.update(integrator=integrator)
     s = Solver(sc, device="cpu")
@@ -76,6 +76,90 @@ def test_adaptive_run_conserves_to_round_off(integrator):
     assert abs(M1 - M0) / M0 < 1e-13
     assert np.max(np.abs(P1 - P0)) / (M0 * 0.3) < 1e-12
     assert abs(E1 - E0) / E0 < 1e-12
+
+
+def carried_rates(s):
+    """The fluid's summed momentum rate, its summed total-energy rate and the scales of both."""
+    n = s.particles.n
+    d = s.particles.to_numpy(("m", "tag", "v"))
+    f = d["tag"] == 0
+    a, de, m = s.acc.numpy()[:n][f], s.dedt.numpy()[:n][f], d["m"][f]
+    dE = de + (0.0 if s._total else np.sum(d["v"][f] * a, axis=1))  # dE/dt of E = e + v^2 / 2
+    return (m[:, None] * a).sum(axis=0), (m * dE).sum(), np.abs(m[:, None] * a).sum(), np.abs(m * dE).sum()
+
+
+def box_mid_run(seed, t, **options):
+    """The two-resolution box advanced to t, its clock's target opened as inside a run (so that an evaluation
+    sets the next step's bound)."""
+    from warpsph.kernels.layout import T_TARGET
+    sc = two_resolution_box(seed=seed)
+    sc.options.update(**options)
+    s = Solver(sc, device="cpu")
+    s.initialise()
+    s.advance_to(t)
+    c = s.clock.numpy()
+    c[T_TARGET] = 1.0
+    s.clock.assign(c)
+    return s
+
+
+@pytest.mark.parametrize("energy", ["total", "internal"])
+def test_a_pass_carries_the_leapfrogs_rates(energy, monkeypatch):
+    """A pass hands the leapfrog's pending rates on instead of forcing a fresh evaluation: daughters take
+    their parent's, a merged particle the pair's, so the summed momentum and energy rates are those of
+    before to round-off; the daughters' own h bounds the next step (no longer than a fresh evaluation would
+    allow, give or take 5 %); a merged particle's pressure and sound speed are those of its new state."""
+    from warpsph import integrators, stages
+    s = box_mid_run(3, 0.005, energy=energy)
+    stages.evaluate(s, want_dt=True, switch=False)
+    dt_before = float(s.dt_min.numpy()[0])
+    P0, E0, sP, sE = carried_rates(s)
+    s.adapt_pass()
+    assert s.stats["splits"] > 50 and s.stats["merges"] > 50, s.stats
+    assert not s._stale
+    P1, E1, _, _ = carried_rates(s)
+    assert np.max(np.abs(P1 - P0)) < 1e-14 * sP
+    assert abs(E1 - E0) < 1e-14 * sE
+    d = s.particles.to_numpy(("rho", "e", "p", "cs", "tag"))
+    f = d["tag"] == 0
+    assert np.allclose(d["p"][f], 0.4 * d["rho"][f] * d["e"][f], rtol=1e-13, atol=0)
+    assert np.allclose(d["cs"][f], np.sqrt(1.4 * d["p"][f] / d["rho"][f]), rtol=1e-13, atol=0)
+    dt_carried = float(s.dt_min.numpy()[0])
+    assert dt_carried < dt_before  # the daughters' h is half their parents'
+    stages.evaluate(s, want_dt=True, switch=False)
+    dt_fresh = float(s.dt_min.numpy()[0])
+    assert 0.5 * dt_fresh < dt_carried < 1.05 * dt_fresh, (dt_carried, dt_fresh)
+    # and the run goes on with one evaluation per step, none after the passes
+    calls = []
+    real = integrators.evaluate
+    monkeypatch.setattr(integrators, "evaluate", lambda *a, **k: (calls.append(1), real(*a, **k)))
+    steps0 = s.step_count
+    s.advance_to(0.04)
+    assert s.features["adaptivity"].last >= steps0 + 2 * s.opts.adapt_every  # passes ran between the steps
+    assert len(calls) == s.step_count - steps0
+
+
+def test_the_pass_answers_alike_on_the_evaluations_lists_and_on_fresh_ones():
+    """Between chunks the pass reuses the lists of the last evaluation (built before its Newton pass moved h,
+    so they hold other pairs at their edge than lists built afresh): every kernel of the pass counts pairs within
+    their kernel support, so the answer is the same, bit for bit."""
+    from warpsph.integrators import step
+    runs = []
+    for current in (True, False):
+        s = box_mid_run(5, 0.01, adapt_shock=True)
+        step(s)  # a leapfrog step: its evaluation lists the particles where they are now
+        if not current:
+            listed = s.nb.count.numpy()[: s.particles.n].copy()
+            s.update_lists()
+            assert not np.array_equal(listed, s.nb.count.numpy()[: s.particles.n])  # other lists
+        s._lists_current = current
+        s.adapt_pass()
+        runs.append((s.particles.to_numpy(), dict(s.stats), s.acc.numpy()[: s.particles.n]))
+    (a, sa, acc_a), (b, sb, acc_b) = runs
+    assert sa["splits"] > 20 and sa["merges"] > 20 and (sa["splits"], sa["merges"]) == (sb["splits"], sb["merges"])
+    for k in a:
+        assert np.array_equal(a[k], b[k]), k
+    assert np.array_equal(acc_a, acc_b)
 
 
 def test_adaptivity_is_deterministic():
@@ -138,7 +222,7 @@ def test_reference_spacing_grows_by_c_r_per_layer():
     tag = wp.zeros(n, dtype=wp.int32, device="cpu")
     period = wp.vec2d(0.0, ny * dx)
     for _ in range(8):
-        wp.launch(ka.grade, dim=n, inputs=[xd, tag, ns.nbr, ns.count, period, c_r, src, dst], device="cpu")
+        wp.launch(ka.grade, dim=n, inputs=[xd, hd, tag, ns.nbr, ns.count, period, c_r, src, dst], device="cpu")
         src, dst = dst, src
     got = src.numpy()
     edge = x[ds0 == ds_min, 0].max()

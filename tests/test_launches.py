@@ -38,7 +38,7 @@ def test_replayed_launches_follow_every_change_of_their_inputs():
     other = wp.zeros(8, dtype=wp.float64, device="cpu")
     out.zero_()
     assert np.array_equal(run(a, 2.0, 1, 8, other), 2 * ref + 1) and not out.numpy().any()  # another output
-    slots = launches._cache[(_axpy, "cpu")]
+    slots = launches._cache[(_axpy, "cpu", None)]
     assert 1 <= len(slots) <= launches.SLOTS
     # a command recorded with an array that was freed never matches again, even where a new array takes its place
     c = wp.array(np.ones(8), dtype=wp.float64, device="cpu")
@@ -47,3 +47,20 @@ def test_replayed_launches_follow_every_change_of_their_inputs():
     gc.collect()
     d = wp.array(np.full(8, 7.0), dtype=wp.float64, device="cpu")
     assert np.array_equal(run(d, 1.0, 0, 8, out), np.full(8, 7.0))
+
+
+def test_a_key_gives_each_set_of_arrays_its_own_slots():
+    """One gather launched over many particle fields in turn (more than SLOTS sets of arrays) keeps a recorded
+    command per field when each launch names its key: recorded once, replayed after, each on its own arrays."""
+    launches._cache.clear()
+    n_sets = 2 * launches.SLOTS
+    src = [wp.zeros(8, dtype=wp.float64, device="cpu") for _ in range(n_sets)]
+    dst = [wp.zeros(8, dtype=wp.float64, device="cpu") for _ in range(n_sets)]
+    for rep in range(3):
+        for i in range(n_sets):
+            src[i].fill_(float(i + 10 * rep))
+            launch(_axpy, dim=8, inputs=[src[i], wp.float64(2.0), 1, dst[i]], device="cpu", key=f"field{i}")
+            assert np.array_equal(dst[i].numpy(), np.full(8, 2.0 * (i + 10 * rep) + 1))
+    for i in range(n_sets):
+        assert len(launches._cache[(_axpy, "cpu", f"field{i}")]) == 1
+    assert (_axpy, "cpu", None) not in launches._cache

@@ -186,3 +186,27 @@ def test_lists_with_a_halo_match_brute_force(dim, periodic):
         assert [a for a in range(n) if got[a] != ref[a]] == []
         assert any(b >= n for a in range(n) for b in got[a])
         assert (ns.count.numpy()[n:n + halo] == 0).all()
+
+
+def test_a_permute_reorders_in_place_and_clears_the_slots_past_the_live_ones():
+    """Particles.permute (reordering by cell, compaction): new[s] = old[idx[s]] for every field and every extra
+    array, each array kept (the recorded launches hold them by identity), the slots past the live ones zeroed."""
+    from types import SimpleNamespace
+
+    from warpsph.particles import Particles
+    rng = np.random.default_rng(4)
+    n = 10
+    x = rng.uniform(size=(n, 2))
+    P = Particles.from_numpy(2, device="cpu", capacity=16, x=x, m=np.arange(1.0, n + 1), id=np.arange(n) + 100)
+    extra = SimpleNamespace(w=wp.array(np.arange(16, dtype=np.float64) * 2.0, dtype=wp.float64, device="cpu"))
+    before = {name: getattr(P, name) for name in P.state_fields}
+    keep = np.array([7, 2, 9, 0, 5, 1])  # a compaction: six kept, in this order
+    P.n = len(keep)
+    P.permute(wp.array(keep.astype(np.int32), dtype=wp.int32, device="cpu"), extra=[(extra, "w")])
+    assert all(getattr(P, name) is before[name] for name in P.state_fields)
+    d = P.to_numpy()
+    assert np.array_equal(d["x"], x[keep]) and np.array_equal(d["m"], keep + 1.0)
+    assert np.array_equal(d["id"], keep + 100)
+    w = extra.w.numpy()
+    assert np.array_equal(w[:6], keep * 2.0) and not w[6:].any()
+    assert not P.x.numpy()[6:].any() and not P.m.numpy()[6:].any()

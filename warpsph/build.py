@@ -26,7 +26,6 @@ def all_modules(dims=(1, 2, 3), dtypes=(wp.float32, wp.float64), kernels=KERNEL_
         for k in vars(ns).values():
             if isinstance(k, wp.Kernel):
                 mods[k.module.name] = k.module
-                break
 
     for dim, dt in itertools.product(dims, dtypes):
         add(grid_kernels(dim, dt))

@@ -83,10 +83,15 @@ def advance_to(s, t_target, progress=None):
                     s._chunk_cap = max(s._chunk_cap, min(chunk_cap_limit(s), 2 * s._chunk_cap))
                 if s.comm is not None:
                     clear_halo(s)
+                # one process, the leapfrog: the lists of the chunk's last evaluation are of the particles as
+                # they are now (the closing kick moves nothing), for the first pass to use; any pass ends that
+                s._lists_current = s.comm is None and s.kdk
                 for name in PASS_ORDER:
                     f = s.features.get(name)
                     if f is not None and f.chunk_pass is not None:
                         f.chunk_pass(s)
+                        s._lists_current = False
+                s._lists_current = False
                 if s.comm is not None:
                     # the passes made and removed particles (outflow, refilled driven layers, splits and merges)
                     s.n_global = int(s.comm.sum(s.particles.n))

@@ -197,6 +197,16 @@ class Walls:
             raise WarpsphError(f"no body named {', '.join(map(repr, bad)) or repr(names)}; the bodies are {have}")
         return Walls([b for b in self.bodies if b.name in want], self.dim, self.slip)
 
+    def bounds(self):
+        """The bodies' bounding box: (lo, hi), dim coordinates each."""
+        if self.dim == 3:
+            pts = self.mesh_vertices
+        elif self.dim == 2:
+            pts = self.segments.reshape(-1, 2)  # rows (ax, ay, bx, by)
+        else:
+            pts = self.segments[:, :2].reshape(-1, 1)  # rows (a, b, 0, 0)
+        return pts.min(axis=0), pts.max(axis=0)
+
     def device_data(self, device):
         """(segments array, nseg, mesh id, keep-alive) on a Warp device."""
         key = str(device)

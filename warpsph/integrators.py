@@ -39,8 +39,9 @@ def kdk_step(s):
     sh = [s._shield, p.wn, p.wd, p.m, p.rho]
     dual = s.dtype(s.opts.dual_energy)
     if s._stale:
-        # particles were created, removed or restored without their rates: evaluate afresh
-        # (host-side flag, set only between chunks; never inside a captured chunk)
+        # the rates are missing (the start, a state restored without them, fresh work arrays): evaluate afresh
+        # (host-side flag, set only between chunks; never inside a captured chunk). The passes between chunks
+        # hand the rates on with the particles they keep, make and merge.
         evaluate(s, want_dt=True, switch=False)
         s._stale = False
     if s.comm is not None:

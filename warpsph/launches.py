@@ -50,13 +50,15 @@ def _same(keys, inputs):
     return True
 
 
-def launch(kernel, dim, inputs, device=None):
-    """`wp.launch(kernel, dim=dim, inputs=inputs, device=device)`, replaying a recorded command on the CPU."""
+def launch(kernel, dim, inputs, device=None, key=None):
+    """`wp.launch(kernel, dim=dim, inputs=inputs, device=device)`, replaying a recorded command on the CPU. `key`
+    gives a kernel launched on more than SLOTS sets of arrays in turn (one gather over every particle field) a
+    set of slots per key."""
     dev = device if isinstance(device, wp.Device) else wp.get_device(device)
     if not dev.is_cpu or dim == 0:
         wp.launch(kernel, dim=dim, inputs=inputs, device=dev)
         return
-    slots = _cache.setdefault((kernel, dev.alias), [])
+    slots = _cache.setdefault((kernel, dev.alias, key), [])
     for i, sl in enumerate(slots):
         if _same(sl.keys, inputs):
             if sl.dim != dim:

@@ -37,6 +37,7 @@ class Particles:
             raise ValueError(f"dim must be 1, 2 or 3, got {dim!r}")
         self.dim = dim
         self.precision = precision
+        self._scratch = {}  # permute's scratch arrays, kept on the CPU (see permute)
         self.dtype = dtype_of(precision)
         self.vec = vec_t(dim, self.dtype)
         self.device = wp.get_device(device)
@@ -153,13 +154,24 @@ class Particles:
         """Reorder the live particles: new[s] = old[idx[s]] for every state field (and `extra`
         objects' listed arrays, given as (object, attribute-name) pairs). The slots past the live
         ones are zeroed: particles created there later (inlet, splits) then never read leftover
-        memory, whose contents differ from run to run."""
+        memory, whose contents differ from run to run. In place, through one scratch array per type: every
+        array keeps its identity, so the launches recorded with it stay valid (warpsph/launches.py); the
+        scratch arrays are kept on the CPU, where a launch with a new array is recorded anew, and freed on
+        CUDA, where device memory is counted."""
         targets = [(self, name) for name in self.state_fields] + list(extra)
+        scratch = self._scratch if self.device.is_cpu else {}
+        for key in [k for k in scratch if k[1][0] != self.capacity]:
+            del scratch[key]  # of the size before the arrays grew
         for obj, name in targets:
-            src = getattr(obj, name)
-            dst = wp.zeros_like(src)
-            launch(permute_kernel(src.dtype), dim=self.n, inputs=[src, idx, dst], device=self.device)
-            setattr(obj, name, dst)
+            a = getattr(obj, name)
+            key = (a.dtype, a.shape)
+            if key not in scratch:
+                scratch[key] = wp.zeros_like(a)
+            tmp = scratch[key]
+            launch(permute_kernel(a.dtype), dim=self.n, inputs=[a, idx, tmp], device=self.device, key=name)
+            wp.copy(a, tmp, count=self.n)
+            if a.shape[0] > self.n:
+                a[self.n:].zero_()
 
     def nbytes(self):
         """Device bytes held by the particle fields."""

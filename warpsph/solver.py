@@ -158,6 +158,7 @@ class Solver:
         self._ckpt, self._ckpt_cap = None, -1
         self._initialised = False
         self._total = 1 if opts.energy == "total" else 0
+        self._lists_current = False  # the driver's word to the first pass between chunks (warpsph.driver)
         # the stage lists, built once from the scene's features: the steps run them and describe() prints them
         self.evaluation = stages.evaluation_stages(self)
         self.after_step = stages.after_step_stages(self)

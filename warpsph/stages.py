@@ -20,10 +20,11 @@ from warpsph.launches import launch
 Stage = namedtuple("Stage", "name run")
 # the order in which the features' stages join: in an evaluation the driven boundary's state comes before the
 # ghosts (which read it); after a step, shifting moves particles before the open and driven boundaries retag
-# them; between chunks, outflow leaves and inflow enters before the driven layers and then adaptivity
+# them; between chunks, adaptivity comes first, on the neighbour lists of the chunk's last evaluation (outflow,
+# inflow and the driven layers' refill change the particle set after it)
 EVAL_ORDER = ("driven", "walls")
 AFTER_ORDER = ("adaptivity", "open", "driven")
-PASS_ORDER = ("open", "driven", "adaptivity")
+PASS_ORDER = ("adaptivity", "open", "driven")
 # want_dt: 0 none, 1 this evaluation sets the next dt, 2 the leapfrog's (see kernels/forces.py mi1);
 # switch: update the dissipation switch; rebuild: fresh neighbour lists; init_switch: the switch's first value
 Eval = namedtuple("Eval", "want_dt switch rebuild init_switch")

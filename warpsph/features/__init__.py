@@ -50,16 +50,20 @@ def flag_scan(s, flag):
     return scan, int(s._cnt.numpy()[0])
 
 
-def compact(s, keep):
-    """Keep the particles whose flag is set, in order (prefix sum + gather). Returns the count."""
+def compact(s, keep, extra=()):
+    """Keep the particles whose flag is set, in order (prefix sum + gather); `extra` names more per-particle arrays
+    ((object, attribute) pairs) that go along. Returns the count."""
     p, dev = s.particles, s.device
     scan, kept = flag_scan(s, keep)
     if kept < p.n:
-        idx = wp.empty(kept, dtype=wp.int32, device=dev)
+        # one index array per capacity (the permutes' launches recorded with it stay valid)
+        idx = getattr(s, "_compact_idx", None)
+        if idx is None or idx.shape[0] != p.capacity:
+            idx = s._compact_idx = wp.empty(p.capacity, dtype=wp.int32, device=dev)
         launch(s.kc.compact_index, dim=p.n, inputs=[keep, scan, idx], device=dev)
         p.n = kept
         p.n_dev.assign(np.array([kept], dtype=np.int32))
-        p.permute(idx, extra=s.carried())
+        p.permute(idx, extra=s.carried() + list(extra))
     return kept
 
 
@@ -67,11 +71,14 @@ def grow(s, capacity):
     """Larger particle arrays (inflow, splits): fields, neighbour lists and work arrays."""
     from warpsph.state import alloc_work
     p = s.particles
-    old_sprev = s.s_prev
+    carried = [(o, name, getattr(o, name)) for o, name in s.carried()]
+    stale = s._stale
     p.grow(capacity)
     s.nb.ensure(p.capacity)
-    alloc_work(s, p.capacity)  # fresh work arrays: a leapfrog run re-evaluates its rates
-    wp.copy(s.s_prev, old_sprev, count=old_sprev.shape[0])
+    alloc_work(s, p.capacity)  # fresh work arrays; the carried ones (the leapfrog's rates among them) are copied
+    for o, name, old in carried:
+        wp.copy(getattr(o, name), old, count=min(old.shape[0], getattr(o, name).shape[0]))
+    s._stale = stale
 
 
 def make_room(s, new):

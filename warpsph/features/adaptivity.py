@@ -1,11 +1,13 @@
 """Adaptivity: volume-based split and merge with local and shock-based reference spacing, and shock-limited
-shifting (kernels/adapt.py; the paper's sections II and II.A-B).
+shifting (kernels/spacing.py, kernels/adapt.py; the paper's sections II and II.A-B).
 
 Set-up: ds_max and ds_min (from the options, or the initial spacing), the graded band's passes, the lightest
 daughter a split may leave, and the geometry that local adaptivity refines next to. Stage after each step
-(with `shift`): the shock-limited shifting of positions. Pass every `adapt_every` steps: shock indicator ->
-body distance -> reference spacing and grading -> merge + compaction -> split. Chunk limit: a chunk ends at the
-next pass.
+(with `shift`): the shock-limited shifting of positions. Pass every `adapt_every` steps, the first of the passes
+between chunks: shock indicator -> body distance -> reference spacing and grading -> merge -> split flags ->
+compaction -> split, on the lists of the chunk's last evaluation (one process, the leapfrog; else lists built
+afresh). The leapfrog's pending rates go with the particles, so the next step needs no fresh evaluation
+(docs/decisions/rates-through-passes.md). Chunk limit: a chunk ends at the next pass.
 """
 import math
 from dataclasses import dataclass
@@ -127,13 +129,18 @@ class AdaptFeature(Feature):
         s.stats.update({"splits": 0, "merges": 0})
         self.ncrowd = wp.zeros(1, dtype=wp.int32, device=s.device)
         self.last = 0  # the step of the last pass
+        self.work = {}  # the pass's work arrays (_work)
+        self.flag = None
         s.particles.ds.fill_(s.dtype(self.ds_max))
         # the walls that local adaptivity refines next to (a placeholder when it is off)
         self.refine_geo, self.refine_dist = (wp.zeros(1, dtype=wp.vec4d, device=s.device), 0, wp.uint64(0), None), 0.0
+        self.near = (s.vec(), s.vec())  # the refined walls' bounding box, widened by body_distance
         if opts.body_distance and s.walls is not None:
             self.refine_dist = float(opts.body_distance)
-            self.refine_geo = (s.walls.subset(opts.refine_bodies).device_data(s.device)
-                               if opts.refine_bodies else s.features["walls"].geo)
+            walls = s.walls.subset(opts.refine_bodies) if opts.refine_bodies else s.walls
+            self.refine_geo = walls.device_data(s.device) if opts.refine_bodies else s.features["walls"].geo
+            lo, hi = walls.bounds()
+            self.near = (s.vec(*(lo - self.refine_dist)), s.vec(*(hi + self.refine_dist)))
         elif opts.refine_bodies:
             raise WarpsphError(f"solver option refine_bodies={opts.refine_bodies!r}: the scene has no walls")
         boxes = opts.boxes(dim)
@@ -188,56 +195,80 @@ class AdaptFeature(Feature):
         s.update_lists()
 
     def run(self, s):
-        """Reference spacing, merge and split (device kernels; the host reads two counts)."""
+        """Reference spacing, merge and split (device kernels; the host reads two counts). The leapfrog's pending
+        rates go with the particles (a split's daughters take their parent's, a merged particle its pair's
+        mass-weighted ones) and the daughters' h bounds the next step, so no fresh evaluation follows."""
         p, ka, o, dev = s.particles, self.ka, s.opts, s.device
         self.last = s.step_count
-        s._stale = True
         n = p.n
         nb = s.nb
         comm = s.comm
-        # fresh lists at the current positions (an open pass may have compacted the arrays); on several ranks
-        # over this rank's particles and a fresh halo of the others' (their state as they hold it)
-        self._lists(s)
+        # the lists of the step's last evaluation where they hold the particles as they are (the driver says so:
+        # one process, the leapfrog, nothing moved since; they cover every pair's support at the present h, and
+        # the kernels count pairs within it); else fresh lists, on several ranks over a fresh halo of the others'
+        if not (s._lists_current and not self.shifting):
+            self._lists(s)
+        s._lists_current = False
         if o.adapt_shock:
             self.dmin.zero_()
             launch(ka.min_div, dim=n, inputs=[p.div_v, p.tag, self.dmin], device=dev)
             if comm is not None:
                 self.dmin.assign(np.array([comm.min(float(self.dmin.numpy()[0]))]))
-            launch(ka.indicator, dim=n, inputs=[p.div_v, p.tag, self.dmin, p.h, p.cs, s.dtype(1.0e-3),
-                                                nb.nbr, nb.count, p.shock], device=dev)
+            launch(ka.indicator, dim=n, inputs=[p.div_v, p.tag, self.dmin, p.h, p.cs, s.dtype(1.0e-3), p.x,
+                                                s.period, nb.nbr, nb.count, p.shock], device=dev)
         seg, nseg, mesh, _ = self.refine_geo
         launch(ka.target, dim=n, inputs=[p.x, p.tag, p.shock, s.dtype(self.ds_min), s.dtype(self.ds_max),
                                          s.dtype(o.shock_threshold), 1 if o.adapt_shock else 0,
-                                         s.dtype(self.refine_dist),
+                                         s.dtype(self.refine_dist), self.near[0], self.near[1],
                                          seg, nseg, mesh, self.boxes, self.nbox, p.ds], device=dev)
-        tmp = wp.empty_like(p.ds)
+        tmp = self._work(s, "ds", s.dtype)
         src, dst = p.ds, tmp
         for _ in range(self.grade_passes):
             if comm is not None:
                 s.halo.exchange([src], n)  # the halo's spacing of the pass before, as its owners graded it
-            launch(ka.grade, dim=n, inputs=[p.x, p.tag, nb.nbr, nb.count, s.period, s.dtype(o.c_r), src, dst],
+            launch(ka.grade, dim=n, inputs=[p.x, p.h, p.tag, nb.nbr, nb.count, s.period, s.dtype(o.c_r), src, dst],
                    device=dev)
             src, dst = dst, src
-        p.ds = src
-        merged = 0
+        if src is not p.ds:
+            self.work["ds"], p.ds = p.ds, src
+        keep = self._work(s, "keep", wp.int32)
+        keep.fill_(1)
         if o.adapt_merge:
-            n_all = n + (s.n_halo if comm is not None else 0)
-            partner = wp.empty(n, dtype=wp.int32, device=dev)
-            partner_id = wp.empty(n_all, dtype=wp.int64, device=dev)
-            keep = wp.empty(n, dtype=wp.int32, device=dev)
+            partner = self._work(s, "partner", wp.int32)
+            partner_id = self._work(s, "partner_id", wp.int64)
             if comm is not None:
-                # a pair may straddle two ranks: the halo's final spacing and entropy state, as their owners hold
-                # them, for the partner test and the merged particle
-                s.halo.exchange([p.ds, s.s_prev], n)
-            launch(ka.merge_partner, dim=n, inputs=[p.x, p.tag, p.m, p.rho, p.ds, p.id, nb.nbr, nb.count,
+                # a pair may straddle two ranks: the halo's final spacing, entropy state and rates, as their
+                # owners hold them, for the partner test and the merged particle
+                s.halo.exchange([p.ds, s.s_prev, s.acc, s.dedt], n)
+            launch(ka.merge_partner, dim=n, inputs=[p.x, p.tag, p.m, p.rho, p.ds, p.id, p.h, nb.nbr, nb.count,
                                                     s.period, 1 if p.walls else 0, p.wd, p.wn,
                                                     s.dtype(merge_factor(o.merge_factor)), s.dtype(self.rho_ref),
                                                     partner, partner_id], device=dev)
             if comm is not None:
                 s.halo.exchange([partner_id], n)  # the halo's choices, as their owners made them
             launch(ka.merge_apply, dim=n, inputs=[partner, partner_id, s.period, s.lo, s.s_prev, p.x, p.v, p.m,
-                                                  p.rho, p.h, p.e, p.alpha, p.id, keep], device=dev)
-            kept = compact(s, keep)
+                                                  p.rho, p.h, p.e, p.alpha, p.id, s.dtype(s.scene.gamma), s._total,
+                                                  p.p, p.cs, s.acc, s.dedt, keep], device=dev)
+            if comm is not None:
+                # the halo as its owners' merges left it, for the split test below
+                s.halo.exchange([p.x, p.v, p.h, p.cs, keep], n)
+        flag = None
+        if o.adapt_split:
+            # decided before the merges' compaction, on the same lists (the slots a merge emptied are passed over)
+            flag = self._work(s, "flag", wp.int32)
+            self.ncrowd.zero_()
+            launch(ka.split_flags, dim=n, inputs=[p.tag, p.m, p.rho, p.ds, 1 if p.walls else 0, p.wd, p.x, p.h,
+                                                  s.dtype(o.eta), s.dtype(o.split_crowd),
+                                                  s.dtype(split_factor(s.dim, o.split_factor, o.merge_factor)),
+                                                  nb.nbr, nb.count, s.period, s.dtype(self.m_floor),
+                                                  s.dtype(self.rho_ref), p.v, p.cs, s.acc, s.dtype(o.cfl),
+                                                  s.dtype(o.dv_cfl), keep, flag, self.ncrowd, s.dt_min],
+                   device=dev)
+        merged = 0
+        if o.adapt_merge:
+            self.flag = flag
+            kept = compact(s, keep[:n], extra=[(self, "flag")] if flag is not None else ())
+            flag = self.flag
             # on several ranks the counters are the whole run's, the same on every rank
             merged = int(comm.sum(n - kept)) if comm is not None else n - kept
             s.stats["merges"] += merged
@@ -245,17 +276,7 @@ class AdaptFeature(Feature):
                 s.n_halo = 0  # the compaction zeroed the slots past the kept particles, the halo's among them
         if o.adapt_split:
             n = p.n
-            flag = wp.empty(n, dtype=wp.int32, device=dev)
-            if o.split_crowd > 0 and merged:
-                self._lists(s)  # merges moved and compacted particles: the lists (and the halo) must follow
-            self.ncrowd.zero_()
-            launch(ka.split_flags, dim=n, inputs=[p.tag, p.m, p.rho, p.ds, 1 if p.walls else 0, p.wd, p.x, p.h,
-                                                  s.dtype(o.eta), s.dtype(o.split_crowd),
-                                                  s.dtype(split_factor(s.dim, o.split_factor, o.merge_factor)),
-                                                  nb.nbr, nb.count, s.period, s.dtype(self.m_floor),
-                                                  s.dtype(self.rho_ref), flag, self.ncrowd],
-                   device=dev)
-            scan, ns = flag_scan(s, flag)
+            scan, ns = flag_scan(s, flag[:n])
             splits, order = ns, None
             # the daughters' ids: s.next_id on, in the order of their parents' ids among all the pass's parents
             # (one host read of the ns parents' ids), so they are one process's on any number of ranks
@@ -278,7 +299,8 @@ class AdaptFeature(Feature):
                 launch(ka.split_apply, dim=n,
                        inputs=[flag, scan, order, n, wp.int64(s.next_id), s.dtype(o.eta), s.period, s.lo,
                                s.s_prev, p.x,
-                               p.v, p.m, p.rho, p.h, p.e, p.p, p.cs, p.div_v, p.shock, p.ds, p.alpha, p.tag, p.id],
+                               p.v, p.m, p.rho, p.h, p.e, p.p, p.cs, p.div_v, p.shock, p.ds, p.alpha, p.tag, p.id,
+                               s.acc, s.dedt],
                        device=dev)
                 p.n = n + new
                 p.n_dev.assign(np.array([p.n], dtype=np.int32))
@@ -289,4 +311,13 @@ class AdaptFeature(Feature):
                 s.stats["splits_deferred"] = s.stats.get("splits_deferred", 0) + (int(comm.sum(k)) if comm else k)
         if comm is not None:
             clear_halo(s)  # the next evaluation plans its own halo
+            s.n_halo = 0
             s.n_global = int(comm.sum(p.n))
+
+    def _work(self, s, name, dtype):
+        """A work array of the pass, one slot per particle (halo included), kept from pass to pass while the
+        particle arrays keep their size (so the launches recorded with it stay valid: warpsph/launches.py)."""
+        a = self.work.get(name)
+        if a is None or a.shape[0] != s.particles.capacity:
+            a = self.work[name] = wp.empty(s.particles.capacity, dtype=dtype, device=s.device)
+        return a

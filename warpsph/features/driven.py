@@ -55,7 +55,6 @@ class DrivenFeature(Feature):
     def refill(self, s):
         """Remove every driven particle and lay the driven layers down afresh at the current time."""
         p, dev = s.particles, s.device
-        s._stale = True
         keep = wp.empty(p.n, dtype=wp.int32, device=dev)
         launch(s.kc.keep_untagged, dim=p.n, inputs=[p.tag, TAG_DRIVEN, keep], device=dev)
         compact(s, keep)

@@ -58,7 +58,6 @@ class OpenFeature(Feature):
     def chunk_pass(self, s):
         """Remove frozen outflow far past the outlets (compaction) and refill the inlet buffer."""
         p, ko, dev = s.particles, s.kc, s.device
-        s._stale = True
         o = self.open
         if (o.outlet_lo or o.outlet_hi) and p.n > 0:
             n = p.n
