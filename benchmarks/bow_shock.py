@@ -13,7 +13,9 @@ unless --t-end) and measures the bow shock (warpsph.analysis.bow_shock) over the
 means over those times, with the standard error of each mean (the samples' spread / sqrt(samples): single
 snapshots of the adaptive Mach 2 cylinder spread by 2.4 % in stand-off and 1.5-2 % in nose pressure, so 8
 samples left means uncertain by about 1 %). A case records its fluid
-particle count (mean over the samples), steps, wall time, and whether the default integrator fell back.
+particle count (mean over the samples), steps, wall time, whether the default integrator fell back, and each
+sample's errors: the table's `drift` is the stand-off error over the window's second half minus that over its
+first half, which tells a settled bow shock (near 0) from one still moving upstream.
 `report` prints the table (one row per case) and, with --record, writes it into benchmarks/results/bow_shock.md.
 The question it answers: with how many particles does each mode reach a given error (the paper's claim of
 more fidelity per particle, on the flow class it was made for)?
@@ -78,7 +80,20 @@ def run_one(scene, mach, dx, adapt, device, t_end, samples=24, extra=None, windo
     out["nose_error"] = out["nose"] / out["nose_exact"] - 1.0
     out["standoff_se"] = stderr("standoff") / out["standoff_exact"]
     out["nose_se"] = stderr("nose") / out["nose_exact"]
+    # each sample's time and errors: whether the shock has settled over the window (see drift())
+    out["series"] = [[float(t), r["standoff"] / r["standoff_exact"] - 1.0, r["nose"] / r["nose_exact"] - 1.0]
+                     for t, r in zip(times, rows)]
     return out
+
+
+def drift(c):
+    """The stand-off error's mean over the window's second half minus its mean over the first half: near 0 where
+    the bow shock has settled, positive while it still moves upstream ("" for cases without the series)."""
+    v = [e for _, e, _ in c.get("series", []) if np.isfinite(e)]
+    if len(v) < 4:
+        return ""
+    k = len(v) // 2
+    return f"{100 * (np.mean(v[k:]) - np.mean(v[:k])):+.1f} %"
 
 
 def across(c):
@@ -89,12 +104,12 @@ def across(c):
 
 def table(cases):
     lines = ["| scene | Mach | dx | mode | fluid N | spacings across | stand-off / R (Billig) | error | "
-             "nose p / p_inf (pitot) | error | samples | steps | wall s | fallback |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "nose p / p_inf (pitot) | error | samples | drift | steps | wall s | fallback |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for c in sorted(cases, key=lambda c: (c["scene"], c["mach"], c["adapt"], -c["dx"])):
         if not c["completed"]:
             lines.append(f"| {c['scene']} | {c['mach']:g} | {c['dx']:g} | {'adaptive' if c['adapt'] else 'uniform'} "
-                         f"| | | failed: {c['message'][:80]} | | | | | {c['steps']} | {c['wall']:.0f} | |")
+                         f"| | | failed: {c['message'][:80]} | | | | | | {c['steps']} | {c['wall']:.0f} | |")
             continue
         se_s = f" ± {100 * c['standoff_se']:.1f}" if "standoff_se" in c else ""
         se_n = f" ± {100 * c['nose_se']:.2f}" if "nose_se" in c else ""
@@ -102,7 +117,8 @@ def table(cases):
         lines.append(
             f"| {c['scene']} | {c['mach']:g} | {c['dx']:g} | {'adaptive' if c['adapt'] else 'uniform'} | {c['N']:.0f} | "
             f"{across(c):.1f} | {c['standoff']:.3f} ({c['standoff_exact']:.3f}) | {100 * c['standoff_error']:+.1f}{se_s} % | "
-            f"{c['nose']:.3f} ({c['nose_exact']:.3f}) | {100 * c['nose_error']:+.2f}{se_n} % | {ns} | {c['steps']} | "
+            f"{c['nose']:.3f} ({c['nose_exact']:.3f}) | {100 * c['nose_error']:+.2f}{se_n} % | {ns} | {drift(c)} | "
+            f"{c['steps']} | "
             f"{c['wall']:.0f} | {'yes' if c['fallback'] else 'no'} |")
     return "\n".join(lines)
 
