@@ -13,7 +13,9 @@ layers parallel to the surface (`ghost_layout` "fitted"; "lattice" cuts them fro
 times finer than the fluid next to the wall.
 `measure(data, ...)` gives the bow shock's stand-off distance on the stagnation line against Billig's
 correlation, Delta / R = 0.386 exp(4.67 / M^2), and the nose pressure against Rayleigh's pitot value
-(warpsph.analysis.bow_shock).
+(warpsph.analysis.bow_shock). The bow shock settles late after the impulsive start, at about t = 2 at Mach 3
+and 4.5 at Mach 2 (1.4 at Mach 4): measure after that (benchmarks/results/bow_shock.md, where an inviscid
+finite-volume solution, benchmarks/fv_cylinder.py, stands 5-10 % above Billig's correlation at Mach 2-4).
 """
 import math
 
