@@ -145,8 +145,9 @@ def run_case(mach, nr, ntheta, outer, t_end, samples=12, window=0.375, progress=
 
 
 def table(rows):
-    lines = ["| Mach | cells (r x theta) | outer radius / R | dr | window t | stand-off / R (Billig) | against Billig | "
-             "drift | nose p / p_inf | against pitot | steps | wall s |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| Mach | cells (r x theta) | outer radius / R | dr | window t | stand-off / R (Billig) | against Billig "
+             "| drift | nose p / p_inf | against pitot | steps | wall s |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for c in rows:
         lines.append(f"| {c['mach']:g} | {c['nr']} x {c['ntheta']} | {c['outer']:g} | {c['dr']:.4f} | "
                      f"{c['window'][0]:.2f}-{c['window'][1]:.2f} | {c['standoff']:.4f} ({c['billig']:.4f}) | "
@@ -182,7 +183,8 @@ def main(argv=None):
         card = f"NumPy {np.__version__} on the CPU ({platform.processor() or platform.machine()})"
         replace_section(results_file("bow_shock"), "fv_cylinder",
                         f"## Finite-volume reference: the inviscid bow shock on a body-fitted grid "
-                        f"(benchmarks/fv_cylinder.py)\n\n`python -m benchmarks.fv_cylinder --cases {a.cases} --record`; "
+                        f"(benchmarks/fv_cylinder.py)\n\n"
+                        f"`python -m benchmarks.fv_cylinder --cases {a.cases} --record`; "
                         f"card: {card}; recorded {time.strftime('%Y-%m-%d')}\n\n{text}\n")
     return 0
 

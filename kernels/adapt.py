@@ -111,7 +111,8 @@ def adapt_kernels(dim, dtype, kernel="cubic"):
     def merge_partner(x: wp.array(dtype=vec), tag: wp.array(dtype=wp.int32), m: wp.array(dtype=dtype),
                       rho: wp.array(dtype=dtype), ds: wp.array(dtype=dtype), ids: wp.array(dtype=wp.int64),
                       h: wp.array(dtype=dtype), nbr: wp.array2d(dtype=wp.int32), count: wp.array(dtype=wp.int32),
-                      period: vec, walls: int, wd: wp.array(dtype=dtype), wn: wp.array(dtype=vec), merge_v: dtype, rho_ref: dtype,
+                      period: vec, walls: int, wd: wp.array(dtype=dtype), wn: wp.array(dtype=vec), merge_v: dtype,
+                      rho_ref: dtype,
                       partner: wp.array(dtype=wp.int32), partner_id: wp.array(dtype=wp.int64)):
         a = wp.tid()
         partner[a] = -1
