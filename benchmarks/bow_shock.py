@@ -123,6 +123,47 @@ def table(cases):
     return "\n".join(lines)
 
 
+def uniform_particles(cases, c, key):
+    """The fluid particle count at which the uniform runs of c's scene and Mach number reach c's |error| in `key`
+    (stand-off or nose), interpolated log-linearly in N between the two uniform runs that bracket it; (N, note):
+    note is "" when bracketed, ">" when c is nearer than every uniform run (N is then the finest run's, a lower
+    bound), "<" when farther than every one (the coarsest run's, an upper bound)."""
+    u = sorted((x["N"], abs(x[key])) for x in cases if x["completed"] and not x["adapt"]
+               and x["scene"] == c["scene"] and x["mach"] == c["mach"] and np.isfinite(x[key]))
+    e = abs(c[key])
+    if not u or not np.isfinite(e):
+        return float("nan"), ""
+    if e < min(err for _, err in u):
+        return max(n for n, _ in u), ">"
+    if e > max(err for _, err in u):
+        return min(n for n, _ in u), "<"
+    for (n0, e0), (n1, e1) in zip(u, u[1:]):
+        if min(e0, e1) <= e <= max(e0, e1):
+            f = 0.0 if e0 == e1 else (e - e0) / (e1 - e0)
+            return float(np.exp(np.log(n0) + f * (np.log(n1) - np.log(n0)))), ""
+    # uniform errors that do not fall with N (noise): the nearest uniform run's count
+    n, _ = min(u, key=lambda t: abs(t[1] - e))
+    return n, "~"
+
+
+def per_particle(cases):
+    """For each adaptive case: the uniform particle count that reaches the same stand-off and nose errors, and the
+    adaptive run's share of it (issue 22's claim: at most 60 %)."""
+    lines = ["| scene | Mach | adaptive dx | fluid N | stand-off error | uniform N at that error | share | "
+             "nose error | uniform N at that error | share |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for c in sorted(cases, key=lambda c: (c["scene"], c["mach"], -c["dx"])):
+        if not (c["adapt"] and c["completed"]):
+            continue
+        cells = []
+        for key in ("standoff_error", "nose_error"):
+            n, note = uniform_particles(cases, c, key)
+            share = c["N"] / n
+            sign = {">": "<", "<": ">"}.get(note, note)
+            cells += [f"{100 * c[key]:+.2f} %", f"{note}{n:.0f}", f"{sign}{100 * share:.0f} %"]
+        lines.append(f"| {c['scene']} | {c['mach']:g} | {c['dx']:g} | {c['N']:.0f} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def main(argv=None):
     def args(r):
         r.add_argument("--scene", default="cylinder", choices=("cylinder", "sphere3d"))
@@ -148,6 +189,10 @@ def main(argv=None):
         return 0
     cases = load_cases(a.dir)
     text = table(cases)
+    if any(c["adapt"] for c in cases) and any(not c["adapt"] for c in cases):
+        text += ("\n\nFidelity per particle: the uniform particle count that reaches each adaptive run's error "
+                 "(log-linear in N between the two uniform runs that bracket it; > and < mark a bound beyond the "
+                 "uniform runs)\n\n" + per_particle(cases))
     print(text)
     if a.record:
         params = sorted({json.dumps(c.get("params", {}), sort_keys=True) for c in cases})

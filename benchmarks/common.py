@@ -38,7 +38,20 @@ def card(device):
     d = wp.get_device(device)
     if d.is_cuda:
         return f"{d.name} ({d.alias})"
-    return f"CPU, one Warp thread ({platform.processor() or platform.machine()})"
+    return f"CPU, one Warp thread ({cpu_model()})"
+
+
+def cpu_model():
+    """The host's CPU model as /proc/cpuinfo names it (else the platform's processor or machine): CPU rows are
+    compared only between runs on the same model."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.lower().startswith("model name"):
+                    return f"{line.split(':', 1)[1].strip()}, {platform.machine()}"
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
 
 
 def tube_sample(sc, d, t):

@@ -4,14 +4,15 @@ correlation and Rayleigh's pitot formula (benchmarks/bow_shock.py).
 
 The half plane y >= 0 around a cylinder of radius R = 0.2 in a stream along +x (rho = 1, p = 1 / gamma, speed
 Mach), cells in (r, theta) with theta measured from the upstream stagnation line, R <= r <= `outer` R.
-MUSCL reconstruction of the primitive variables (minmod), HLLC fluxes in each face's normal frame, SSP-RK2 in time.
+MUSCL reconstruction of the primitive variables (minmod), HLLC fluxes (or HLL's, which carry no contact wave and
+so no carbuncle at a shock aligned with the grid) in each face's normal frame, SSP-RK2 in time.
 Boundaries: a reflecting wall at r = R, mirror symmetry on the axis (theta = 0 and pi), and a far field at
 r = outer R whose exterior state is the free stream (the Riemann solver takes what flows in or out). The run
 starts impulsively (free stream everywhere, as scenes/cylinder.py does) and the bow shock is measured on the
 stagnation line (the cells next to theta = 0): where the pressure first rises through the middle of the normal
 shock's jump, and the wall pressure extrapolated from the first two cells.
 
-  python -m benchmarks.fv_cylinder [--cases MACH:NR:NTHETA:OUTER:T_END,...] [--samples 12] [--window 0.375]
+  python -m benchmarks.fv_cylinder [--cases MACH:NR:NTHETA:OUTER:T_END[:FLUX],...] [--samples 12] [--window 0.375]
                                    [--record]
 
 Each case runs from the impulsive start to T_END and gives the means over `samples` times in the last `window`
@@ -30,11 +31,32 @@ from warpsph.exact.shocks import billig_standoff, normal_shock_p_ratio, rayleigh
 R = 0.2
 
 
-def _flux(WL, WR, nx, ny):
-    """HLLC flux through faces of unit normal (nx, ny), in Cartesian components."""
+def hll(WL, WR):
+    """HLL flux along the normal (Davis's wave speeds): no contact wave, and so no carbuncle at a grid-aligned
+    shock."""
+    rl, ul, vl, pl = WL
+    rr, ur, vr, pr = WR
+    cl, cr = np.sqrt(G * pl / rl), np.sqrt(G * pr / rr)
+    sl = np.minimum(np.minimum(ul - cl, ur - cr), 0.0)
+    sr = np.maximum(np.maximum(ul + cl, ur + cr), 0.0)
+
+    def flux(r, u, v, p):
+        E = p / (G - 1.0) + 0.5 * r * (u * u + v * v)
+        return np.array([r * u, r * u * u + p, r * u * v, (E + p) * u]), np.array([r, r * u, r * v, E])
+
+    Fl, Ul = flux(rl, ul, vl, pl)
+    Fr, Ur = flux(rr, ur, vr, pr)
+    return (sr * Fl - sl * Fr + sl * sr * (Ur - Ul)) / (sr - sl)
+
+
+FLUXES = {"hllc": hllc, "hll": hll}
+
+
+def _flux(WL, WR, nx, ny, riemann=hllc):
+    """The Riemann solver's flux through faces of unit normal (nx, ny), in Cartesian components."""
     def rot(W):
         return np.array([W[0], W[1] * nx + W[2] * ny, -W[1] * ny + W[2] * nx, W[3]])
-    F = hllc(rot(WL), rot(WR))
+    F = riemann(rot(WL), rot(WR))
     return np.array([F[0], F[1] * nx - F[2] * ny, F[1] * ny + F[2] * nx, F[3]])
 
 
@@ -71,7 +93,7 @@ def _ghosts(W, g, free):
     return P
 
 
-def _rate(U, g, free):
+def _rate(U, g, free, riemann=hllc):
     W = _prim(U)
     P = _ghosts(W, g, free)
     si = _minmod(P[:, 1:-1, 2:-2] - P[:, :-2, 2:-2], P[:, 2:, 2:-2] - P[:, 1:-1, 2:-2])  # (4, nr+2, nt)
@@ -81,12 +103,12 @@ def _rate(U, g, free):
     WL = (Pi + 0.5 * si)[:, :-1]
     WR = (Pi - 0.5 * si)[:, 1:]
     ex, ey = g.er
-    Fr = _flux(WL, WR, ex[None, :], ey[None, :]) * (g.rf[:, None] * g.dt)
+    Fr = _flux(WL, WR, ex[None, :], ey[None, :], riemann) * (g.rf[:, None] * g.dt)
     Pj = P[:, 2:-2, 1:-1]
     WL = (Pj + 0.5 * sj)[:, :, :-1]
     WR = (Pj - 0.5 * sj)[:, :, 1:]
     tx, ty = g.et
-    Ft = _flux(WL, WR, tx[None, :], ty[None, :]) * g.dr
+    Ft = _flux(WL, WR, tx[None, :], ty[None, :], riemann) * g.dr
     return -((Fr[:, 1:] - Fr[:, :-1]) + (Ft[:, :, 1:] - Ft[:, :, :-1])) / g.area
 
 
@@ -107,8 +129,9 @@ def measure(U, g, mach):
     return standoff, pw / p_inf
 
 
-def solve(mach, nr, ntheta, outer, times, cfl=0.4, progress=True):
+def solve(mach, nr, ntheta, outer, times, cfl=0.4, progress=True, flux="hllc"):
     g = Grid(nr, ntheta, outer)
+    riemann = FLUXES[flux]
     free = np.array([1.0, mach, 0.0, 1.0 / G])
     U = _cons(np.broadcast_to(free[:, None, None], (4, nr, ntheta)).copy())
     h = np.minimum(g.dr, g.rc[:, None] * g.dt)
@@ -118,8 +141,8 @@ def solve(mach, nr, ntheta, outer, times, cfl=0.4, progress=True):
             W = _prim(U)
             c = np.sqrt(G * np.maximum(W[3], 1e-12) / W[0])
             dt = min(cfl * float(np.min(h / (np.hypot(W[1], W[2]) + c))), t_next - t)
-            U1 = U + dt * _rate(U, g, free)
-            U = 0.5 * (U + U1 + dt * _rate(U1, g, free))
+            U1 = U + dt * _rate(U, g, free, riemann)
+            U = 0.5 * (U + U1 + dt * _rate(U1, g, free, riemann))
             t += dt
             steps += 1
             if progress and steps % 2000 == 0:
@@ -129,15 +152,15 @@ def solve(mach, nr, ntheta, outer, times, cfl=0.4, progress=True):
     return out, steps, time.time() - t0
 
 
-def run_case(mach, nr, ntheta, outer, t_end, samples=12, window=0.375, progress=True):
+def run_case(mach, nr, ntheta, outer, t_end, flux="hllc", samples=12, window=0.375, progress=True):
     """One reference: the means over `samples` times in the last `window` of the run, and the drift."""
     times = t_end * (1.0 - window + window * np.arange(1, samples + 1) / samples)
-    out, steps, wall = solve(mach, nr, ntheta, outer, times, progress=progress)
+    out, steps, wall = solve(mach, nr, ntheta, outer, times, progress=progress, flux=flux)
     ex_s, ex_p = billig_standoff(mach, "cylinder"), rayleigh_pitot(mach, G)
     s = np.array([o[1] for o in out])
     pw = np.array([o[2] for o in out])
     k = len(s) // 2
-    return {"mach": mach, "nr": nr, "ntheta": ntheta, "outer": outer, "dr": (outer - 1.0) * R / nr, "t_end": t_end,
+    return {"mach": mach, "nr": nr, "ntheta": ntheta, "outer": outer, "flux": flux, "dr": (outer - 1.0) * R / nr, "t_end": t_end,
             "window": (float(times[0]), float(times[-1])), "standoff": float(s.mean()), "billig": ex_s,
             "standoff_error": float(s.mean() / ex_s - 1.0), "drift": float((s[k:].mean() - s[:k].mean()) / ex_s),
             "nose": float(pw.mean()), "nose_error": float(pw.mean() / ex_p - 1.0), "steps": steps, "wall": wall,
@@ -145,11 +168,11 @@ def run_case(mach, nr, ntheta, outer, t_end, samples=12, window=0.375, progress=
 
 
 def table(rows):
-    lines = ["| Mach | cells (r x theta) | outer radius / R | dr | window t | stand-off / R (Billig) | against Billig "
+    lines = ["| Mach | cells (r x theta) | flux | outer radius / R | dr | window t | stand-off / R (Billig) | against Billig "
              "| drift | nose p / p_inf | against pitot | steps | wall s |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for c in rows:
-        lines.append(f"| {c['mach']:g} | {c['nr']} x {c['ntheta']} | {c['outer']:g} | {c['dr']:.4f} | "
+        lines.append(f"| {c['mach']:g} | {c['nr']} x {c['ntheta']} | {c['flux'].upper()} | {c['outer']:g} | {c['dr']:.4f} | "
                      f"{c['window'][0]:.2f}-{c['window'][1]:.2f} | {c['standoff']:.4f} ({c['billig']:.4f}) | "
                      f"{100 * c['standoff_error']:+.2f} % | {100 * c['drift']:+.2f} % | {c['nose']:.3f} | "
                      f"{100 * c['nose_error']:+.2f} % | {c['steps']} | {c['wall']:.0f} |")
@@ -159,7 +182,8 @@ def table(rows):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cases", default="3:40:80:4:5",
-                    help="comma-separated mach:nr:ntheta:outer:t_end (outer in body radii)")
+                    help="comma-separated mach:nr:ntheta:outer:t_end[:flux] (outer in body radii; flux hllc, the "
+                         "default, or hll)")
     ap.add_argument("--samples", type=int, default=12)
     ap.add_argument("--window", type=float, default=0.375)
     ap.add_argument("--record", action="store_true",
@@ -168,10 +192,15 @@ def main(argv=None):
     rows = []
     for spec in a.cases.split(","):
         try:
-            m, nr, nt, outer, t_end = spec.split(":")
-            case = (float(m), int(nr), int(nt), float(outer), float(t_end))
+            f = spec.split(":")
+            m, nr, nt, outer, t_end = f[:5]
+            flux = f[5] if len(f) == 6 else "hllc"
+            if len(f) not in (5, 6) or flux not in FLUXES:
+                raise ValueError
+            case = (float(m), int(nr), int(nt), float(outer), float(t_end), flux)
         except ValueError:
-            raise SystemExit(f"fv_cylinder: case {spec!r} is not mach:nr:ntheta:outer:t_end") from None
+            raise SystemExit(f"fv_cylinder: case {spec!r} is not mach:nr:ntheta:outer:t_end[:flux], flux one of "
+                             f"{sorted(FLUXES)}") from None
         rows.append(run_case(*case, samples=a.samples, window=a.window))
         print(table(rows[-1:]).splitlines()[-1], flush=True)
     text = table(rows)

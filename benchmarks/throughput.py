@@ -1,12 +1,13 @@
 """Throughput: the full MI1 step on large particle sets (meant for CUDA).
 
   python -m benchmarks.throughput [--device cuda] [--dims 2,3] [--sizes 1e5,1e6,4e6] [--precisions float32,float64]
-                                  [--steps 20] [--graph] [--fast-math 0,1] [--integrators auto,rk2] [--adapt 0,1] [--record]
+                                  [--steps 20] [--repeats 3] [--graph] [--fast-math 0,1] [--integrators auto,rk2] [--adapt 0,1] [--record]
 
 A periodic box of gas at rest plus a weak random velocity field (every stage does its full work;
 nothing is skipped for a quiet state). For each case: particle-steps per second (one particle
 advanced by one whole step, every stage included, output excluded; rk2 evaluates twice a step, the
-kdk leapfrog once), time per stage (from a
+kdk leapfrog once; the median of `--repeats` timed blocks of `--steps` steps, with the slowest and fastest
+block beside it), time per stage (from a
 separately synchronised pass), device bytes per particle, and the achieved fraction of a floor:
 the bytes each pass must read and write once (particle data of the particle itself plus
 one read of each neighbour's fields, assuming perfect caching of neighbour rows) over the
@@ -100,7 +101,8 @@ def stage_times(s, reps=3):
     return t
 
 
-def run(dim, N, precision, device, steps, graph, prune=False, fast_math=False, integrator="auto", adapt=False):
+def run(dim, N, precision, device, steps, graph, prune=False, fast_math=False, integrator="auto", adapt=False,
+        repeats=1):
     sc = box_scene(dim, N, precision, prune, fast_math, integrator, adapt)
     s = Solver(sc, device=device)
     s.initialise()
@@ -123,19 +125,22 @@ def run(dim, N, precision, device, steps, graph, prune=False, fast_math=False, i
         except Exception as exc:  # capture is an optimisation; report and carry on without it
             print(f"  graph capture failed ({type(exc).__name__}: {exc}); timing plain launches")
             captured = None
-    t0 = time.perf_counter()
-    if captured is not None:
-        wp.capture_launch(captured)
-    else:
-        for _ in range(steps):
-            s.step()
-    wp.synchronize_device(s.device)
-    wall = time.perf_counter() - t0
+    walls = []
+    for _ in range(max(1, repeats)):  # the median of `repeats` blocks of `steps` steps: one slow block is noise
+        t0 = time.perf_counter()
+        if captured is not None:
+            wp.capture_launch(captured)
+        else:
+            for _ in range(steps):
+                s.step()
+        wp.synchronize_device(s.device)
+        walls.append(time.perf_counter() - t0)
+    wall = float(np.median(walls))
     s.sync(None)
     n = s.particles.n
     rate = n * steps / wall
     st = stage_times(s)
-    return {"N": n, "rate": rate, "wall": wall, "stages": st, "bytes_pp": device_bytes(s) / n,
+    return {"N": n, "rate": rate, "wall": wall, "spread": (n * steps / max(walls), n * steps / min(walls)), "stages": st, "bytes_pp": device_bytes(s) / n,
             "floor_pp": floor_bytes(s), "graph": captured is not None, "K": float(np.mean(s.nb.count.numpy()[:n]))}
 
 
@@ -146,6 +151,8 @@ def main(argv=None):
     ap.add_argument("--sizes", default="1e5,1e6,4e6")
     ap.add_argument("--precisions", default="float32,float64")
     ap.add_argument("--steps", type=int, default=20)
+    ap.add_argument("--repeats", type=int, default=3,
+                    help="time this many blocks of --steps steps and report the median block (and the spread)")
     ap.add_argument("--graph", action="store_true")
     ap.add_argument("--record", action="store_true")
     ap.add_argument("--prune", default="0", help="0, 1 or 0,1: lists cut to the kernel support after density")
@@ -162,10 +169,11 @@ def main(argv=None):
     print(f"{header(a.device)}; measured copy bandwidth {bw / 1e9:.0f} GB/s")
     lines = [f"### Throughput ({a.device})", "", f"{header(a.device)}; measured device copy bandwidth "
              f"{bw / 1e9:.0f} GB/s", "",
-             "| dim | precision | N | integrator | adaptive arrays | prune | fast math | mean neighbours | particle-steps/s | step [ms] | graph | "
+             "| dim | precision | N | integrator | adaptive arrays | prune | fast math | mean neighbours | particle-steps/s | "
+             "slowest-fastest block | step [ms] | graph | "
              "device bytes/particle | floor bytes/particle-step | achieved fraction of floor | "
              "neighbours (sort + lists) / sort alone / density / [prune] / gradients / forces [ms] |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for dim in [int(d) for d in a.dims.split(",")]:
         for prec in a.precisions.split(","):
             variants = [(int(float(x)), int(q), int(fm), ig, int(ad)) for x in a.sizes.split(",")
@@ -175,7 +183,7 @@ def main(argv=None):
                 if fm and prec != "float32":
                     continue
                 try:
-                    r = run(dim, N, prec, a.device, a.steps, a.graph, bool(pr), bool(fm), ig, bool(ad))
+                    r = run(dim, N, prec, a.device, a.steps, a.graph, bool(pr), bool(fm), ig, bool(ad), a.repeats)
                 except Exception as exc:
                     print(f"dim {dim} {prec} N {N}: failed: {type(exc).__name__}: {exc}")
                     continue
@@ -186,7 +194,8 @@ def main(argv=None):
                 print(f"dim {dim} {prec} N {r['N']} {ig} adapt {ad} prune {pr} fast_math {fm}: {r['rate']:.3e} particle-steps/s, {step_ms:.2f} ms/step, "
                       f"graph {r['graph']}, {r['bytes_pp']:.0f} B/particle, K {r['K']:.1f}, floor fraction "
                       f"{frac:.3f}, stages [ms] {st}")
-                lines.append(f"| {dim} | {prec} | {r['N']} | {ig} | {'yes' if ad else 'no'} | {'yes' if pr else 'no'} | {'yes' if fm else 'no'} | {r['K']:.1f} | {r['rate']:.3e} | {step_ms:.2f} | "
+                lines.append(f"| {dim} | {prec} | {r['N']} | {ig} | {'yes' if ad else 'no'} | {'yes' if pr else 'no'} | {'yes' if fm else 'no'} | {r['K']:.1f} | {r['rate']:.3e} | "
+                             f"{r['spread'][0]:.2e}-{r['spread'][1]:.2e} | {step_ms:.2f} | "
                              f"{'yes' if r['graph'] else 'no'} | {r['bytes_pp']:.0f} | {r['floor_pp']:.0f} | "
                              f"{frac:.3f} | {st} |")
     if a.record:

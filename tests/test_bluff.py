@@ -294,3 +294,49 @@ def test_dv_cfl_refuses_a_negative_value():
     from warpsph.scene import SolverOptions
     with pytest.raises(WarpsphError, match="dv_cfl=-0.1 must be a number >= 0"):
         SolverOptions(dv_cfl=-0.1).validate()
+
+
+def test_finite_volume_reference_fluxes_and_a_coarse_bow_shock():
+    """benchmarks/fv_cylinder.py, the inviscid reference the bow-shock record holds SPH against: both Riemann
+    fluxes are consistent (equal states give the physical flux, in any face frame) and upwind (a supersonic
+    state's flux is its own), and on a coarse polar grid (20 x 40 cells) the Mach 3 bow shock detaches to within
+    15 % of Billig's stand-off with the nose pressure within 2 % of pitot."""
+    from benchmarks import fv_cylinder as fv
+    from benchmarks.fv2d import G
+    rng = np.random.default_rng(3)
+    W = np.array([rng.uniform(0.5, 2.0, 6), rng.uniform(-3, 3, 6), rng.uniform(-3, 3, 6), rng.uniform(0.5, 2.0, 6)])
+    r, u, v, p = W
+    E = p / (G - 1.0) + 0.5 * r * (u * u + v * v)
+    for name, riemann in fv.FLUXES.items():
+        for nx, ny in ((1.0, 0.0), (0.6, 0.8), (-0.28, 0.96)):
+            un = u * nx + v * ny
+            exact = np.array([r * un, r * u * un + p * nx, r * v * un + p * ny, (E + p) * un])
+            assert np.allclose(fv._flux(W, W, nx, ny, riemann), exact, rtol=1e-12, atol=1e-12), name
+        fast, other = W.copy(), W[:, ::-1].copy()
+        fast[1] = 0.1 + np.sqrt(G * fast[3] / fast[0])  # every wave of both states moves right: the left one's flux
+        other[1] = 0.1 + np.sqrt(G * other[3] / other[0])
+        assert np.allclose(riemann(fast, other), riemann(fast, fast), rtol=1e-12), name
+    out, _, _ = fv.solve(3.0, 20, 40, 4.0, [2.5], progress=False)
+    _, standoff, nose = out[0]
+    assert abs(standoff / billig_standoff(3.0, "cylinder") - 1.0) < 0.15
+    assert abs(nose / rayleigh_pitot(3.0, 1.4) - 1.0) < 0.02
+
+
+def test_bow_shock_fidelity_per_particle_interpolates_between_uniform_runs():
+    """benchmarks/bow_shock.py's per-particle figure: the uniform particle count at an adaptive run's error is
+    log-linear in N between the two uniform runs that bracket it, and a bound (marked) outside them."""
+    from benchmarks.bow_shock import per_particle, uniform_particles
+
+    def case(n, err, adapt):
+        return {"scene": "cylinder", "mach": 3.0, "dx": 0.02 if adapt else 0.04, "N": n, "adapt": adapt,
+                "completed": True, "standoff_error": err, "nose_error": -err}
+
+    cases = [case(1000, 0.08, False), case(4000, 0.04, False), case(16000, 0.02, False)]
+    assert uniform_particles(cases, case(0, 0.04, True), "standoff_error") == (pytest.approx(4000.0), "")
+    assert uniform_particles(cases, case(0, -0.03, True), "standoff_error") == (pytest.approx(8000.0), "")
+    assert uniform_particles(cases, case(0, 0.01, True), "nose_error") == (16000, ">")
+    assert uniform_particles(cases, case(0, 0.1, True), "nose_error") == (1000, "<")
+    # another Mach number's uniform runs do not count
+    assert np.isnan(uniform_particles(cases, dict(case(0, 0.04, True), mach=2.0), "standoff_error")[0])
+    rows = per_particle(cases + [case(3000, 0.03, True)]).splitlines()
+    assert len(rows) == 3 and "| 8000 | 38 % |" in rows[2]
