@@ -99,3 +99,48 @@ def test_cuda_open_channel_and_adaptivity():
     M1, P1, E1 = totals(s.particles.to_numpy())
     assert s.stats["splits"] > 50 and s.stats["merges"] > 50
     assert abs(M1 - M0) / M0 < 1e-13 and abs(E1 - E0) / E0 < 1e-13
+
+
+@needs_cuda
+def test_cuda_interpolation_and_projection_match_cpu():
+    """The renderer's gather (warpsph.interp) on CUDA equals the CPU's to round-off: 2D Shepard and linear fits
+    on a split, jittered set, and a 3D column projection."""
+    from tests.test_interp import points, two_level
+    from warpsph.interp import interpolate, project
+    x, h, vol = two_level(2)
+    f = np.random.default_rng(7).uniform(0.5, 2.0, len(x))
+    P = points(2, 40, -0.05, 1.05)
+    for mode in ("shepard", "linear", "plain"):
+        a, ca = interpolate(x, h, vol, f, P, mode=mode, device="cpu")
+        b, cb = interpolate(x, h, vol, f, P, mode=mode, device="cuda")
+        assert np.allclose(a, b, rtol=1e-12, atol=1e-14, equal_nan=True), mode
+        assert np.allclose(ca, cb, rtol=1e-12, atol=1e-14), mode
+    x, h, vol = two_level(3, jitter=0.1)
+    f = np.random.default_rng(8).uniform(0.5, 2.0, len(x))
+    P = points(2, 20, -0.05, 1.05)
+    a, _ = project(x, h, vol, f, P, 2, device="cpu")
+    b, _ = project(x, h, vol, f, P, 2, device="cuda")
+    assert np.allclose(a, b, rtol=1e-12, atol=1e-14, equal_nan=True)
+
+
+@needs_cuda
+@pytest.mark.parametrize("name", ["shock_tube", "cylinder_adapt"])
+def test_cuda_restart_is_bit_for_bit(tmp_path, name):
+    """A CUDA run restarted from its middle snapshot ends in the state of the straight CUDA run, bit for bit
+    (the CPU's test, tests/test_restart.py, on the GPU): a tube and an adaptive body in a stream."""
+    import shutil
+
+    from benchmarks.fingerprint import CASES
+    from warpsph import io
+    from warpsph.run import run_scene
+    path, params, t_end = CASES[name]
+    prm = dict(params, t_end=t_end, output_dt=0.5 * t_end)
+    full, part = tmp_path / "full", tmp_path / "part"
+    s = run_scene(build_scene(os.path.join(SCENES, path), prm), str(full), device="cuda", progress=False)
+    shutil.copytree(full, part)
+    os.remove(part / f"{s.scene.name}_00002.h5")
+    run_scene(build_scene(os.path.join(SCENES, path), prm), str(part), device="cuda", progress=False,
+              restart=str(part / f"{s.scene.name}_00001.h5"))
+    a, b = io.load(str(full / f"{s.scene.name}_00002.h5")), io.load(str(part / f"{s.scene.name}_00002.h5"))
+    for k in ("x", "v", "m", "e", "rho", "h", "alpha", "id", "tag"):
+        assert np.array_equal(a[k], b[k]), k
