@@ -6,7 +6,8 @@ outlet `downstream` behind its back, a periodic cross-stream of half-width `half
 choices, 4, 4 and 5 radii, or wider where the row of cylinders would choke the stream behind its bow shocks:
 7.5 radii at Mach 2, warpsph.setup.cascade_half_width). The whole domain starts as free stream, so the bow shock forms in front while
 the gas leaves the rear faster than it can fill the space behind it (a near-vacuum wake forms there first).
-With `adapt`, ds = dx / `refine` (2), split and merge by `adapt_measure` ("mass", the builder's default; or "volume"), within `body_distance` of the cylinder (0: 5 dx) and at shocks; a strip about
+With `adapt`, ds = dx / `refine` (2), split and merge by `adapt_measure` ("mass", the builder's default; or "volume"), within `body_distance` of the cylinder (0: the larger of 5 dx and twice
+Billig's stand-off, `warpsph.setup.shock_layer_reach`) and at shocks; a strip about
 the stagnation line enters refined (`refined_inlet`, on by default with an integer `refine`; see
 warpsph.setup.body_in_stream). The ghosts lie in
 layers parallel to the surface (`ghost_layout` "fitted"; "lattice" cuts them from a lattice), `ghost_refine`

@@ -6,8 +6,10 @@ x = -`upstream` and an outlet at x = `downstream` (both from the sphere's centre
 [-`half_width`, `half_width`]^2 (a lattice of spheres far apart; a warning where it would choke the stream). A
 detached bow shock stands in front of the sphere; the pressure at the nose tends to the Rayleigh pitot value
 (warpsph.exact.rayleigh_pitot). With `adapt` (default), ds = dx / 2 within `body_distance` of the sphere and at
-shocks. The ghosts are cut from a lattice of spacing dx / `ghost_refine` (relative to dx, not to the refined
-spacing at the wall: in 3D the library's rule, ghost_refine times finer than ds_min, would take 8 times as many).
+shocks. The ghosts are cut from a lattice `ghost_refine` (2) times finer than the fluid at the wall (dx / 4 with
+`adapt`, dx / 2 without): the library's rule. Ghosts as coarse as the refined wall fluid (dx / 2 with `adapt`, the
+scene's former choice, for 8 times fewer ghosts) let the gas compressed on the sphere's shoulder crowd between
+them: from dx = 0.012 down the impulsive start blew up there (docs/decisions/sphere-ghosts.md).
 """
 from warpsph.analysis import bow_shock
 from warpsph.bodies import sphere
@@ -32,7 +34,7 @@ def scene(mach=2.0, radius=0.1, dx=0.025, t_end=0.4, upstream=0.3, downstream=0.
     sc = body_in_stream("sphere3d", [body], mach, dx, t_end=t_end, upstream=float(upstream) - radius,
                         downstream=float(downstream) - radius, half_width=half_width, adapt=adapt,
                         body_distance=body_distance, gamma=gamma, ghost_layout="lattice", output_dt=output_dt,
-                        options=opts, refine=2.0, ghost_spacing=dx / ghost_refine,
+                        options=opts, refine=2.0, ghost_refine=ghost_refine,
                         notes=f"nose pressure (Rayleigh pitot) {rayleigh_pitot(mach, gamma) / gamma:.4g}")
     return sc
 

@@ -125,20 +125,21 @@ def test_double_mach_volume_adaptivity_merges_shocked_gas():
     assert d["x"][wall_zone, 1].min() > 0.1 * dx
 
 
-def test_biconvex_airfoil_ghosts_are_half_the_wall_fluid_spacing():
-    """The ghost layers are ghost_refine times finer than the fluid at the wall: dx / 2 uniform, and
-    ds_min / 2 = dx / 4 with adaptivity (at dx / 2 the adaptive Cp ran 20-37 % low behind the leading
-    edge, docs/decisions/fitted-ghosts.md)."""
-    dx = 0.04
+@pytest.mark.parametrize("scene,dx,tol", [("biconvex_airfoil.py", 0.04, 0.15), ("sphere3d.py", 0.05, 1e-9)])
+def test_ghosts_are_half_the_wall_fluid_spacing(scene, dx, tol):
+    """The ghosts are ghost_refine times finer than the fluid at the wall: dx / 2 uniform, and ds_min / 2 = dx / 4
+    with adaptivity (the airfoil's fitted layers, the sphere's lattice). At dx / 2 the adaptive airfoil's Cp ran
+    20-37 % low behind the leading edge (docs/decisions/fitted-ghosts.md) and the adaptive sphere blew up on its
+    shoulder from dx = 0.012 down (docs/decisions/sphere-ghosts.md)."""
     for adapt, want in ((False, dx / 2), (True, dx / 4)):
-        sc = build_scene(os.path.join(SCENES, "biconvex_airfoil.py"), {"dx": dx, "adapt": adapt})
+        sc = build_scene(os.path.join(SCENES, scene), {"dx": dx, "adapt": adapt})
         tag = np.asarray(sc.particles["tag"])
         g = np.asarray(sc.particles["x"])[tag == 1]
         # spacing between neighbouring ghosts: nearest-neighbour distance, brute force
         d2 = np.sum((g[:, None, :] - g[None, :, :]) ** 2, axis=-1)
         np.fill_diagonal(d2, np.inf)
         nn = np.sqrt(d2.min(axis=1))
-        assert abs(np.median(nn) / want - 1.0) < 0.15, (adapt, np.median(nn), want)
+        assert abs(np.median(nn) / want - 1.0) < tol, (adapt, np.median(nn), want)
         assert sc.options.ghost_volume_count
 
 

@@ -76,8 +76,8 @@ def test_body_in_stream_refined_inlet_strip_covers_the_body_across_the_stream():
         c = circle((0.0, y0), R, n=128)
         sc = body_in_stream("c", [c], 3.0, dx, adapt=True)
         (blo, bhi), = sc.options.boxes(2)
-        yb = inlet_band("c", dx, 2.0, 5 * dx, sc.options)
-        assert yb < R or dx > 0.03
+        yb = inlet_band("c", dx, 2.0, sc.options.body_distance, sc.options)
+        assert yb >= sc.options.body_distance
         assert abs(bhi[0] + R) < 1e-12
         assert y0 - R - yb - dx - 1e-9 <= blo[1] <= y0 - R - yb + 1e-9, (dx, blo, yb)
         assert y0 + R + yb - 1e-9 <= bhi[1] <= y0 + R + yb + dx + 1e-9, (dx, bhi, yb)
@@ -147,15 +147,45 @@ def test_body_in_stream_periodic_image_and_ghost_spacing_checks():
     assert 3.0 < ng(fine) / ng(coarse) < 5.0  # half the spacing in 2D: about four times the ghosts
 
 
-def test_sphere3d_is_a_body_in_a_stream_with_its_own_ghost_spacing():
-    """The sphere scene is body_in_stream with lattice ghosts at dx / ghost_refine (not finer with adaptivity); its
-    inlet, outlet and cross-section stand where its parameters put them."""
-    dx = 0.05
-    sc = build_scene(os.path.join(SCENES, "sphere3d.py"), {"dx": dx})
-    tag = np.asarray(sc.particles["tag"])
-    g = np.asarray(sc.particles["x"])[tag == 1]
-    d2 = np.sum((g[:, None, :] - g[None, :, :]) ** 2, axis=-1)
-    np.fill_diagonal(d2, np.inf)
-    assert abs(np.median(np.sqrt(d2.min(axis=1))) / (dx / 2) - 1.0) < 1e-9
+def test_sphere3d_is_a_body_in_a_stream():
+    """The sphere scene is body_in_stream (its ghosts: tests/test_scenes_bodies.py): its inlet, outlet and
+    cross-section stand where its parameters put them."""
+    sc = build_scene(os.path.join(SCENES, "sphere3d.py"), {"dx": 0.05})
     assert abs(sc.open.inlet.x + 0.3) < 1e-12 and abs(sc.open.outlet_hi[0] - 0.4) < 1e-12
     assert sc.domain[1] == (-0.25, 0.25) and sc.periodic == (False, True, True)
+
+
+def test_body_in_stream_warns_of_ghosts_coarser_than_half_the_wall_fluid(capsys):
+    """Ghosts coarser than half the wall fluid's spacing (a ghost_spacing given, or ghost_refine 1) are warned of,
+    naming both spacings; the default spacing is not."""
+    c = circle((0.0, 0.0), 0.2, n=64)
+    body_in_stream("c", [c], 3.0, 0.04, adapt=True)
+    assert "warning" not in capsys.readouterr().err
+    body_in_stream("c", [c], 3.0, 0.04, adapt=True, ghost_spacing=0.02)
+    err = capsys.readouterr().err
+    assert "warpsph: warning: c: ghosts 0.02 apart, coarser than half the wall fluid's spacing 0.02" in err
+    body_in_stream("c", [c], 3.0, 0.04, ghost_refine=1)
+    assert "ghosts 0.04 apart" in capsys.readouterr().err
+
+
+def test_body_in_stream_refined_zone_reaches_across_the_shock_layer():
+    """With adapt and no body_distance, the refined zone reaches twice the bow shock's stand-off from the body
+    (Billig's correlation for a nose radius of half the extent across the stream: the cylinder's in 2D, the
+    sphere's in 3D), or 5 dx where that is farther; a body_distance given is kept."""
+    R = 0.2
+    c = circle((0.0, 0.0), R, n=128)
+    for mach, dx in ((2.0, 0.06), (4.0, 0.032), (6.0, 0.02)):
+        standoff = 0.386 * math.exp(4.67 / mach ** 2) * R
+        bd = body_in_stream("c", [c], mach, dx, adapt=True).options.body_distance
+        assert bd > standoff and abs(bd - 2.0 * standoff) < 1e-12
+    assert abs(body_in_stream("c", [c], 3.0, 0.056, adapt=True).options.body_distance - 0.28) < 1e-12  # 5 dx
+    assert body_in_stream("c", [c], 2.0, 0.06, adapt=True, body_distance=0.3).options.body_distance == 0.3
+    # a flat-faced body: its height across the stream is the nose's size
+    plate = Polygon(np.array([[-0.05, -0.3], [0.05, -0.3], [0.05, 0.3], [-0.05, 0.3]]))
+    bd = body_in_stream("p", [plate], 3.0, 0.02, adapt=True, ghost_layout="lattice").options.body_distance
+    assert abs(bd - 2.0 * 0.386 * math.exp(4.67 / 9.0) * 0.3) < 1e-12
+    from warpsph.bodies import sphere
+    ball = sphere((0.0, 0.0, 0.0), 0.1, 2)
+    sc = body_in_stream("s", [ball], 1.5, 0.02, adapt=True, half_width=0.3)
+    across = float(np.ptp(ball.vertices[:, 1]))  # the mesh's extent: a little under the sphere's diameter
+    assert abs(sc.options.body_distance - 2.0 * 0.143 * math.exp(3.24 / 2.25) * 0.5 * across) < 1e-12

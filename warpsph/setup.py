@@ -30,6 +30,7 @@ from warpsph.bodies import (Polygon, Walls, banded_lattice, fitted_ghosts, fluid
                             inlet_layer, join_particles, lattice, refined_band_top)
 from warpsph.boundaries import Inlet, OpenBoundaries, open_lengths
 from warpsph.errors import WarpsphError
+from warpsph.exact.shocks import billig_standoff
 from warpsph.scene import Scene, SolverOptions
 
 
@@ -77,6 +78,16 @@ def warn_if_choked(name, bodies, dim, mach, gamma, half_width):
           f"the stream; at Mach {mach:g} the flow behind a bow shock passes a blockage of {limit:.0%} at most "
           f"(Kantrowitz's limit): the gap may choke and the bow shock travel upstream; half_width >= "
           f"{cascade_half_width(bodies, dim, mach, gamma):.3g} keeps within three quarters of it", file=sys.stderr)
+
+
+def warn_coarse_ghosts(name, spacing, wall_spacing):
+    """Warn (stderr) where the ghosts are coarser than half the spacing of the fluid next to the wall."""
+    import sys
+    print(f"warpsph: warning: {name}: ghosts {spacing:g} apart, coarser than half the wall fluid's spacing "
+          f"{wall_spacing:g}: gas compressed against the body has a kernel narrower than that and can crowd into "
+          f"the gaps between ghosts (a sphere at Mach 2 with ghosts as coarse as its refined fluid blew up there, "
+          f"docs/decisions/sphere-ghosts.md); ghost_spacing = 0 takes {wall_spacing / 2:g} (ghost_refine 2)",
+          file=sys.stderr)
 
 
 def wall_ghosts(walls, spacing, depth, rho, e, eta, fluid_spacing, layout="fitted", box=None):
@@ -135,6 +146,18 @@ def lattice_inlet(pts, spacing, lo_x, dx, x_in, rho, v, e, eta, buffer, keep=Non
                  template_vol=tvol, template_h=eta * tspc)
 
 
+def shock_layer_reach(bodies, dim, mach):
+    """How far from a blunt body its bow shock's shock layer reaches: twice the stand-off on the stagnation line
+    that Billig's correlation gives (the cylinder's in 2D, the sphere's in 3D) for a nose radius of half the
+    bodies' extent across the stream. The subsonic gas between the shock and the body sets the stand-off, and
+    it reaches farther from the body than the stand-off itself away from the stagnation line: a refined zone
+    of 5 dx that ended inside it at Mach 2 left the adaptive cylinder's stand-off 2 % farther out than a
+    zone of twice the stand-off (docs/decisions/shock-layer-zone.md)."""
+    lo_b, hi_b = _extent(bodies, dim)
+    across = float((hi_b - lo_b)[1:].max())
+    return 2.0 * billig_standoff(mach, "cylinder" if dim == 2 else "sphere") * 0.5 * across
+
+
 def body_in_stream(name, bodies, mach, dx, t_end=2.0, upstream=0.0, downstream=0.0, half_width=0.0, adapt=False,
                    body_distance=0.0, gamma=1.4, ghost_refine=2, ghost_layout="fitted", output_dt=0.0,
                    options=None, notes="", refine=2.0, adapt_measure="mass", refined_inlet=None,
@@ -142,8 +165,8 @@ def body_in_stream(name, bodies, mach, dx, t_end=2.0, upstream=0.0, downstream=0
     """A Scene of `bodies` in a stream of Mach `mach` along +x at lattice spacing `dx` (see the module's
     text). ghost_layout: "fitted" (layers parallel to the surface; 2D polygons) or "lattice" (cut from a
     lattice; any body), ghost_refine times finer than the fluid at the wall (dx, or ds_min with adaptivity;
-    ghost_spacing > 0 sets the spacing instead). body_distance: with adapt, the refined zone's width next to the
-    bodies (0: 5 dx); refine: with adapt, ds_max / ds_min (ds_max = dx); adapt_measure: with adapt, split and merge
+    ghost_spacing > 0 sets the spacing instead; ghosts coarser than half the wall fluid's spacing are warned of). body_distance: with adapt, the refined zone's width next to the
+    bodies (0: the larger of 5 dx and `shock_layer_reach`, the bow shock's expected shock layer); refine: with adapt, ds_max / ds_min (ds_max = dx); adapt_measure: with adapt, split and merge
     by "mass" (m / rho_ref, the default here: gas compressed behind a bow shock stays refined) or "volume" (m / rho,
     the paper's and SolverOptions' default, under which the shock layer merges what was split ahead of it;
     docs/decisions/adapt-measure.md). refined_inlet: with adapt, a strip as wide as
@@ -195,7 +218,7 @@ def body_in_stream(name, bodies, mach, dx, t_end=2.0, upstream=0.0, downstream=0
             raise WarpsphError(f"{name}: refine = {refine!r} must be a number above 1") from None
         if not (math.isfinite(refine) and refine > 1):
             raise WarpsphError(f"{name}: refine = {refine!r} must exceed 1 (ds_min = dx / refine)")
-        bd = float(body_distance) or 5.0 * dx
+        bd = float(body_distance) or max(5.0 * dx, shock_layer_reach(bodies, dim, mach))
         opts.update(adapt=True, ds_max=dx, ds_min=dx / refine, body_distance=bd, adapt_measure=adapt_measure)
     eta = opts.eta
     rho0, p0 = 1.0, 1.0 / gamma
@@ -252,6 +275,8 @@ def body_in_stream(name, bodies, mach, dx, t_end=2.0, upstream=0.0, downstream=0
     fluid, _, _, _ = walls.split(pts, dx, depth)
     F, spf = pts[fluid], spc[fluid]
     dg = ghost_spacing or wall_spacing / int(ghost_refine)
+    if dg > 0.5 * wall_spacing * (1.0 + 1e-9):
+        warn_coarse_ghosts(name, dg, wall_spacing)
     gh = wall_ghosts(walls, dg, depth, rho0, e0, eta, wall_spacing, ghost_layout)
     tag = np.where(F[:, 0] < x_in, 4, 0).astype(np.int32)
     v0 = (mach,) + (0.0,) * (dim - 1)
