@@ -39,21 +39,37 @@ def _prim(U):
     return np.array([r, u, v, (G - 1.0) * (U[3] - 0.5 * r * (u * u + v * v))])
 
 
+def euler_flux(r, u, v, p):
+    """The Euler flux along the normal (u) and the conserved state, of primitive arrays."""
+    E = p / (G - 1.0) + 0.5 * r * (u * u + v * v)
+    return np.array([r * u, r * u * u + p, r * u * v, (E + p) * u]), np.array([r, r * u, r * v, E])
+
+
+def _wave_speeds(WL, WR):
+    """Davis's estimates of the fastest left- and right-going waves."""
+    rl, ul, _, pl = WL
+    rr, ur, _, pr = WR
+    cl, cr = np.sqrt(G * pl / rl), np.sqrt(G * pr / rr)
+    return np.minimum(ul - cl, ur - cr), np.maximum(ul + cl, ur + cr)
+
+
+def hll(WL, WR):
+    """HLL flux along the normal: no contact wave, and so no carbuncle at a grid-aligned shock."""
+    sl, sr = _wave_speeds(WL, WR)
+    sl, sr = np.minimum(sl, 0.0), np.maximum(sr, 0.0)
+    Fl, Ul = euler_flux(*WL)
+    Fr, Ur = euler_flux(*WR)
+    return (sr * Fl - sl * Fr + sl * sr * (Ur - Ul)) / (sr - sl)
+
+
 def hllc(WL, WR):
     """HLLC flux along the normal (component 1 of the primitive vectors); 2 is the transverse one."""
     rl, ul, vl, pl = WL
     rr, ur, vr, pr = WR
-    cl, cr = np.sqrt(G * pl / rl), np.sqrt(G * pr / rr)
-    sl = np.minimum(ul - cl, ur - cr)
-    sr = np.maximum(ul + cl, ur + cr)
+    sl, sr = _wave_speeds(WL, WR)
     sm = (pr - pl + rl * ul * (sl - ul) - rr * ur * (sr - ur)) / (rl * (sl - ul) - rr * (sr - ur))
-
-    def flux(r, u, v, p):
-        E = p / (G - 1.0) + 0.5 * r * (u * u + v * v)
-        return np.array([r * u, r * u * u + p, r * u * v, (E + p) * u]), np.array([r, r * u, r * v, E])
-
-    Fl, Ul = flux(rl, ul, vl, pl)
-    Fr, Ur = flux(rr, ur, vr, pr)
+    Fl, Ul = euler_flux(rl, ul, vl, pl)
+    Fr, Ur = euler_flux(rr, ur, vr, pr)
 
     def star(r, u, v, p, s, U):
         f = r * (s - u) / (s - sm)

@@ -25,28 +25,10 @@ import time
 import numpy as np
 
 from benchmarks.fv1d import _minmod
-from benchmarks.fv2d import G, _cons, _prim, hllc
+from benchmarks.fv2d import G, _cons, _prim, hll, hllc
 from warpsph.exact.shocks import billig_standoff, normal_shock_p_ratio, rayleigh_pitot
 
 R = 0.2
-
-
-def hll(WL, WR):
-    """HLL flux along the normal (Davis's wave speeds): no contact wave, and so no carbuncle at a grid-aligned
-    shock."""
-    rl, ul, vl, pl = WL
-    rr, ur, vr, pr = WR
-    cl, cr = np.sqrt(G * pl / rl), np.sqrt(G * pr / rr)
-    sl = np.minimum(np.minimum(ul - cl, ur - cr), 0.0)
-    sr = np.maximum(np.maximum(ul + cl, ur + cr), 0.0)
-
-    def flux(r, u, v, p):
-        E = p / (G - 1.0) + 0.5 * r * (u * u + v * v)
-        return np.array([r * u, r * u * u + p, r * u * v, (E + p) * u]), np.array([r, r * u, r * v, E])
-
-    Fl, Ul = flux(rl, ul, vl, pl)
-    Fr, Ur = flux(rr, ur, vr, pr)
-    return (sr * Fl - sl * Fr + sl * sr * (Ur - Ul)) / (sr - sl)
 
 
 FLUXES = {"hllc": hllc, "hll": hll}

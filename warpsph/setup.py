@@ -146,15 +146,13 @@ def lattice_inlet(pts, spacing, lo_x, dx, x_in, rho, v, e, eta, buffer, keep=Non
                  template_vol=tvol, template_h=eta * tspc)
 
 
-def shock_layer_reach(bodies, dim, mach):
+def shock_layer_reach(across, dim, mach):
     """How far from a blunt body its bow shock's shock layer reaches: twice the stand-off on the stagnation line
-    that Billig's correlation gives (the cylinder's in 2D, the sphere's in 3D) for a nose radius of half the
-    bodies' extent across the stream. The subsonic gas between the shock and the body sets the stand-off, and
-    it reaches farther from the body than the stand-off itself away from the stagnation line: a refined zone
-    of 5 dx that ended inside it at Mach 2 left the adaptive cylinder's stand-off 2 % farther out than a
-    zone of twice the stand-off (docs/decisions/shock-layer-zone.md)."""
-    lo_b, hi_b = _extent(bodies, dim)
-    across = float((hi_b - lo_b)[1:].max())
+    that Billig's correlation gives (the cylinder's in 2D, the sphere's in 3D) for a nose radius of half
+    `across`, the bodies' largest extent across the stream. The subsonic gas between the shock and the body sets
+    the stand-off, and it reaches farther from the body than the stand-off itself away from the stagnation line:
+    a refined zone of 5 dx that ended inside it at Mach 2 left the adaptive cylinder's stand-off 2 % farther out
+    than a zone of twice the stand-off (docs/decisions/shock-layer-zone.md)."""
     return 2.0 * billig_standoff(mach, "cylinder" if dim == 2 else "sphere") * 0.5 * across
 
 
@@ -207,6 +205,7 @@ def body_in_stream(name, bodies, mach, dx, t_end=2.0, upstream=0.0, downstream=0
     lo_b, hi_b = _extent(bodies, dim)
     size = hi_b - lo_b
     thin = float(size.min())
+    across = float(size[1:].max())
     if thin < 4 * dx:
         raise WarpsphError(f"{name}: dx = {dx:g} puts {thin / dx:.2g} spacings across the body (its smallest extent "
                            f"is {thin:g}); at least 4 are needed: dx <= {thin / 4:g}")
@@ -218,14 +217,13 @@ def body_in_stream(name, bodies, mach, dx, t_end=2.0, upstream=0.0, downstream=0
             raise WarpsphError(f"{name}: refine = {refine!r} must be a number above 1") from None
         if not (math.isfinite(refine) and refine > 1):
             raise WarpsphError(f"{name}: refine = {refine!r} must exceed 1 (ds_min = dx / refine)")
-        bd = float(body_distance) or max(5.0 * dx, shock_layer_reach(bodies, dim, mach))
+        bd = float(body_distance) or max(5.0 * dx, shock_layer_reach(across, dim, mach))
         opts.update(adapt=True, ds_max=dx, ds_min=dx / refine, body_distance=bd, adapt_measure=adapt_measure)
     eta = opts.eta
     rho0, p0 = 1.0, 1.0 / gamma
     e0 = p0 / ((gamma - 1.0) * rho0)
     walls = Walls(bodies, dim)
     reach, travel, buffer, remove_after = open_lengths(dx, eta, opts.skin)
-    across = float(size[1:].max())
     up = float(upstream) or max(2.0 * across, 8.0 * dx)
     down = float(downstream) or max(2.0 * across, float(size[0]))
     W = float(half_width) or max(2.5 * across, cascade_half_width(bodies, dim, mach, gamma))
