@@ -1,7 +1,8 @@
 """Neighbour search: a cell-sorted, modular hash grid and fixed-stride neighbour lists.
 
 Cells of width w (on CUDA the largest search radius R, a query scanning the 3 cells per axis around its own:
-`build_plain`; on the CPU R / sub with sub = 2 or more, scanned by kernels/grid_half.py) are hashed into a table of
+`build_plain`, or R / sub where h spreads over more than a factor 2: kernels/grid_fine.py; on the CPU R / sub
+with sub = 2 or more, scanned by kernels/grid_half.py) are hashed into a table of
 D_x * D_y * D_z buckets by wrapping the integer cell coordinates modulo D on each axis. On a
 periodic axis D divides the period exactly, so wrapping *is* the periodic image; on an open axis
 it folds far-away cells onto the same bucket, which only adds candidates that the distance test
@@ -28,9 +29,14 @@ from .common import SUPPORT, geometry, module_name, vec_t
 STATUS_PERIOD_TOO_SMALL = 1
 SUB_CPU = 2  # cells per search radius along each axis on the CPU (fewer candidates)
 SUB_CUDA = 1  # on CUDA (measured: half-radius cells were slower there, 3.2 against 2.3 ms at 4M in 2D)
-# where h spreads over more than a factor 2, the CPU's cells shrink with hmax / hmin down to R / SUB_CAP[dim]
-# (a wake's few large kernels no longer widen every cell); see NeighborSearch
+# where h spreads over more than a factor 2, the cells shrink with hmax / hmin down to R / SUB_CAP[dim] (a wake's
+# few large kernels no longer widen every cell, nor a body's fine ghosts fill 27 wide cells); see NeighborSearch
 SUB_CAP = {1: 16, 2: 6, 3: 4}
+# CUDA's gather (kernels/grid_fine.py) narrows its cells to R / 2 at most in 3D, R / 6 in 2D (measured on an H100,
+# docs/decisions/gather-cells.md): the sphere's list build took 36.4 ms on cells of R, 24.9 at R / 2, 25.3 at R / 3
+# and R / 4, 29.2 at R / 6; the adaptive cylinder's 1.04 ms on cells of R, 0.35 with up to R / 6; the adaptive
+# double Mach reflection's 0.19 on cells of R, 0.28 on R / 2 (its mild spread: 1 % of its step). 1D: not measured
+SUB_CAP_GATHER = {1: 1, 2: 6, 3: 2}
 
 
 @functools.lru_cache(maxsize=None)
@@ -40,11 +46,21 @@ def grid_kernels(dim, dtype):
     mod = module_name(f"warpsph_grid_{dim}d_{dtype.__name__}")
 
     @wp.kernel(module=mod)
-    def h_range(h: wp.array(dtype=dtype), out: wp.array(dtype=dtype)):
-        # out = (largest h, smallest h); out[1] starts above every h
+    def h_range(h: wp.array(dtype=dtype), n: int, stride: int, out: wp.array(dtype=dtype)):
+        # out = (largest h, smallest h); out[1] starts above every h. Each thread reduces the h of every
+        # stride-th particle (the launch's size; neighbouring threads read neighbouring words) before
+        # its one atomic: one atomic per particle on two addresses serialised the pass where h varies (0.34 ms
+        # at 3e5 particles on an H100). A max and a min do not depend on the order: the same result
         i = wp.tid()
-        wp.atomic_max(out, 0, h[i])
-        wp.atomic_min(out, 1, h[i])
+        hi = h[i]
+        lo = h[i]
+        j = i + stride
+        while j < n:
+            hi = wp.max(hi, h[j])
+            lo = wp.min(lo, h[j])
+            j += stride
+        wp.atomic_max(out, 0, hi)
+        wp.atomic_min(out, 1, lo)
 
     @wp.kernel(module=mod)
     def bucket_h(keys: wp.array(dtype=wp.int32), h: wp.array(dtype=dtype), hcell: wp.array(dtype=wp.float32)):
@@ -131,8 +147,11 @@ def grid_kernels(dim, dtype):
               width: wp.array(dtype=vec), dims: wp.array(dtype=wp.vec3i),
               start: wp.array(dtype=wp.int32), end: wp.array(dtype=wp.int32), idx: wp.array(dtype=wp.int32),
               kmax: int, nbr: wp.array2d(dtype=wp.int32), count: wp.array(dtype=wp.int32),
-              maxcount: wp.array(dtype=wp.int32)):
-        # cells of the full search radius, 3 per axis (the CUDA path: fewer, fuller cells ran faster)
+              maxcount: wp.array(dtype=wp.int32), subs: wp.array(dtype=wp.int32)):
+        # cells of the full search radius, 3 per axis (the CUDA path: fewer, fuller cells ran faster); where
+        # the cells were narrowed for a spread of h (subs > 1), kernels/grid_fine.py lists instead
+        if subs[0] > 1:
+            return
         a = wp.tid()
         xa = x[a]
         d = dims[0]

@@ -30,6 +30,22 @@ def grid_half_kernels(dim, dtype):
     mod = module_name(f"warpsph_grid_half_{dim}d_{dtype.__name__}")
 
     @wp.func
+    def pad3(v: vec, fill: dtype):
+        """A dim-vector's entries in a 3-vector (the rest `fill`), so that a stencil loop may index every axis."""
+        out = v3(fill, fill, fill)
+        for k in range(wp.static(dim)):
+            out[k] = v[k]
+        return out
+
+    @wp.func
+    def unwrapped_cell(xs: v3, os_: v3, ws: v3):
+        """The integer cell coordinates of a point before the table wraps them (0 on the axes past dim)."""
+        cu = wp.vec3i(0, 0, 0)
+        for k in range(wp.static(dim)):
+            cu[k] = int(wp.floor((xs[k] - os_[k]) / ws[k]))
+        return cu
+
+    @wp.func
     def stencil_cell(ck: int, o: int, S: int, dk: int):
         """Wrapped cell coordinate of stencil offset o - S on an axis of dk cells (every cell, o itself,
         when the axis has fewer than the 2 S + 1 the stencil spans)."""
@@ -94,15 +110,10 @@ def grid_half_kernels(dim, dtype):
         xa = x[a]
         d = dims[0]
         w = width[0]
-        cu = wp.vec3i(0, 0, 0)
-        xs = v3()
-        ws = v3(dtype(1.0), dtype(1.0), dtype(1.0))
-        os_ = v3()
-        for k in range(wp.static(dim)):
-            cu[k] = int(wp.floor((xa[k] - origin[k]) / w[k]))
-            xs[k] = xa[k]
-            ws[k] = w[k]
-            os_[k] = origin[k]
+        xs = pad3(xa, dtype(0.0))
+        ws = pad3(w, dtype(1.0))
+        os_ = pad3(origin, dtype(0.0))
+        cu = unwrapped_cell(xs, os_, ws)
         ca = cell_coords(xa, origin, w, d)
         Ra = dtype(SUPPORT) * h[a] * skin
         Rm = rmax[0] * dtype(1.0001)
@@ -153,4 +164,5 @@ def grid_half_kernels(dim, dtype):
         wp.atomic_max(maxcount, 0, c)
         count[a] = wp.min(c, kmax)
 
-    return SimpleNamespace(build_half=build_half, finish=finish)
+    return SimpleNamespace(build_half=build_half, finish=finish, stencil_cell=stencil_cell, stencil_gap=stencil_gap,
+                           pad3=pad3, unwrapped_cell=unwrapped_cell)

@@ -113,8 +113,14 @@ def test_cuda_interpolation_and_projection_match_cpu():
     for mode in ("shepard", "linear", "plain"):
         a, ca = interpolate(x, h, vol, f, P, mode=mode, device="cpu")
         b, cb = interpolate(x, h, vol, f, P, mode=mode, device="cuda")
-        assert np.allclose(a, b, rtol=1e-12, atol=1e-14, equal_nan=True), mode
+        assert np.array_equal(np.isnan(a), np.isnan(b)), mode
         assert np.allclose(ca, cb, rtol=1e-12, atol=1e-14), mode
+        # a linear fit solves a moment system whose condition grows as a point leaves the particles (pixels
+        # past the edge, covered to a few per cent): the GPU's fused multiply-adds then move the answer by up to
+        # 5e-11 relative there (measured on an H100); inside the set it is round-off
+        inside = ca > 0.9
+        assert np.allclose(a[inside], b[inside], rtol=1e-12, atol=1e-14), mode
+        assert np.allclose(a, b, rtol=1e-9, atol=1e-14, equal_nan=True), mode
     x, h, vol = two_level(3, jitter=0.1)
     f = np.random.default_rng(8).uniform(0.5, 2.0, len(x))
     P = points(2, 20, -0.05, 1.05)
@@ -144,3 +150,69 @@ def test_cuda_restart_is_bit_for_bit(tmp_path, name):
     a, b = io.load(str(full / f"{s.scene.name}_00002.h5")), io.load(str(part / f"{s.scene.name}_00002.h5"))
     for k in ("x", "v", "m", "e", "rho", "h", "alpha", "id", "tag"):
         assert np.array_equal(a[k], b[k]), k
+
+
+@needs_cuda
+@pytest.mark.parametrize("dim", [2, 3])
+def test_cuda_gather_lists_with_a_spread_of_h_equal_the_cpus(dim):
+    """CUDA's list build where h spreads over a factor 10 (kernels/grid_fine.py: cells narrowed on the device, here
+    to R / 4 in 2D and 3D) lists exactly the brute-force pairs, in the order the same gather lists them on the CPU."""
+    from tests.test_neighbors import brute_pairs
+    from warpsph.neighbors import NeighborSearch
+    rng = np.random.default_rng(60 + dim)
+    n = 1500
+    L = np.array([2.0, 1.6, 1.2][:dim])
+    x = rng.uniform(0.0, 1.0, size=(n, dim)) * L
+    h0 = 0.6 * (L.prod() / n) ** (1.0 / dim)
+    h = h0 * rng.uniform(1.0, 1.2, size=n)
+    h[rng.random(n) < 0.03] *= 10.0
+    ref = brute_pairs(x, h, (0.0,) * dim, 1.1)
+    kmax = max(len(r) for r in ref) + 8
+    lists = {}
+    for dev in ("cpu", "cuda"):
+        ns = NeighborSearch(dim, wp.float64, n, (0.0,) * dim, (0.0,) * dim, L, h0, skin=1.1, kmax=kmax, device=dev,
+                            gather=True, cap=4)
+        ns.update(wp.array(x, dtype=wp.types.vector(dim, wp.float64), device=dev),
+                  wp.array(h, dtype=wp.float64, device=dev), n)
+        assert ns.check() == (0, max(len(r) for r in ref)) and int(ns.subs.numpy()[0]) > 1
+        assert [a for a in range(n) if ns.pairs_numpy(n)[a] != ref[a]] == []
+        lists[dev] = (ns.nbr.numpy(), ns.count.numpy()[:n])
+    assert np.array_equal(lists["cpu"][1], lists["cuda"][1])
+    for a in range(n):
+        c = lists["cpu"][1][a]
+        assert np.array_equal(lists["cpu"][0][:c, a], lists["cuda"][0][:c, a])
+
+
+@needs_cuda
+def test_cuda_size_check_reads_the_gpus_free_memory(tmp_path, monkeypatch, capsys):
+    """--dry-run on CUDA names the GPU's free memory; the estimate (built on the CPU) is within 10 % of the arrays a
+    CUDA solver allocates; a run whose estimate exceeds the GPU's free memory is refused before anything is
+    allocated, with both figures named."""
+    import re
+
+    import warpsph.estimate
+    import warpsph.solver
+    from tests.test_cli import TUBE, _Stub
+    from warpsph.cli import main
+    from warpsph.estimate import device_bytes, estimate
+    from warpsph.run import resolve_scene
+    dev = warpsph.solver.resolve_device("cuda")
+    assert main(["run", "sedov", "--dry-run", "--device", "cuda"]) == 0
+    out = capsys.readouterr().out
+    free = re.search(r"free on cuda:0: ([0-9.]+) GB", out)
+    assert free and 1.0 < float(free.group(1)) <= wp.get_device("cuda").total_memory / 1e9, out
+    for name, params in (("sedov", {}), ("cylinder", {"adapt": True, "dx": 0.04}), ("sphere3d", {"dx": 0.025})):
+        est = estimate(build_scene(resolve_scene(name), params), dev)["device_bytes"]
+        actual = device_bytes(Solver(build_scene(resolve_scene(name), params), device="cuda"))
+        assert 0.9 * actual <= est <= 1.1 * actual, (name, est, actual)
+    monkeypatch.setattr(warpsph.estimate, "plainly_fits", lambda scene, device: False)
+    monkeypatch.setattr(warpsph.estimate, "_build", lambda scene, prec: (10 ** 13, 1100, _Stub()))
+
+    def no_solver(*a, **k):
+        raise AssertionError("the solver was built")
+    monkeypatch.setattr(warpsph.solver.Solver, "__init__", no_solver)
+    target = tmp_path / "big"
+    assert main(["run", TUBE, "-p", "nx=50", "--device", "cuda", "--quiet", "--out", str(target)]) == 2
+    err = capsys.readouterr().err
+    assert "warpsph: error: the run needs about" in err and "on cuda:0" in err and "GB is free" in err, err
+    assert not target.exists()

@@ -37,7 +37,9 @@ CASES = [
 
 @pytest.mark.parametrize("dim,periodic,lo,spread", CASES)
 @pytest.mark.parametrize("dtype", [wp.float32, wp.float64])
-@pytest.mark.parametrize("sub", [1, 2])  # cells of the search radius (the CUDA path) or of half of it (CPU)
+# cells of the search radius (build_plain), of half of it (the CPU's half build), or CUDA's gather (None: the cells
+# of the radius, narrowed where h spreads over more than a factor 2, kernels/grid_fine.py)
+@pytest.mark.parametrize("sub", [1, 2, None])
 def test_lists_match_brute_force(dim, periodic, lo, spread, dtype, sub):
     rng = np.random.default_rng(dim * 10 + sum(periodic))
     n = {1: 300, 2: 500, 3: 600}[dim]
@@ -54,8 +56,12 @@ def test_lists_match_brute_force(dim, periodic, lo, spread, dtype, sub):
     # compare with the float-rounded positions the device saw
     ref = brute_pairs(xd.numpy().astype(np.float64), hd.numpy().astype(np.float64), period, skin)
     kmax = max(256, max(len(r) for r in ref) + 8)
-    ns = NeighborSearch(dim, dtype, n, period, lo, L, h0, skin=skin, kmax=kmax, device="cpu", sub=sub)
+    # the gather with the widest cap it may be given (its default narrows the cells in 3D only)
+    ns = NeighborSearch(dim, dtype, n, period, lo, L, h0, skin=skin, kmax=kmax, device="cpu", sub=sub,
+                        gather=sub is None, cap=4 if sub is None else None)
     ns.update(xd, hd, n)
+    if sub is None:  # the gather narrows its cells only where h spreads over more than a factor 2
+        assert (int(ns.subs.numpy()[0]) > 1) == (hd.numpy().max() > 2 * hd.numpy().min())
     st, mc = ns.check()
     assert st == 0 and mc <= kmax
     got = ns.pairs_numpy(n)
@@ -72,11 +78,14 @@ def test_lists_match_brute_force(dim, periodic, lo, spread, dtype, sub):
 
 
 @pytest.mark.parametrize("dim,periodic", [(2, (False, True)), (3, (False, False, False))])
-def test_lists_match_brute_force_with_a_few_wide_kernels(dim, periodic):
+@pytest.mark.parametrize("gather", [False, True])
+def test_lists_match_brute_force_with_a_few_wide_kernels(dim, periodic, gather):
     """A near-vacuum wake beside a compressed layer: most kernels small, 3 % of them ten times wider. The CPU
     path's cells then shrink with hmax / hmin (kernels/grid.py setup) and each bucket's largest h lets a query
     skip the cells no pair can reach across: the lists must stay exactly the brute-force ones (a wide kernel
-    lists the small ones around it, and they list it), with the cells narrower than the base R / 2."""
+    lists the small ones around it, and they list it), with the cells narrower than the base R / 2. The same for
+    CUDA's gather (run here on the CPU), whose cells start at R: in the stencil order a gather lists, with fewer
+    distance tests than on cells of R."""
     from warpsph.kernels.grid import SUB_CPU
     rng = np.random.default_rng(40 + dim)
     n = {2: 1500, 3: 1500}[dim]
@@ -93,13 +102,37 @@ def test_lists_match_brute_force_with_a_few_wide_kernels(dim, periodic):
     hd = wp.array(h, dtype=wp.float64, device="cpu")
     ref = brute_pairs(x, h, period, skin)
     kmax = max(len(r) for r in ref) + 8
-    ns = NeighborSearch(dim, wp.float64, n, period, (0.0,) * dim, L, h0, skin=skin, kmax=kmax, device="cpu", sub=2)
+    ns = NeighborSearch(dim, wp.float64, n, period, (0.0,) * dim, L, h0, skin=skin, kmax=kmax, device="cpu",
+                        sub=None if gather else 2, gather=gather, cap=4 if gather else None)
     ns.update(xd, hd, n)
     assert ns.check() == (0, max(len(r) for r in ref))
     assert int(ns.subs.numpy()[0]) > SUB_CPU
     got = ns.pairs_numpy(n)
     assert [a for a in range(n) if got[a] != ref[a]] == []
+    if gather:  # a gather lists cell by cell of its stencil: the same lists in the same order every time
+        first = ns.nbr.numpy().copy()
+        ns.update(xd, hd, n)
+        assert np.array_equal(ns.nbr.numpy(), first)
     assert any(len(ref[a]) > 100 for a in np.nonzero(wide)[0])  # the wide kernels do reach many
+
+
+def test_the_gathers_default_cap_narrows_the_cells_by_dimension():
+    """CUDA's gather, its default cap (kernels/grid.py SUB_CAP_GATHER, measured on an H100): a spread of h over a
+    factor 10 narrows its cells to R / 5 in 2D (the setup's rule, ceil(hmax / 2 hmin)) and to R / 2 in 3D (the cap),
+    with the brute-force lists either way."""
+    rng = np.random.default_rng(9)
+    for dim, want in ((2, 5), (3, 2)):
+        n = 800
+        L = np.array([1.5, 1.2, 1.0][:dim])
+        x = rng.uniform(0.0, 1.0, size=(n, dim)) * L
+        h0 = 0.6 * (L.prod() / n) ** (1.0 / dim)
+        h = h0 * np.where(rng.random(n) < 0.05, 10.0, 1.0)
+        ns = NeighborSearch(dim, wp.float64, n, (0.0,) * dim, (0.0,) * dim, L, h0, skin=1.1, kmax=n, device="cpu",
+                            gather=True)
+        ns.update(wp.array(x, dtype=wp.types.vector(dim, wp.float64), device="cpu"),
+                  wp.array(h, dtype=wp.float64, device="cpu"), n)
+        assert int(ns.subs.numpy()[0]) == want
+        assert ns.pairs_numpy(n) == brute_pairs(x, h, (0.0,) * dim, 1.1)
 
 
 def test_reorder_keeps_particles_and_sorts_cells():
@@ -176,9 +209,9 @@ def test_lists_with_a_halo_match_brute_force(dim, periodic):
     period = tuple(float(L[k]) if periodic[k] else 0.0 for k in range(dim))
     ref = brute_pairs(x, h, period, skin)
     kmax = max(len(r) for r in ref) + 8
-    for sub in (1, 2):
+    for sub in (1, 2, None):
         ns = NeighborSearch(dim, wp.float64, n + halo, period, (0.0,) * dim, L, h0, skin=skin, kmax=kmax,
-                            device="cpu", sub=sub)
+                            device="cpu", sub=sub, gather=sub is None, cap=4 if sub is None else None)
         ns.update(wp.array(x, dtype=wp.types.vector(dim, wp.float64), device="cpu"),
                   wp.array(h, dtype=wp.float64, device="cpu"), n, halo=halo)
         assert ns.check() == (0, max(len(ref[a]) for a in range(n)))

@@ -17,6 +17,7 @@ def all_modules(dims=(1, 2, 3), dtypes=(wp.float32, wp.float64), kernels=KERNEL_
     from warpsph.kernels.forces_half import half_force_kernels
     from warpsph.kernels.gradients import gradient_kernels
     from warpsph.kernels.grid import grid_kernels
+    from warpsph.kernels.grid_fine import grid_fine_kernels
     from warpsph.kernels.grid_half import grid_half_kernels
     from warpsph.kernels.integrate import integrate_kernels
 
@@ -30,6 +31,7 @@ def all_modules(dims=(1, 2, 3), dtypes=(wp.float32, wp.float64), kernels=KERNEL_
     for dim, dt in itertools.product(dims, dtypes):
         add(grid_kernels(dim, dt))
         add(grid_half_kernels(dim, dt))
+        add(grid_fine_kernels(dim, dt))
         add(integrate_kernels(dim, dt))
         add(open_kernels(dim, dt))
         for kern in kernels:

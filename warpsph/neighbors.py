@@ -3,9 +3,37 @@ import numpy as np
 import warp as wp
 
 from warpsph.kernels.common import SUPPORT
-from warpsph.kernels.grid import STATUS_PERIOD_TOO_SMALL, SUB_CAP, SUB_CPU, SUB_CUDA, grid_kernels
+from warpsph.kernels.grid import STATUS_PERIOD_TOO_SMALL, SUB_CAP, SUB_CAP_GATHER, SUB_CPU, SUB_CUDA, grid_kernels
+from warpsph.kernels.grid_fine import grid_fine_kernels
 from warpsph.kernels.grid_half import grid_half_kernels
 from warpsph.launches import launch
+
+
+H_RANGE_RUN = 64  # h values each thread of the h-range pass reduces before its atomic
+
+
+def _table(dim, period, extent, R0, size, budget):
+    """Buckets per axis of a table for cells of R0 / size, at most `budget` buckets in all."""
+    dalloc = [1, 1, 1]
+    for d in range(dim):
+        if period[d] > 0:
+            dalloc[d] = max(1, int(np.floor(size * period[d] / R0)) * 2)
+        else:
+            dalloc[d] = max(2 * size + 1, int(np.ceil(size * extent[d] / R0)) + 2 * size + 1)
+    open_axes = [d for d in range(dim) if period[d] <= 0]
+    total = int(np.prod(dalloc))
+    if total > budget and open_axes:
+        fixed = int(np.prod([dalloc[d] for d in range(dim) if period[d] > 0]))
+        per = max(2 * size + 1, int((budget / max(fixed, 1)) ** (1.0 / len(open_axes))))
+        for d in open_axes:
+            dalloc[d] = min(dalloc[d], per)
+    total = int(np.prod(dalloc))
+    if total > budget:
+        f = (budget / total) ** (1.0 / dim)
+        for d in range(dim):
+            lo = 1 if period[d] > 0 else 2 * size + 1
+            dalloc[d] = max(lo, int(dalloc[d] * f))
+    return dalloc
 
 
 class NeighborSearch:
@@ -13,14 +41,20 @@ class NeighborSearch:
 
     period: per-axis period length (0 for an open axis); origin: the box's low corner on periodic
     axes (any value on open ones); h_hint and extent size the hash table at set-up.
+    gather: each thread lists its own pairs (CUDA's build, the default there; on the CPU for tests): cells of the
+    search radius while h spreads over at most a factor 2, beyond it cells narrowed down to R / cap
+    (kernels/grid_fine.py; cap: SUB_CAP_GATHER[dim] unless given). Else (the CPU's default) each pair is found once
+    (kernels/grid_half.py).
     """
 
     def __init__(self, dim, dtype, capacity, period, origin, extent, h_hint, skin=1.15, kmax=None,
-                 device=None, sub=None):
+                 device=None, sub=None, gather=None, cap=None):
         self.dim, self.dtype = dim, dtype
         self.device = wp.get_device(device)
+        self.gather = self.device.is_cuda if gather is None else bool(gather)
         self.k = grid_kernels(dim, dtype)
-        self.kh = None if self.device.is_cuda else grid_half_kernels(dim, dtype)  # the lists of sub > 1
+        self.kh = None if self.gather else grid_half_kernels(dim, dtype)  # the lists of sub > 1
+        self.kf = grid_fine_kernels(dim, dtype) if self.gather else None
         self.vec = wp.types.vector(dim, dtype)
         self.period = self.vec(*[float(p) for p in period])
         self.origin = self.vec(*[float(o) for o in origin])
@@ -29,37 +63,27 @@ class NeighborSearch:
         self.kmax = int(kmax) if kmax else {1: 16, 2: 64, 3: 192}[dim]
         R0 = SUPPORT * h_hint * self.skin
         # cells per search radius: measured best per backend (kernels/grid.py); tests set both
-        self.sub = SUB = int(sub) if sub else (SUB_CUDA if self.device.is_cuda else SUB_CPU)
-        if SUB > 1 and self.device.is_cuda:
-            # finer cells are the CPU's path (kernels/grid_half.py appends to other particles' lists)
-            raise ValueError(f"sub = {SUB}: cells finer than the search radius are built on the CPU only")
-        dalloc = [1, 1, 1]
-        # the table: cells of R / SUB at the starting h (periodic axes: room for h to halve), at most
-        # about three buckets per particle (wider cells when capped: slower queries, same lists)
-        budget = max(64, 3 * self.capacity)
-        for d in range(dim):
-            if period[d] > 0:
-                dalloc[d] = max(1, int(np.floor(SUB * period[d] / R0)) * 2)
-            else:
-                dalloc[d] = max(2 * SUB + 1, int(np.ceil(SUB * extent[d] / R0)) + 2 * SUB + 1)
-        open_axes = [d for d in range(dim) if period[d] <= 0]
-        total = int(np.prod(dalloc))
-        if total > budget and open_axes:
-            fixed = int(np.prod([dalloc[d] for d in range(dim) if period[d] > 0]))
-            per = max(2 * SUB + 1, int((budget / max(fixed, 1)) ** (1.0 / len(open_axes))))
-            for d in open_axes:
-                dalloc[d] = min(dalloc[d], per)
-        total = int(np.prod(dalloc))
-        if total > budget:
-            f = (budget / total) ** (1.0 / dim)
-            for d in range(dim):
-                lo = 1 if period[d] > 0 else 2 * SUB + 1
-                dalloc[d] = max(lo, int(dalloc[d] * f))
+        self.sub = SUB = int(sub) if sub else (SUB_CUDA if self.gather else SUB_CPU)
+        if SUB > 1 and self.gather:
+            # the gather's cells start at the search radius and narrow only where h spreads
+            raise ValueError(f"sub = {SUB}: the gather build starts from cells of the search radius (sub = 1)")
+        # a spread of h narrows the cells (kernels/grid.py setup) down to R / sub_cap; the lists stay exact. An
+        # explicit sub = 1 keeps the cells at R (the renderer's gathers scan 3 per axis)
+        if self.gather:
+            self.sub_cap = (int(cap) if cap else SUB_CAP_GATHER[dim]) if sub is None else 1
+        else:
+            self.sub_cap = max(SUB, SUB_CAP[dim]) if SUB > 1 else SUB
+        # the table: cells of R / SUB at the starting h (periodic axes with room for h to halve), at most about three
+        # buckets per particle (wider cells when capped: slower queries, same lists). The gather's table is sized for
+        # the narrowest cells it may take, within one bucket a particle (a bucket is 12 B: 33 B a particle more in
+        # the 4M box at three), and never smaller than its table for cells of R
+        dalloc = _table(dim, period, extent, R0, SUB, max(64, 3 * self.capacity))
+        if self.gather and self.sub_cap > 1:
+            wide = int(np.prod(dalloc))
+            dalloc = _table(dim, period, extent, R0, self.sub_cap, max(64, wide, self.capacity))
         self.dalloc = wp.vec3i(*dalloc)
         self.table = int(np.prod(dalloc))
         dev = self.device
-        # a spread of h narrows the cells (kernels/grid.py setup) on the SUB > 1 path; the lists stay exact
-        self.sub_cap = max(SUB, SUB_CAP[dim]) if SUB > 1 else SUB
         self.hrange = wp.zeros(2, dtype=dtype, device=dev)  # (largest h, smallest h), found by each sort
         self.subs = wp.zeros(1, dtype=wp.int32, device=dev)
         self._hrange0 = wp.array([0.0, np.finfo(np.float32).max], dtype=dtype, device=dev)
@@ -69,7 +93,7 @@ class NeighborSearch:
         self.status = wp.zeros(1, dtype=wp.int32, device=dev)
         self.start = wp.zeros(self.table, dtype=wp.int32, device=dev)
         self.end = wp.zeros(self.table, dtype=wp.int32, device=dev)
-        self.hcell = wp.zeros(self.table if self.sub > 1 else 1, dtype=wp.float32, device=dev)
+        self.hcell = wp.zeros(self.table if self.sub_cap > 1 else 1, dtype=wp.float32, device=dev)
         self.maxcount = wp.zeros(1, dtype=wp.int32, device=dev)
         self._alloc(self.capacity)
 
@@ -100,14 +124,15 @@ class NeighborSearch:
         """Bucket the first n particles; afterwards idx[s] is the particle at sorted position s."""
         k, dev = self.k, self.device
         wp.copy(self.hrange, self._hrange0)
-        launch(k.h_range, dim=n, inputs=[h, self.hrange], device=dev)
+        stride = min(n, max(1024, (n + H_RANGE_RUN - 1) // H_RANGE_RUN))  # each thread reduces n / stride h
+        launch(k.h_range, dim=stride, inputs=[h, n, stride, self.hrange], device=dev)
         launch(k.setup, dim=1, inputs=[self.hrange, self.dtype(self.skin), self.period, self.dalloc,
                                        self.width, self.dims, self.status, self.rmax, self.sub, self.sub_cap,
                                        self.subs],
                device=dev)
         launch(k.assign, dim=n, inputs=[x, self.origin, self.width, self.dims, self.keys, self.idx],
                device=dev)
-        if self.sub > 1:
+        if self.sub_cap > 1:
             self.hcell.zero_()
             launch(k.bucket_h, dim=n, inputs=[self.keys, h, self.hcell], device=dev)
         wp.utils.radix_sort_pairs(self.keys, self.idx, n)
@@ -121,12 +146,20 @@ class NeighborSearch:
 
     def build(self, x, h, n, halo=0):
         """Fill nbr/count for the first n particles (call sort first; the halo particles after them, sorted too, are
-        listed as neighbours). On the CPU each pair is found once (kernels/grid_half.py)."""
+        listed as neighbours). On the CPU each pair is found once (kernels/grid_half.py); the gather lists from
+        cells of the search radius or, where h spreads (subs > 1, decided on the device), from narrower ones: both
+        are launched, and the one not chosen returns at once."""
         if self.sub == 1:
             launch(self.k.build_plain, dim=n,
                    inputs=[x, h, self.dtype(self.skin), self.period, self.origin, self.width, self.dims,
-                           self.start, self.end, self.idx, self.kmax, self.nbr, self.count, self.maxcount],
+                           self.start, self.end, self.idx, self.kmax, self.nbr, self.count, self.maxcount,
+                           self.subs],
                    device=self.device)
+            if self.sub_cap > 1:
+                launch(self.kf.build_fine, dim=n,
+                       inputs=[x, h, self.dtype(self.skin), self.period, self.origin, self.width, self.dims,
+                               self.start, self.end, self.idx, self.kmax, self.rmax, self.subs, self.hcell,
+                               self.nbr, self.count, self.maxcount], device=self.device)
         else:
             self.count.zero_()
             launch(self.kh.build_half, dim=n + halo,
