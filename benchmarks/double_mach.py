@@ -106,7 +106,8 @@ def report(a):
         else:
             stem = trip = f"failed at t = {row['t']:.4f}"
         lines.append(f"| {row['case']} | {'yes' if row['completed'] else 'NO'} | {row['N_fluid']} | {row['steps']} | "
-                     f"{row['wall']:.0f} | {sm} | {stem} | {trip} | ![{row['case']}]({png}) |")
+                     f"{row['wall']:.0f} | {sm} | {stem} | {trip} | `benchmarks/out/figures/{png}` (drawn by `--record`, "
+                     f"not committed) |")
     text = "\n".join(lines)
     print(text)
     if a.record:

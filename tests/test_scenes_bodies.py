@@ -87,11 +87,16 @@ def test_double_mach_driven_boundary_short_run():
     mod = load_scene_module(os.path.join(SCENES, "double_mach.py"))
     drv = d["tag"] == 5
     x, y = d["x"][drv, 0], d["x"][drv, 1]
-    post = x < mod.shock_x(y, s.time)
-    # the driven layers carry the exact incident shock at the current time (outside the wall zone)
+    front = mod.shock_x(y, s.time)
+    post = x < front
+    # the driven layers carry the exact incident shock (outside the wall zone), as the last evaluation set it: the
+    # front has moved on by one step's travel since (20 / sqrt(3) along x), and the layers are laid down afresh
+    # only once they have moved half their travel, not at the end of every chunk
     free = ~((y < 0) & (x > mod.X0))
-    assert np.allclose(d["rho"][drv][post], 8.0) and np.allclose(d["rho"][drv][~post], 1.4)
-    assert np.allclose(d["v"][drv][post, 1], -4.125)
+    far = np.abs(x - front) > 1.01 * 20.0 / np.sqrt(3.0) * s.dt_last
+    assert np.count_nonzero(~far) < 0.02 * len(x)
+    assert np.allclose(d["rho"][drv][post & far], 8.0) and np.allclose(d["rho"][drv][~post & far], 1.4)
+    assert np.allclose(d["v"][drv][post & far, 1], -4.125)
     assert np.allclose(d["m"][drv][free], d["rho"][drv][free] / 20 ** 2)
     # they were laid down afresh at least once, and post-shock gas streamed in through the left
     assert s.stats["refills"] >= 1

@@ -2,7 +2,8 @@
 
 File layout (OUT/<scene>_<5-digit index>.h5):
   attributes  time, step, dim, gamma, scene, params (JSON of every scene parameter), version,
-              dt, dt_prev, dt_next, last_reorder, chunk_cap, last_adapt, next_id (what a restart needs to continue bit for bit)
+              dt, dt_prev, dt_next, last_reorder, chunk_cap, last_adapt, last_refill, next_id (what a restart
+              needs to continue bit for bit)
   particles/  x, v (N x dim), m, rho, p, e, h, id, tag, and alpha, cs, div_v, shock, ds,
               entropy_prev (the dissipation switch's memory), and with the leapfrog integrator acc
               and dedt (the rates its next opening kick uses)
@@ -214,7 +215,8 @@ def snapshot_attrs(solver, params):
     return {"time": st["time"], "step": st["step"], "dim": solver.dim, "gamma": float(solver.scene.gamma),
             "scene": solver.scene.name, "params": params, "version": __version__, "dt": st["dt"],
             "dt_prev": st["dt_prev"], "last_reorder": st["last_reorder"], "dt_next": st["dt_next"],
-            "chunk_cap": st["chunk_cap"], "last_adapt": st["last_adapt"], "next_id": st["next_id"],
+            "chunk_cap": st["chunk_cap"], "last_adapt": st["last_adapt"], "last_refill": st["last_refill"],
+            "next_id": st["next_id"],
             "precision": solver.opts.precision, "integrator": "kdk" if solver.kdk else "rk2",
             "fallback_step": -1 if solver.fallback is None else int(solver.fallback[0]),
             "fallbacks": len(solver.fallback_log)}

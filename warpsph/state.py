@@ -126,6 +126,8 @@ def restore(s, data, clock):
         s._chunk_cap = int(clock["chunk_cap"])
     if "adaptivity" in s.features and "last_adapt" in clock:
         s.features["adaptivity"].last = int(clock["last_adapt"])
+    if "driven" in s.features and float(clock.get("last_refill", -1.0)) >= 0:
+        s.features["driven"].t_refill = float(clock["last_refill"])
     if s.next_id is not None and int(clock.get("next_id", -1)) >= s.next_id:
         s.next_id = int(clock["next_id"])
     s.dt_min.assign(np.array([dt_next]))
@@ -137,6 +139,13 @@ def restore(s, data, clock):
     s._initialised = True
 
 
+def last_refill(s):
+    """The time the driven layers were last laid down (-1 where none are refilled or none yet)."""
+    f = s.features.get("driven")
+    t = getattr(f, "t_refill", None) if f is not None else None
+    return -1.0 if t is None else float(t)
+
+
 def clock_state(s):
     """The clock and the schedule a restart needs (on several ranks a collective: the next dt is all ranks')."""
     c = s.clock.numpy()
@@ -145,7 +154,7 @@ def clock_state(s):
         dt_next = s.comm.min(dt_next)
     return {"time": float(c[T]), "step": s.step_count, "dt": s.dt_last, "dt_prev": float(c[DT_PREV]),
             "last_reorder": s.last_reorder, "dt_next": dt_next,
-            "chunk_cap": s._chunk_cap, "last_adapt": int(s.last_adapt),
+            "chunk_cap": s._chunk_cap, "last_adapt": int(s.last_adapt), "last_refill": last_refill(s),
             "next_id": int(s.next_id if s.next_id is not None else -1)}
 
 
