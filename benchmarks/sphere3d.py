@@ -3,11 +3,19 @@
   python -m benchmarks.sphere3d [--device cuda] [--dx 0.025] [--adapt 1,0] [--t-end 0.4] [--save DIR] [--record]
   python -m benchmarks.sphere3d --replot DIR [--record]     (table from saved cases, e.g. a GPU run; the
                                                             picture goes into DIR, or into benchmarks/out/figures with --record)
+  python -m benchmarks.sphere3d --series RUN_DIR [--record] (the bow shock of every snapshot of a `warpsph run
+                                                            scenes/sphere3d.py` folder: is it settled?)
 
 For each case: particle count at the start and the end, steps, wall time, split and merge counts,
 the nose pressure against the Rayleigh pitot value and the bow shock's stand-off distance on the
 stagnation line against Billig's correlation (Delta / R = 0.143 exp(3.24 / M^2)), both from the scene's
 measure (warpsph.analysis.bow_shock). Progress is printed every 10 s of wall time.
+
+`--series` reads the snapshots of a run made by the command line (long runs go in restartable pieces:
+`warpsph run scenes/sphere3d.py -p dx=0.008 --output-dt 0.05 --out RUN_DIR`, then `--restart` from its last
+snapshot) and tables the stand-off and nose pressure at each output time, with the spacings across the stand-off
+(in the stream's spacing ahead of the shock and in the finest fluid spacing): the bow shock has settled when the
+last rows agree.
 """
 import argparse
 import json
@@ -30,11 +38,14 @@ def main(argv=None):
     ap.add_argument("--precision", default="float64")
     ap.add_argument("--save", default="")
     ap.add_argument("--replot", default="")
+    ap.add_argument("--series", default="", metavar="RUN_DIR")
     ap.add_argument("--record", action="store_true")
     a = ap.parse_args(argv)
     import warpsph
     warpsph.quiet_warp()
     mod = load_scene_module(os.path.join(SCENES, "sphere3d.py"))
+    if a.series:
+        return series(mod, a.series, a.record)
     from warpsph.exact.shocks import rayleigh_pitot
     rows = []
     if a.replot:
@@ -113,6 +124,47 @@ def main(argv=None):
     print("\n".join(lines))
     if a.record:
         replace_section(results_file("sphere3d"), f"sphere3d:{dev}", "\n".join(lines))
+    return 0
+
+
+def series(mod, folder, record=False):
+    """The bow shock at every snapshot of a command-line run of the sphere (see the module's docstring)."""
+    from warpsph import io
+    from warpsph.errors import WarpsphError
+    snaps = sorted(f for f in os.listdir(folder) if f.endswith(".h5")) if os.path.isdir(folder) else []
+    if not snaps:
+        print(f"sphere3d: error: no snapshots in {folder!r}", file=sys.stderr)
+        return 2
+    rows, head = [], ""
+    for name in snaps:
+        try:
+            d = io.load(os.path.join(folder, name))
+        except WarpsphError as exc:  # a piece stopped while it wrote: the snapshots before it are whole
+            print(f"  skipped {name}: {exc}", file=sys.stderr)
+            continue
+        at = d["attrs"]
+        prm = dict(at.get("params") or {})
+        mach, radius = float(prm.get("mach", 2.0)), float(prm.get("radius", 0.1))
+        bow = mod.measure(d, mach=mach, radius=radius, gamma=float(at["gamma"]))
+        fluid = d["tag"] == 0
+        ds_min = float(np.min((d["m"][fluid] / d["rho"][fluid]) ** (1.0 / 3.0)))
+        head = head or (f"scene parameters {json.dumps(prm, sort_keys=True)}; integrator {at.get('integrator')}; "
+                        f"warpsph {at.get('version')}")
+        rows.append((float(at["time"]), int(at["step"]), int(fluid.sum()), bow, ds_min, radius,
+                     int(at.get("fallbacks", 0))))
+        print(f"  {name}: t = {rows[-1][0]:.3f}  nose {bow['nose'] / bow['nose_exact']:.4f}  stand-off "
+              f"{bow['standoff'] / bow['standoff_exact']:.4f}", flush=True)
+    lines = [f"### 3D sphere, the bow shock through the run ({os.path.basename(os.path.normpath(folder))})", "",
+             head, "", "| t | step | fluid N | nose p / pitot | stand-off / Billig | spacings across (stream) | "
+             "spacings across (finest) | fallbacks |", "|---|---|---|---|---|---|---|---|"]
+    for t, step, n, bow, ds_min, radius, fb in rows:
+        lines.append(f"| {t:.3f} | {step} | {n} | {bow['nose'] / bow['nose_exact']:.4f} | "
+                     f"{bow['standoff'] / bow['standoff_exact']:.4f} | {bow['spacings']:.1f} | "
+                     f"{bow['standoff'] * radius / ds_min:.1f} | {fb} |")
+    text = "\n".join(lines)
+    print(text)
+    if record:
+        replace_section(results_file("sphere3d"), "sphere3d:series", text)
     return 0
 
 

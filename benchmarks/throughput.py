@@ -1,7 +1,8 @@
 """Throughput: the full MI1 step on large particle sets (meant for CUDA).
 
   python -m benchmarks.throughput [--device cuda] [--dims 2,3] [--sizes 1e5,1e6,4e6] [--precisions float32,float64]
-                                  [--steps 20] [--repeats 3] [--graph] [--fast-math 0,1] [--integrators auto,rk2] [--adapt 0,1] [--record]
+                                  [--steps 20] [--repeats 3] [--graph] [--fast-math 0,1] [--integrators auto,rk2] [--adapt 0,1]
+                                  [--kernels K] [--record]
 
 A periodic box of gas at rest plus a weak random velocity field (every stage does its full work;
 nothing is skipped for a quiet state). For each case: particle-steps per second (one particle
@@ -11,7 +12,8 @@ block beside it), time per stage (from a
 separately synchronised pass), device bytes per particle, and the achieved fraction of a floor:
 the bytes each pass must read and write once (particle data of the particle itself plus
 one read of each neighbour's fields, assuming perfect caching of neighbour rows) over the
-measured device-to-device copy bandwidth.
+measured device-to-device copy bandwidth. `--kernels K` times one more block of steps with Warp's activity
+timing (CUDA) and prints the K kernels with the most device time (benchmarks/run_costs.py's table).
 """
 import argparse
 import sys
@@ -102,7 +104,7 @@ def stage_times(s, reps=3):
 
 
 def run(dim, N, precision, device, steps, graph, prune=False, fast_math=False, integrator="auto", adapt=False,
-        repeats=1):
+        repeats=1, kernels=0):
     sc = box_scene(dim, N, precision, prune, fast_math, integrator, adapt)
     s = Solver(sc, device=device)
     s.initialise()
@@ -136,6 +138,15 @@ def run(dim, N, precision, device, steps, graph, prune=False, fast_math=False, i
         wp.synchronize_device(s.device)
         walls.append(time.perf_counter() - t0)
     wall = float(np.median(walls))
+    if kernels and s.device.is_cuda:
+        from benchmarks.run_costs import activity_table
+        wp.timing_begin(cuda_filter=wp.TIMING_ALL)
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            s.step()
+        wp.synchronize_device(s.device)
+        print(f"dim {dim} {precision} N {s.particles.n}: device activity over {steps} steps\n"
+              + activity_table(wp.timing_end(), time.perf_counter() - t0, kernels), flush=True)
     s.sync(None)
     n = s.particles.n
     rate = n * steps / wall
@@ -161,6 +172,8 @@ def main(argv=None):
                     help="auto (the default: the leapfrog, TVD-RK2 after a failed chunk), kdk, rk2 or a list "
                          "(evaluations per step: kdk and auto 1, rk2 2)")
     ap.add_argument("--adapt", default="0", help="0, 1 or 0,1: with an adaptive run's arrays and headroom")
+    ap.add_argument("--kernels", type=int, default=0, metavar="K",
+                    help="CUDA: print the K kernels with the most device time over one more block of steps")
     a = ap.parse_args(argv)
     import warpsph
     warpsph.quiet_warp()
@@ -183,7 +196,8 @@ def main(argv=None):
                 if fm and prec != "float32":
                     continue
                 try:
-                    r = run(dim, N, prec, a.device, a.steps, a.graph, bool(pr), bool(fm), ig, bool(ad), a.repeats)
+                    r = run(dim, N, prec, a.device, a.steps, a.graph, bool(pr), bool(fm), ig, bool(ad), a.repeats,
+                            a.kernels)
                 except Exception as exc:
                     print(f"dim {dim} {prec} N {N}: failed: {type(exc).__name__}: {exc}")
                     continue
