@@ -243,3 +243,19 @@ def test_a_permute_reorders_in_place_and_clears_the_slots_past_the_live_ones():
     w = extra.w.numpy()
     assert np.array_equal(w[:6], keep * 2.0) and not w[6:].any()
     assert not P.x.numpy()[6:].any() and not P.m.numpy()[6:].any()
+
+
+def test_host_copies_hold_the_live_particles_only_and_are_copies():
+    """Particles.to_numpy (snapshots, the auto integrator's kept states): the first n slots of each field, as host
+    arrays of their own (on the CPU a view would change with the next step)."""
+    from warpsph.particles import Particles
+    n = 5
+    x = np.arange(2.0 * n).reshape(n, 2)
+    P = Particles.from_numpy(2, device="cpu", capacity=16, x=x, m=np.arange(1.0, n + 1))
+    d = P.to_numpy()
+    assert d["x"].shape == (n, 2) and np.array_equal(d["x"], x) and np.array_equal(d["m"], np.arange(1.0, n + 1))
+    d["m"][0] = -1.0
+    d["x"][1, 1] = -1.0
+    assert P.m.numpy()[0] == 1.0 and P.x.numpy()[1, 1] == 3.0
+    P.n = 0
+    assert P.to_numpy()["x"].shape == (0, 2)

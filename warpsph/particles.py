@@ -25,6 +25,15 @@ STATE_FIELDS = ("x", "v", "m", "rho", "h", "e", "p", "cs", "div_v", "shock", "ds
 WALL_FIELDS = ("wn", "wd", "vol")  # allocated only when the scene has walls
 
 
+def host_copy(arr, n):
+    """A host array holding arr[:n]: on a GPU only those n rows are copied (not the array's whole capacity); on the
+    CPU a copy, not a view of the device array."""
+    if n == 0:
+        return np.array(arr.numpy()[:0])
+    part = arr[:n].numpy()
+    return part if arr.device.is_cuda else np.array(part)
+
+
 class Particles:
     """Particle fields in `wp.array`s of length `capacity`; the first `n` entries are live.
 
@@ -128,14 +137,9 @@ class Particles:
         return k
 
     def to_numpy(self, fields=None):
+        """Host copies of the live particles' fields (only the first n slots cross from a GPU)."""
         fields = self.fields if fields is None else fields
-        out = {}
-        for name in fields:
-            if name not in self.fields:
-                continue
-            a = getattr(self, name).numpy()[: self.n]
-            out[name] = np.array(a)
-        return out
+        return {name: host_copy(getattr(self, name), self.n) for name in fields if name in self.fields}
 
     def grow(self, capacity):
         """Reallocate every field to a larger capacity, keeping the live data."""

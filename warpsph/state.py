@@ -12,6 +12,7 @@ import warp as wp
 from warpsph.errors import WarpsphError
 from warpsph.kernels.common import sym_t, unpack_sym_numpy
 from warpsph.kernels.layout import DT_PREV, T
+from warpsph.particles import host_copy
 
 
 def initial_fields(scene, opts):
@@ -70,11 +71,11 @@ def travelling(s):
 def state_numpy(s):
     p = s.particles
     d = p.to_numpy()
-    d["entropy_prev"] = s.s_prev.numpy()[: p.n].copy()
+    d["entropy_prev"] = host_copy(s.s_prev, p.n)
     if s.kdk and not s._stale:
         # the leapfrog's pending rates (its next opening kick), for a bit-for-bit restart
-        d["acc"] = s.acc.numpy()[: p.n].copy()
-        d["dedt"] = s.dedt.numpy()[: p.n].copy()
+        d["acc"] = host_copy(s.acc, p.n)
+        d["dedt"] = host_copy(s.dedt, p.n)
     return d
 
 
