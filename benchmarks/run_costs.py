@@ -123,34 +123,30 @@ def timed_run(case, device, size="small", kernels=False):
     t_init = [0.0]
     held = []
 
+    record = kernels and dev.is_cuda
+
     def initialise(self, *a, **k):
         held.append(self)
         t0 = time.perf_counter()
         try:
-            return init(self, *a, **k)
+            done = init(self, *a, **k)
         finally:
             t_init[0] += time.perf_counter() - t0
             for key in t:  # the first evaluation belongs to the set-up
                 t[key] = 0.0
             counts.update(evaluations=0)
+        if record:
+            wp.timing_begin(cuda_filter=wp.TIMING_ALL)  # the set-up is not counted
+        return done
 
     Solver.initialise = initialise
     activity = None
     try:
         with tempfile.TemporaryDirectory() as out, open(os.devnull, "w") as quiet:
             t0 = time.perf_counter()
-            if kernels and dev.is_cuda:
-                hook = Solver.initialise
-
-                def initialise_then_record(self, *a, **k):
-                    out_ = hook(self, *a, **k)
-                    wp.timing_begin(cuda_filter=wp.TIMING_ALL)  # the set-up is not counted
-                    return out_
-
-                Solver.initialise = initialise_then_record
             run.run_scene(sc, out, device=device, progress=False, overwrite=True, stream=quiet)
             wall = time.perf_counter() - t0 - t_init[0]
-            if kernels and dev.is_cuda:
+            if record:
                 activity = wp.timing_end()
         solver = held[-1]
     finally:

@@ -143,8 +143,7 @@ def restore(s, data, clock):
 def last_refill(s):
     """The time the driven layers were last laid down (-1 where none are refilled or none yet)."""
     f = s.features.get("driven")
-    t = getattr(f, "t_refill", None) if f is not None else None
-    return -1.0 if t is None else float(t)
+    return -1.0 if f is None or f.t_refill is None else float(f.t_refill)
 
 
 def clock_state(s):
