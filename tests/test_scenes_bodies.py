@@ -111,6 +111,30 @@ def test_double_mach_driven_boundary_short_run():
     assert left.min() < 0.05
 
 
+def test_double_mach_layers_are_refilled_once_they_moved_half_their_travel(monkeypatch):
+    """With adaptivity the chunks are 5 steps long; the driven layers are laid down afresh only once they may have
+    moved half their travel (warpsph/features/driven.py), never after moving more than their travel."""
+    from warpsph.features.driven import DrivenFeature
+    passes, refills = [], []
+    due, refill = DrivenFeature.refill_due, DrivenFeature.refill
+
+    def counted_due(self, s):
+        passes.append(s.time)
+        due(self, s)
+
+    def counted_refill(self, s):
+        refills.append(s.time)
+        refill(self, s)
+    monkeypatch.setattr(DrivenFeature, "refill_due", counted_due)
+    monkeypatch.setattr(DrivenFeature, "refill", counted_refill)
+    sc, s, d = _run("double_mach.py", ny=20, t_end=0.03, adapt=True)
+    drv = sc.driven
+    assert len(refills) >= 2 and len(passes) >= 3 * len(refills), (len(passes), len(refills))
+    times = [0.0] + refills + [s.time]
+    assert max(b - a for a, b in zip(times, times[1:])) * drv.speed <= drv.travel
+    assert min(b - a for a, b in zip(times[:-1], times[1:-1])) * drv.speed >= 0.5 * drv.travel
+
+
 def test_double_mach_volume_adaptivity_merges_shocked_gas():
     sc, s, d = _run("double_mach.py", ny=20, t_end=0.03, adapt=True)
     assert sc.options.adapt_shock is False and s.adaptivity.ds_min == s.adaptivity.ds_max
