@@ -34,6 +34,15 @@ def module_name(name, fast_math=False):
     return name
 
 
+def register_cap(dim, dtype):
+    """Registers per CUDA thread allowed to the gradient pass `first` and the force pass `mi1`, or None for the
+    compiler's choice. Left alone, nvcc gives them about 160 in 3D float32: twelve warps fit on a multiprocessor
+    (blocks of 128, warpsph.launches); held to 128, sixteen fit, a few values spilled (the 4M box's gradient pass
+    9.2 -> 7.3 ms on an H200). In float64 (about 255) caps of 128-192 measured 10-40 % slower; in 2D (80-110) a cap
+    made the compiler use more (docs/decisions/register-cap.md). Ignored on the CPU."""
+    return 128 if dim == 3 and dtype == wp.float32 else None
+
+
 def vec_t(dim, dtype):
     return wp.types.vector(dim, dtype)
 

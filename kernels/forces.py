@@ -27,7 +27,7 @@ from types import SimpleNamespace
 
 import warp as wp
 
-from .common import SUPPORT, gas, geometry, mat_t, module_name, sph_kernel, sym_funcs, vec_t
+from .common import SUPPORT, gas, geometry, mat_t, module_name, register_cap, sph_kernel, sym_funcs, vec_t
 from .layout import DT, FLUID, T, T_TARGET
 
 
@@ -142,7 +142,7 @@ def force_kernels(dim, dtype, kernel, order, fast_math=False):
             phie = phi_force
         eh_out[k] = jump_e(e[a] - e[b], de[a], de[b], half, dq, phie)
 
-    @wp.kernel(module=mod)
+    @wp.kernel(module=mod, cuda_max_registers=register_cap(dim, dtype))
     def mi1(x: wp.array(dtype=vec), v: wp.array(dtype=vec), e: wp.array(dtype=dtype),
             m: wp.array(dtype=dtype), rho: wp.array(dtype=dtype), h: wp.array(dtype=dtype),
             p: wp.array(dtype=dtype), cs: wp.array(dtype=dtype), alpha: wp.array(dtype=dtype),
@@ -209,34 +209,37 @@ def force_kernels(dim, dtype, kernel, order, fast_math=False):
             rb = rho[b]
             pb = p[b]
             cb = cs[b]
-            # limiter and reconstruction to the midpoint
+            # limiter and reconstruction of e to the midpoint (the conductivity acts on every pair)
             vh = vab
             eh = ea - e[b]
             if wp.static(order > 0):
-                gb = dv[b]
                 geb = de[b]
                 fd = noise_factor(r, ia, ib, eta_crit, eta_fold)
-                phi = limiter_v(ga, gb, dx, fd)
                 half = dtype(0.5) * dx
                 qh = SY.monomials(half)  # d^T H d = dot(packed H, q(d)); unused (and dropped) below order 2
-                corr = vec()
                 dq = dtype(0.0)
                 if wp.static(order > 1):
-                    if wp.static(dim < 3):
-                        corr[0] = wp.dot(Ha0 - ddv[b, 0], qh)
-                        if wp.static(dim == 2):
-                            corr[1] = wp.dot(Ha1 - ddv[b, 1], qh)
-                    else:
-                        for i in range(3):
-                            corr[i] = wp.dot(ddv[a, i] - ddv[b, i], qh)
                     dq = wp.dot(Hea - dde[b], qh)
-                vh = jump_v(vab, ga, gb, half, corr, phi)
                 eh = jump_e(eh, gea, geb, half, dq, limiter_e(gea, geb, dx, fd))
             # artificial viscosity (MAGMA2), on approaching pairs only: the heating it does,
-            # (Q_a / rho_a^2) v_ab . G_a, is then never negative
+            # (Q_a / rho_a^2) v_ab . G_a, is then never negative. Only these pairs need v reconstructed, so
+            # only they read b's velocity gradient and Hessians (the largest part of a pair's reads in 3D)
             mua = dtype(0.0)
             mub = dtype(0.0)
             if vdx < dtype(0.0):
+                if wp.static(order > 0):
+                    gb = dv[b]
+                    phi = limiter_v(ga, gb, dx, fd)
+                    corr = vec()
+                    if wp.static(order > 1):
+                        if wp.static(dim < 3):
+                            corr[0] = wp.dot(Ha0 - ddv[b, 0], qh)
+                            if wp.static(dim == 2):
+                                corr[1] = wp.dot(Ha1 - ddv[b, 1], qh)
+                        else:
+                            for i in range(3):
+                                corr[i] = wp.dot(ddv[a, i] - ddv[b, i], qh)
+                    vh = jump_v(vab, ga, gb, half, corr, phi)
                 vhdx = wp.dot(vh, dx)
                 mua = wp.min(dtype(0.0), vhdx * ia / (r2 * ia2 + eps2))
                 mub = wp.min(dtype(0.0), vhdx * ib / (r2 * ib * ib + eps2))

@@ -54,24 +54,27 @@ def half_force_kernels(dim, dtype, kernel, order):
         vh = vab
         eh = ea - e[b]
         if wp.static(order > 0):
-            gb = dv[b]
             geb = de[b]
             fd = noise_factor(r, ia, ib, eta_crit, eta_fold)
-            phi = limiter_v(ga, gb, dx, fd)
             half = dtype(0.5) * dx
             qh = SY.monomials(half)
-            corr = vec()
             dq = dtype(0.0)
             if wp.static(order > 1):
-                for i in range(wp.static(dim)):
-                    corr[i] = wp.dot(ddv[a, i] - ddv[b, i], qh)
                 dq = wp.dot(dde[a] - dde[b], qh)
-            vh = jump_v(vab, ga, gb, half, corr, phi)
             eh = jump_e(eh, gea, geb, half, dq, limiter_e(gea, geb, dx, fd))
         mua = dtype(0.0)
         mub = dtype(0.0)
         vs = ca + cb
         if vdx < dtype(0.0):
+            # only approaching pairs are viscous, so only they need v reconstructed (mi1's rule)
+            if wp.static(order > 0):
+                gb = dv[b]
+                phi = limiter_v(ga, gb, dx, fd)
+                corr = vec()
+                if wp.static(order > 1):
+                    for i in range(wp.static(dim)):
+                        corr[i] = wp.dot(ddv[a, i] - ddv[b, i], qh)
+                vh = jump_v(vab, ga, gb, half, corr, phi)
             vhdx = wp.dot(vh, dx)
             mua = wp.min(dtype(0.0), vhdx * ia / (r2 * ia * ia + eps2))
             mub = wp.min(dtype(0.0), vhdx * ib / (r2 * ib * ib + eps2))

@@ -24,7 +24,8 @@ from types import SimpleNamespace
 
 import warp as wp
 
-from .common import SUPPORT, gas, geometry, mat_t, module_name, sph_kernel, sym_funcs, sym_pairs, sym_size, vec_t
+from .common import (SUPPORT, gas, geometry, mat_t, module_name, register_cap, sph_kernel, sym_funcs, sym_pairs,
+                     sym_size, vec_t)
 from .layout import DT_SWITCH
 
 SINGULAR_DET = 1.0e-6  # det(tau) / (tr(tau)/d)^d below this counts as near-singular
@@ -193,7 +194,7 @@ def gradient_kernels(dim, dtype, kernel, order=2, fast_math=False):
             al = ades
         return wp.max(al, alpha_min)
 
-    @wp.kernel(module=mod)
+    @wp.kernel(module=mod, cuda_max_registers=register_cap(dim, dtype))
     def first(x: wp.array(dtype=vec), v: wp.array(dtype=vec), e: wp.array(dtype=dtype),
               m: wp.array(dtype=dtype), rho: wp.array(dtype=dtype), h: wp.array(dtype=dtype),
               nbr: wp.array2d(dtype=wp.int32), count: wp.array(dtype=wp.int32), period: vec,

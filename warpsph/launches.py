@@ -14,6 +14,9 @@ import weakref
 import numpy as np
 import warp as wp
 
+CUDA_BLOCK = 128  # threads per CUDA block: the heavy pair passes hold 100-255 registers a thread, and blocks of 128
+# pack a multiprocessor tighter than Warp's default 256 (2D float64 step +11 %, 3D float32 +17 % on an H200,
+# docs/decisions/register-cap.md)
 SLOTS = 4  # recorded commands kept per kernel (the Newton passes use two: every pass but the last, and the last)
 
 _cache = {}
@@ -56,7 +59,7 @@ def launch(kernel, dim, inputs, device=None, key=None):
     set of slots per key."""
     dev = device if isinstance(device, wp.Device) else wp.get_device(device)
     if not dev.is_cpu or dim == 0:
-        wp.launch(kernel, dim=dim, inputs=inputs, device=dev)
+        wp.launch(kernel, dim=dim, inputs=inputs, device=dev, block_dim=CUDA_BLOCK)
         return
     slots = _cache.setdefault((kernel, dev.alias, key), [])
     for i, sl in enumerate(slots):
