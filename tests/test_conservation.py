@@ -3,6 +3,7 @@ import math
 
 import numpy as np
 import pytest
+import warp as wp
 
 from tests.conftest import TEST_SCENES
 from warpsph.run import build_scene
@@ -190,6 +191,41 @@ def test_auto_integrator_redoes_a_failed_chunk_with_rk2():
     assert io.snapshot_attrs(s, {})["fallbacks"] == 1 and io.snapshot_attrs(s, {})["fallback_step"] == s.fallback[0]
     assert s.time == sc.t_end
     _conserved(s, t0)
+
+
+@pytest.mark.parametrize("device", ["cpu", pytest.param("cuda", marks=pytest.mark.skipif(
+    not wp.is_cuda_available(), reason="no CUDA device"))])
+def test_kept_states_hold_the_state_they_were_taken_at_while_their_buffers_serve_later_ones(monkeypatch, device):
+    """integrator "auto" keeps up to six host states, reusing the buffers of the ones it forgets (pinned on a GPU,
+    copied without a wait): each kept state still equals, bit for bit, a fresh host copy made when it was taken,
+    and a failed chunk is redone from one."""
+    from warpsph import driver, integrators
+    sc = build_scene(os.path.join(TEST_SCENES, "box.py"), {"n": 10, "dim": 2, "amplitude": 0.3, "t_end": 2.0})
+    sc.options.update(integrator="auto", fallback_steps=8)
+    s = Solver(sc, device=device)
+    s.initialise()
+    fresh, buffers = {}, set()
+    keep = integrators.safe_point
+
+    def watched(solver):
+        keep(solver)
+        if solver._safe and solver._safe[-1]["step"] not in fresh:
+            fresh[solver._safe[-1]["step"]] = solver.state_numpy()
+            buffers.add(id(solver._safe[-1]["bufs"]))
+    monkeypatch.setattr(driver, "safe_point", watched)
+    while s.time < sc.t_end:
+        s.advance_to(min(s.time + 0.05, sc.t_end))  # a chunk each
+    assert len(fresh) > integrators.KEPT + 2, "too short a run to reuse the buffers"
+    assert len(s._safe) == integrators.KEPT and len(buffers) <= integrators.KEPT + 1
+    for sp in s._safe:
+        ref = fresh[sp["step"]]
+        assert set(sp["data"]) == set(ref)
+        for k, v in ref.items():
+            assert np.array_equal(sp["data"][k], v), (sp["step"], k)
+        assert all(b.pinned == (device == "cuda") for b in sp["bufs"].values())
+    injected = _inject_failures(s, lambda s, step, inj: s.kdk and not inj)
+    s.advance_to(sc.t_end + 0.3)
+    assert len(injected) == 1 and s.fallback is not None and s.time == sc.t_end + 0.3
 
 
 def test_auto_integrator_goes_further_back_when_the_redo_fails():

@@ -13,6 +13,7 @@ import sys
 import warp as wp
 
 from warpsph.domains import global_dt
+from warpsph.estimate import SAFE_COPIES as KEPT  # kept states: fallback_steps / 4 apart, fallback_steps back
 from warpsph.launches import launch
 from warpsph.stages import evaluate
 
@@ -118,14 +119,23 @@ def safe_point(s):
     if not s.kdk:
         # a TVD-RK2 redo well past the failure it redid: the kept states are not needed any more
         if s._safe and s._redo is not None and s.step_count > s._redo[1] + s.opts.fallback_steps:
-            s._safe = []
+            _drop(s, len(s._safe))
         return
     gap = max(1, s.opts.fallback_steps // 4)
     if s._safe and s.step_count - s._safe[-1]["step"] < gap:
         return
-    snap = {"data": s.state_numpy(), "clock": s.clock_state(), "stats": dict(s.stats),
-            "last_adapt": s.last_adapt, "step": s.step_count}
-    s._safe = (s._safe + [snap])[-6:]
+    clock = s.clock_state()  # before the copies: its host reads wait for the stream, the copies need not
+    bufs, data = s._kept.take(s)
+    s._safe.append({"data": data, "bufs": bufs, "clock": clock, "stats": dict(s.stats),
+                    "last_adapt": s.last_adapt, "step": s.step_count})
+    _drop(s, len(s._safe) - KEPT)
+
+
+def _drop(s, k):
+    """Forget the k oldest kept states; their buffers serve the next ones."""
+    for sp in s._safe[:max(k, 0)]:
+        s._kept.give_back(sp["bufs"])
+    del s._safe[:max(k, 0)]
 
 
 def fall_back(s, fail_step, reason):
@@ -151,6 +161,7 @@ def fall_back(s, fail_step, reason):
     if level == 2 and sp["step"] >= s._redo[2]:
         return False  # no state older than the one the first redo started from
     use_rk2(s)
+    s._kept.ready(s)
     s.restore(sp["data"], sp["clock"])
     s.stats = dict(sp["stats"])
     if "adaptivity" in s.features:

@@ -76,6 +76,7 @@ class Solver:
         self.kdk = opts.integrator in ("kdk", "auto")
         self.fallback = None  # "auto": (step, time, reason) where the leapfrog failed and TVD-RK2 took over
         self._safe = []       # "auto": host copies of earlier states to redo a failure from (integrators.safe_point)
+        self._kept = state.KeptStates()  # their buffers
         self._redo = None     # "auto": (level, first failed step, step redone from) after a fall-back
         self.fallback_log = []  # "auto": one (failed step, step redone from, reason) per fall-back, for the summary
         self.features = {}    # name -> feature object (warpsph.features), for the scene's features only

@@ -68,15 +68,76 @@ def travelling(s):
     return [(p, f) for f in p.state_fields] + s.carried()
 
 
-def state_numpy(s):
+def state_arrays(s):
+    """(name, device array) of every field a state copy holds: the particles' fields, the switch's entropy memory
+    and, where the leapfrog has them, its pending rates (its next opening kick), for a bit-for-bit restart."""
     p = s.particles
-    d = p.to_numpy()
-    d["entropy_prev"] = host_copy(s.s_prev, p.n)
+    out = [(name, getattr(p, name)) for name in p.fields]
+    out.append(("entropy_prev", s.s_prev))
     if s.kdk and not s._stale:
-        # the leapfrog's pending rates (its next opening kick), for a bit-for-bit restart
-        d["acc"] = host_copy(s.acc, p.n)
-        d["dedt"] = host_copy(s.dedt, p.n)
-    return d
+        out += [("acc", s.acc), ("dedt", s.dedt)]
+    return out
+
+
+def state_numpy(s):
+    n = s.particles.n
+    return {name: host_copy(a, n) for name, a in state_arrays(s)}
+
+
+class KeptStates:
+    """Host buffers for the `auto` integrator's kept states (integrators.safe_point), reused from one kept state
+    to the next. On a GPU they are pinned, so the copy runs on the device's stream while the host goes on
+    launching: a kept state costs no wait (as pageable copies they took 6.8 % of the adaptive DMR's wall on an
+    H100, benchmarks/results/run_costs.md). A set is one page-locked block, the fields views of it: page-locking
+    costs about a millisecond a call, so one call a set, not one a field. A kept state is read only after the
+    failure it redoes has been seen, by a host read that waits for the stream, and `ready` waits once more."""
+
+    ALIGN = 256
+
+    def __init__(self):
+        self._free = []
+
+    def take(self, s):
+        """(buffers, data): the state's live rows copied into a free set of buffers; data holds views of them."""
+        n = s.particles.n
+        arrays = state_arrays(s)
+        bufs = self._free.pop() if self._free else {}
+        if any(name not in bufs or bufs[name].shape[0] < n or bufs[name].dtype != a.dtype for name, a in arrays):
+            bufs = self._alloc(arrays)
+        data = {}
+        for name, a in arrays:
+            b = bufs[name]
+            if n:
+                wp.copy(b, a, count=n)
+            data[name] = b.numpy()[:n]
+        return bufs, data
+
+    def _alloc(self, arrays):
+        """One block holding a buffer of each array's capacity (pinned where the arrays are on a GPU)."""
+        sizes = [a.shape[0] * wp.types.type_size_in_bytes(a.dtype) for _, a in arrays]
+        offsets = np.cumsum([0] + [-(-b // self.ALIGN) * self.ALIGN for b in sizes])
+        pinned = any(a.device.is_cuda for _, a in arrays)
+        block = None
+        if pinned:
+            try:
+                block = wp.empty(int(offsets[-1]), dtype=wp.uint8, device="cpu", pinned=True)
+            except (RuntimeError, MemoryError):
+                pinned = False  # no page-locked memory left: a pageable block (the copies then wait)
+        if block is None:
+            block = wp.empty(int(offsets[-1]), dtype=wp.uint8, device="cpu")
+        bufs = {"": block}  # the block itself, which the views below do not own
+        for (name, a), off in zip(arrays, offsets):
+            bufs[name] = wp.array(ptr=block.ptr + int(off), dtype=a.dtype, shape=(a.shape[0],), device="cpu",
+                                  pinned=pinned)
+        return bufs
+
+    def give_back(self, bufs):
+        self._free.append(bufs)
+
+    @staticmethod
+    def ready(s):
+        if s.device.is_cuda:
+            wp.synchronize_device(s.device)
 
 
 def restore(s, data, clock):
