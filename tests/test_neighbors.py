@@ -258,4 +258,6 @@ def test_host_copies_hold_the_live_particles_only_and_are_copies():
     d["x"][1, 1] = -1.0
     assert P.m.numpy()[0] == 1.0 and P.x.numpy()[1, 1] == 3.0
     P.n = 0
-    assert P.to_numpy()["x"].shape == (0, 2)
+    full = {k: getattr(P, k).numpy() for k in P.fields}
+    for k, v in P.to_numpy().items():  # no rows cross, but each field keeps its shape and type
+        assert v.shape == (0,) + full[k].shape[1:] and v.dtype == full[k].dtype, k

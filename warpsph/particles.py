@@ -28,8 +28,10 @@ WALL_FIELDS = ("wn", "wd", "vol")  # allocated only when the scene has walls
 def host_copy(arr, n):
     """A host array holding arr[:n]: on a GPU only those n rows are copied (not the array's whole capacity); on the
     CPU a copy, not a view of the device array."""
-    if n == 0:
-        return np.array(arr.numpy()[:0])
+    if n == 0:  # nothing crosses: an empty array of the field's shape and type
+        dt = arr.dtype
+        return np.empty((0,) + tuple(arr.shape[1:]) + tuple(getattr(dt, "_shape_", ())),
+                        dtype=wp.dtype_to_numpy(getattr(dt, "_wp_scalar_type_", dt)))
     part = arr[:n].numpy()
     return part if arr.device.is_cuda else np.array(part)
 
