@@ -64,3 +64,26 @@ def test_a_key_gives_each_set_of_arrays_its_own_slots():
     for i in range(n_sets):
         assert len(launches._cache[(_axpy, "cpu", f"field{i}")]) == 1
     assert (_axpy, "cpu", None) not in launches._cache
+
+
+def test_reallocated_solver_arrays_are_freed_not_kept_by_recorded_commands():
+    """A recorded command holds the arrays it was recorded with. Where the solver reallocates its arrays (a grown
+    particle set, longer neighbour lists, new work arrays) the commands are forgotten, so the old arrays are
+    freed: a run that grows does not keep every earlier size of its arrays alive."""
+    import os
+    import weakref
+
+    from tests.conftest import TEST_SCENES
+    from warpsph.features import grow
+    from warpsph.run import build_scene
+    from warpsph.solver import Solver
+
+    sc = build_scene(os.path.join(TEST_SCENES, "box.py"), {"n": 8, "dim": 2, "amplitude": 0.1, "t_end": 1.0})
+    s = Solver(sc, device="cpu")
+    s.advance_to(0.02)  # every stage's commands recorded
+    old = [weakref.ref(a) for a in (s.particles.x, s.particles.rho, s.nb.nbr_rows, s.C, s.acc)]
+    grow(s, 2 * s.particles.capacity)
+    gc.collect()
+    assert all(r() is None for r in old), [i for i, r in enumerate(old) if r() is not None]
+    s.advance_to(0.04)  # and the run goes on, recording afresh
+    assert s.time == 0.04

@@ -5,9 +5,11 @@ arrays takes about 100 us before the kernel runs, a recorded command (`wp.launch
 with `Launch.launch()`) about 18 us. A step launches some twenty such kernels, so on a small problem (a 1D tube of a
 thousand particles, most of the test suite) the packing was over half the step. `launch` keeps, per kernel, the
 last few recorded commands with the inputs they were recorded with, and replays the one whose inputs are the same:
-arrays by identity (held weakly: a freed array's command never matches again), every other argument by value; a new
-launch dimension is set on the command it reuses. On CUDA the step is captured in a graph instead
-(warpsph.driver), so `launch` hands straight to `wp.launch` there.
+arrays by identity, every other argument by value; a new launch dimension is set on the command it reuses. A
+recorded command holds its arrays, so the code that reallocates the particle, neighbour-list and work arrays calls
+`forget`: the old arrays are freed, not kept alive by the commands recorded with them. CUDA launches plainly, in
+blocks of CUDA_BLOCK threads (the driver does not capture its steps in a graph; replaying recorded commands there
+too is measured in docs/decisions/recorded-launches.md as an open lever).
 """
 import weakref
 
@@ -33,7 +35,7 @@ def _keys(inputs):
     out = []
     for v in inputs:
         if isinstance(v, wp.array):
-            out.append(weakref.ref(v))
+            out.append(weakref.ref(v))  # identity (the command itself holds the array, see forget)
         elif isinstance(v, np.ndarray):
             return None  # a NumPy argument is converted anew by every launch: not recorded
         else:
@@ -53,9 +55,14 @@ def _same(keys, inputs):
     return True
 
 
+def forget():
+    """Drop every recorded command (and so the arrays it holds): called where the solver's arrays are reallocated."""
+    _cache.clear()
+
+
 def launch(kernel, dim, inputs, device=None, key=None):
-    """`wp.launch(kernel, dim=dim, inputs=inputs, device=device)`, replaying a recorded command on the CPU. `key`
-    gives a kernel launched on more than SLOTS sets of arrays in turn (one gather over every particle field) a
+    """`wp.launch(kernel, dim=dim, inputs=inputs, device=device)`, replaying a recorded command on the CPU.
+    `key` gives a kernel launched on more than SLOTS sets of arrays in turn (one gather over every particle field) a
     set of slots per key."""
     dev = device if isinstance(device, wp.Device) else wp.get_device(device)
     if not dev.is_cpu or dim == 0:

@@ -6,7 +6,7 @@ from warpsph.kernels.common import SUPPORT
 from warpsph.kernels.grid import STATUS_PERIOD_TOO_SMALL, SUB_CAP, SUB_CAP_GATHER, SUB_CPU, SUB_CUDA, grid_kernels
 from warpsph.kernels.grid_fine import grid_fine_kernels
 from warpsph.kernels.grid_half import grid_half_kernels
-from warpsph.launches import launch
+from warpsph.launches import forget, launch
 
 
 H_RANGE_RUN = 64  # h values each thread of the h-range pass reduces before its atomic
@@ -99,6 +99,7 @@ class NeighborSearch:
 
     def _alloc(self, capacity):
         dev = self.device
+        forget()  # the commands recorded with the old arrays would keep them alive
         self.capacity = capacity
         self.keys = wp.zeros(2 * capacity, dtype=wp.int32, device=dev)
         self.idx = wp.zeros(2 * capacity, dtype=wp.int32, device=dev)

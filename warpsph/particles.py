@@ -6,7 +6,7 @@ from warpsph.kernels.common import dtype_of, vec_t
 from warpsph.kernels.grid import permute_kernel
 
 from warpsph.kernels.layout import Tag
-from warpsph.launches import launch
+from warpsph.launches import forget, launch
 
 # the tags by their old names (kernels/layout.py holds them)
 TAG_FLUID, TAG_GHOST, TAG_WALL, TAG_BUFFER, TAG_INLET, TAG_DRIVEN = (int(t) for t in Tag)
@@ -148,6 +148,7 @@ class Particles:
         capacity = int(capacity)
         if capacity <= self.capacity:
             return
+        forget()  # the commands recorded with the old arrays would keep them alive
         for name in self.fields:
             kind = FIELDS[name]
             old = getattr(self, name)

@@ -38,6 +38,8 @@ def initial_fields(scene, opts):
 def alloc_work(s, cap):
     """The work arrays of an evaluation (and the integrator's copies), for `cap` particles."""
     from warpsph.integrators import alloc_stage_copies
+    from warpsph.launches import forget
+    forget()  # the commands recorded with the old work arrays would keep them alive
     dev, d, dt = s.device, s.dim, s.dtype
     sym = sym_t(d, dt)  # symmetric matrices are kept packed (kernels/common.py sym_funcs)
     s.C = wp.zeros(cap, dtype=sym, device=dev)
