@@ -40,7 +40,8 @@ def test_replayed_launches_follow_every_change_of_their_inputs():
     assert np.array_equal(run(a, 2.0, 1, 8, other), 2 * ref + 1) and not out.numpy().any()  # another output
     slots = launches._cache[(_axpy, "cpu", None)]
     assert 1 <= len(slots) <= launches.SLOTS
-    # a command recorded with an array that was freed never matches again, even where a new array takes its place
+    # a command recorded with an array the caller dropped never matches a new array (the command holds the old one,
+    # so the new one cannot take its identity)
     c = wp.array(np.ones(8), dtype=wp.float64, device="cpu")
     run(c, 1.0, 0, 8, out)
     del c
