@@ -132,10 +132,11 @@ def safe_point(s):
 
 
 def _drop(s, k):
-    """Forget the k oldest kept states; their buffers serve the next ones."""
-    for sp in s._safe[:max(k, 0)]:
+    """Forget the k oldest kept states (none for k <= 0); their buffers serve the next ones."""
+    old = s._safe[:max(k, 0)]
+    for sp in old:
         s._kept.give_back(sp["bufs"])
-    del s._safe[:max(k, 0)]
+    del s._safe[:len(old)]
 
 
 def fall_back(s, fail_step, reason):

@@ -9,7 +9,7 @@ arrays by identity, every other argument by value; a new launch dimension is set
 recorded command holds its arrays, so the code that reallocates the particle, neighbour-list and work arrays calls
 `forget`: the old arrays are freed, not kept alive by the commands recorded with them. CUDA launches plainly, in
 blocks of CUDA_BLOCK threads (the driver does not capture its steps in a graph; replaying recorded commands there
-too is measured in docs/decisions/recorded-launches.md as an open lever).
+too is an open lever, not yet measured: docs/decisions/recorded-launches.md).
 """
 import weakref
 
