@@ -1,6 +1,7 @@
 """Recorded launches (warpsph.launches): a replayed command must do what a fresh wp.launch would, whatever changed
 between two launches of the same kernel."""
 import gc
+import weakref
 
 import numpy as np
 import warp as wp
@@ -40,14 +41,28 @@ def test_replayed_launches_follow_every_change_of_their_inputs():
     assert np.array_equal(run(a, 2.0, 1, 8, other), 2 * ref + 1) and not out.numpy().any()  # another output
     slots = launches._cache[(_axpy, "cpu", None)]
     assert 1 <= len(slots) <= launches.SLOTS
-    # a command recorded with an array the caller dropped never matches a new array (the command holds the old one,
-    # so the new one cannot take its identity)
+    # a command does not keep the arrays it was recorded with alive, and one recorded with an array the caller
+    # dropped never matches again: not a new array (which may take the old one's memory), not a None
     c = wp.array(np.ones(8), dtype=wp.float64, device="cpu")
     run(c, 1.0, 0, 8, out)
+    gone = weakref.ref(c)
     del c
     gc.collect()
+    assert gone() is None
     d = wp.array(np.full(8, 7.0), dtype=wp.float64, device="cpu")
     assert np.array_equal(run(d, 1.0, 0, 8, out), np.full(8, 7.0))
+    dead = [sl for sl in launches._cache[(_axpy, "cpu", None)] if sl.keys[0]() is None]
+    assert dead and not launches._same(dead[0].keys, [None, wp.float64(1.0), 0, out])
+
+
+def test_a_plain_launch_records_nothing():
+    """`record=False` (arrays made for the one launch) runs the kernel and keeps no command."""
+    launches._cache.clear()
+    a = wp.array(np.arange(4, dtype=np.float64), dtype=wp.float64, device="cpu")
+    out = wp.zeros(4, dtype=wp.float64, device="cpu")
+    launch(_axpy, dim=4, inputs=[a, wp.float64(3.0), 2, out], device="cpu", record=False)
+    assert np.array_equal(out.numpy(), 3.0 * np.arange(4.0) + 2.0)
+    assert not launches._cache
 
 
 def test_a_key_gives_each_set_of_arrays_its_own_slots():
@@ -68,11 +83,10 @@ def test_a_key_gives_each_set_of_arrays_its_own_slots():
 
 
 def test_reallocated_solver_arrays_are_freed_not_kept_by_recorded_commands():
-    """A recorded command holds the arrays it was recorded with. Where the solver reallocates its arrays (a grown
-    particle set, longer neighbour lists, new work arrays) the commands are forgotten, so the old arrays are
-    freed: a run that grows does not keep every earlier size of its arrays alive."""
+    """Where the solver reallocates its arrays (a grown particle set, longer neighbour lists, new work arrays) the
+    old arrays are freed, not kept alive by the commands recorded with them, and the run goes on recording
+    afresh: a run that grows does not keep every earlier size of its arrays."""
     import os
-    import weakref
 
     from tests.conftest import TEST_SCENES
     from warpsph.features import grow

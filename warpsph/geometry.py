@@ -232,7 +232,8 @@ class Walls:
         x = wp.array(pts, dtype=vec, device=dev)
         dist = wp.zeros(len(pts), dtype=wp.float64, device=dev)
         nrm = wp.zeros(len(pts), dtype=vec, device=dev)
-        launch(k.classify, dim=len(pts), inputs=[x, seg, nseg, mesh, float(max_dist), dist, nrm], device=dev)
+        launch(k.classify, dim=len(pts), inputs=[x, seg, nseg, mesh, float(max_dist), dist, nrm], device=dev,
+               record=False)
         return dist.numpy(), nrm.numpy().reshape(-1, self.dim)
 
     def nearest(self, point):

@@ -57,7 +57,7 @@ def interpolate(x, h, vol, values, points, mode="shepard", kernel="cubic", devic
                    wp.array(np.asarray(values, dtype=np.float64), dtype=dtype, device=dev),
                    wp.zeros(1, dtype=dtype, device=dev),  # the table of a projection (not read here)
                    nb.period, nb.origin, nb.width, nb.dims, nb.start, nb.end, nb.idx, MODES[mode], out, cover],
-           device=dev)
+           device=dev, record=False)
     return out.numpy(), cover.numpy()
 
 
@@ -124,5 +124,5 @@ def project(x, h, vol, values, points, axis, mode="integral", kernel="cubic", de
                    wp.array(np.asarray(values, dtype=np.float64), dtype=dtype, device=dev),
                    wp.array(column_table(kernel), dtype=dtype, device=dev),
                    nb.period, nb.origin, nb.width, nb.dims, nb.start, nb.end, nb.idx, modes[mode], out, cover],
-           device=dev)
+           device=dev, record=False)
     return out.numpy(), cover.numpy()

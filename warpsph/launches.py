@@ -1,15 +1,16 @@
-"""Kernel launches: recorded commands on the CPU, plain `wp.launch` on CUDA.
+"""Kernel launches through recorded commands, on the CPU and on CUDA.
 
 Packing a kernel's arguments costs more than the launch itself: on the CPU backend, `wp.launch` of a kernel with 30
 arrays takes about 100 us before the kernel runs, a recorded command (`wp.launch(..., record_cmd=True)`, replayed
 with `Launch.launch()`) about 18 us. A step launches some twenty such kernels, so on a small problem (a 1D tube of a
-thousand particles, most of the test suite) the packing was over half the step. `launch` keeps, per kernel, the
-last few recorded commands with the inputs they were recorded with, and replays the one whose inputs are the same:
-arrays by identity, every other argument by value; a new launch dimension is set on the command it reuses. A
-recorded command holds its arrays, so the code that reallocates the particle, neighbour-list and work arrays calls
-`forget`: the old arrays are freed, not kept alive by the commands recorded with them. CUDA launches plainly, in
-blocks of CUDA_BLOCK threads (the driver does not capture its steps in a graph; replaying recorded commands there
-too is an open lever, not yet measured: docs/decisions/recorded-launches.md).
+thousand particles, most of the test suite) the packing was over half the step; on CUDA the same packing is the
+host's share of a step that runs 1e5 particles in a millisecond or two (docs/decisions/recorded-launches.md).
+`launch` keeps, per kernel, the last few recorded commands with the inputs they were recorded with, and replays the
+one whose inputs are the same: arrays by identity, every other argument by value; a new launch dimension is set on
+the command it reuses. A command does not keep its arrays alive (the argument list Warp keeps beside the packed
+one, for its own capture of CPU launches, is dropped), and an array the caller dropped is never matched again: its
+key is a weak reference. A launch whose arrays are made anew for it (a scan, a scratch array, a slice) passes
+`record=False` and launches plainly. CUDA launches run in blocks of CUDA_BLOCK threads.
 """
 import weakref
 
@@ -35,7 +36,7 @@ def _keys(inputs):
     out = []
     for v in inputs:
         if isinstance(v, wp.array):
-            out.append(weakref.ref(v))  # identity (the command itself holds the array, see forget)
+            out.append(weakref.ref(v))  # identity; dead once the caller drops the array
         elif isinstance(v, np.ndarray):
             return None  # a NumPy argument is converted anew by every launch: not recorded
         else:
@@ -47,8 +48,11 @@ def _same(keys, inputs):
     if len(keys) != len(inputs):
         return False
     for k, v in zip(keys, inputs):
+        if k is v:
+            continue  # the caller's own object again (a kept scalar or vector: Warp's vector == is slow)
         if type(k) is weakref.ref:
-            if k() is not v:
+            held = k()
+            if held is None or held is not v:  # a dropped array matches nothing, not even a None
                 return False
         elif type(k) is not type(v) or not (k == v):
             return False
@@ -56,17 +60,19 @@ def _same(keys, inputs):
 
 
 def forget():
-    """Drop every recorded command (and so the arrays it holds): called where the solver's arrays are reallocated."""
+    """Drop every recorded command: called where the solver's arrays are reallocated, whose commands no launch can
+    match again."""
     _cache.clear()
 
 
-def launch(kernel, dim, inputs, device=None, key=None):
-    """`wp.launch(kernel, dim=dim, inputs=inputs, device=device)`, replaying a recorded command on the CPU.
+def launch(kernel, dim, inputs, device=None, key=None, record=True):
+    """`wp.launch(kernel, dim=dim, inputs=inputs, device=device)`, replaying a recorded command where one matches.
     `key` gives a kernel launched on more than SLOTS sets of arrays in turn (one gather over every particle field) a
-    set of slots per key."""
+    set of slots per key; `record=False` launches plainly (arrays made for this one launch)."""
     dev = device if isinstance(device, wp.Device) else wp.get_device(device)
-    if not dev.is_cpu or dim == 0:
-        wp.launch(kernel, dim=dim, inputs=inputs, device=dev, block_dim=CUDA_BLOCK)
+    block = CUDA_BLOCK if dev.is_cuda else None
+    if not record or dim == 0:
+        _plain(kernel, dim, inputs, dev, block)
         return
     slots = _cache.setdefault((kernel, dev.alias, key), [])
     for i, sl in enumerate(slots):
@@ -80,9 +86,20 @@ def launch(kernel, dim, inputs, device=None, key=None):
             return
     keys = _keys(inputs)
     if keys is None:
-        wp.launch(kernel, dim=dim, inputs=inputs, device=dev)
+        _plain(kernel, dim, inputs, dev, block)
         return
-    cmd = wp.launch(kernel, dim=dim, inputs=inputs, device=dev, record_cmd=True)
+    if block is None:
+        cmd = wp.launch(kernel, dim=dim, inputs=inputs, device=dev, record_cmd=True)
+    else:
+        cmd = wp.launch(kernel, dim=dim, inputs=inputs, device=dev, record_cmd=True, block_dim=block)
+    cmd.fwd_args = cmd.adj_args = None  # the packed arguments are all a replay reads: the arrays may be freed
     slots.insert(0, _Slot(keys, dim, cmd))
     del slots[SLOTS:]
     cmd.launch()
+
+
+def _plain(kernel, dim, inputs, dev, block):
+    if block is None:
+        wp.launch(kernel, dim=dim, inputs=inputs, device=dev)
+    else:
+        wp.launch(kernel, dim=dim, inputs=inputs, device=dev, block_dim=block)

@@ -283,7 +283,7 @@ class AdaptFeature(Feature):
             mine = np.zeros(0, dtype=np.int64)
             if ns:
                 pid = wp.empty(ns, dtype=wp.int64, device=dev)
-                launch(ka.flagged_ids, dim=n, inputs=[flag, scan, p.id, pid], device=dev)
+                launch(ka.flagged_ids, dim=n, inputs=[flag, scan, p.id, pid], device=dev, record=False)
                 mine = pid.numpy()
             every = mine
             if comm is not None:
@@ -301,7 +301,7 @@ class AdaptFeature(Feature):
                                s.s_prev, p.x,
                                p.v, p.m, p.rho, p.h, p.e, p.p, p.cs, p.div_v, p.shock, p.ds, p.alpha, p.tag, p.id,
                                s.acc, s.dedt],
-                       device=dev)
+                       device=dev, record=False)  # a fresh scan and order
                 p.n = n + new
                 p.n_dev.assign(np.array([p.n], dtype=np.int32))
             s.next_id += splits * (ka.nd - 1)

@@ -77,7 +77,7 @@ class DrivenFeature(Feature):
         """Remove every driven particle and lay the driven layers down afresh at the current time."""
         p, dev = s.particles, s.device
         keep = wp.empty(p.n, dtype=wp.int32, device=dev)
-        launch(s.kc.keep_untagged, dim=p.n, inputs=[p.tag, TAG_DRIVEN, keep], device=dev)
+        launch(s.kc.keep_untagged, dim=p.n, inputs=[p.tag, TAG_DRIVEN, keep], device=dev, record=False)
         compact(s, keep)
         new = dict(self.driven.refill(s.time))
         k = len(np.asarray(new["m"]))

@@ -62,7 +62,7 @@ class OpenFeature(Feature):
         if (o.outlet_lo or o.outlet_hi) and p.n > 0:
             n = p.n
             keep = wp.empty(n, dtype=wp.int32, device=dev)
-            launch(ko.keep_flags, dim=n, inputs=[p.x, p.tag, self.rm_lo, self.rm_hi, keep], device=dev)
+            launch(ko.keep_flags, dim=n, inputs=[p.x, p.tag, self.rm_lo, self.rm_hi, keep], device=dev, record=False)
             gone = n - compact(s, keep)
             s.stats["outflow"] += s.comm.sum(gone) if s.comm is not None else gone
         inl = o.inlet

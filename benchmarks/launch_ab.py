@@ -1,0 +1,88 @@
+"""Recorded launches on CUDA, A/B on one machine: the run_costs cases at GPU sizes with every launch a plain
+`wp.launch` (nothing recorded) against the library's recorded commands (docs/decisions/recorded-launches.md).
+
+  python -m benchmarks.launch_ab plain|recorded CASES [costs]
+
+CASES: comma-separated run_costs cases (dmr_adapt, cylinder_adapt, corner, sphere3d). Without `costs` each case
+prints the run's wall time after `initialise`, with no timers; with `costs`, benchmarks.run_costs' table and device
+activity. Alternate the two modes, and repeat, on one warm machine."""
+import argparse
+import os
+import sys
+import tempfile
+import time
+
+import warp as wp
+
+import warpsph.launches as L
+
+
+def wall_times(cases):
+    """Each case's run (run_scene, snapshots written) timed after `initialise`, with no timers inside."""
+    import warpsph
+    import warpsph.run as run
+    from warpsph.solver import Solver
+
+    import benchmarks.run_costs as rc
+    from benchmarks.common import SCENES, build_scene
+
+    warpsph.init_warp()
+    dev = wp.get_device("cuda")
+    for case in cases:
+        f, _, _ = rc.CASES[case]
+        prm, t_end = rc.GPU_CASES[case]
+        sc = build_scene(os.path.join(SCENES, f), dict(prm))
+        sc.t_end = t_end
+        rc.load_modules(sc, dev)
+        held, t_init = [], [0.0]
+        init = Solver.initialise
+
+        def initialise(self, *a, init=init, **k):
+            held.append(self)
+            t0 = time.perf_counter()
+            r = init(self, *a, **k)
+            wp.synchronize_device(dev)
+            t_init[0] = time.perf_counter() - t0
+            return r
+
+        Solver.initialise = initialise
+        try:
+            with tempfile.TemporaryDirectory() as out, open(os.devnull, "w") as q:
+                t0 = time.perf_counter()
+                run.run_scene(sc, out, device="cuda", progress=False, overwrite=True, stream=q)
+                wp.synchronize_device(dev)
+                wall = time.perf_counter() - t0 - t_init[0]
+        finally:
+            Solver.initialise = init
+        s = held[-1]
+        print(f"AB {case}: {s.step_count} steps, {s.particle_count} particles, wall {wall:.3f} s "
+              f"({1e3 * wall / s.step_count:.3f} ms a step)", flush=True)
+
+
+def main(argv=None):
+    import benchmarks.run_costs as rc
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("mode", choices=("plain", "recorded"))
+    ap.add_argument("cases")
+    ap.add_argument("costs", nargs="?", choices=("costs",))
+    a = ap.parse_args(argv)
+    cases = [c for c in a.cases.split(",") if c]
+    bad = [c for c in cases if c not in rc.CASES]
+    if bad or not cases:
+        print(f"launch_ab: error: unknown case(s) {', '.join(bad) or '(none)'}; choose from {', '.join(rc.CASES)}",
+              file=sys.stderr)
+        return 2
+    if not wp.is_cuda_available():
+        print("launch_ab: error: no CUDA device (the A/B is of CUDA launches)", file=sys.stderr)
+        return 2
+    if a.mode == "plain":
+        L._keys = lambda inputs: None  # nothing recorded: every launch a plain wp.launch
+    print(f"AB mode {a.mode}", flush=True)
+    if a.costs:
+        return rc.main(["--device", "cuda", "--size", "gpu", "--kernels", "6", "--cases", ",".join(cases)])
+    wall_times(cases)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
