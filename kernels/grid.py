@@ -229,12 +229,44 @@ def grid_kernels(dim, dtype):
 
 
 @functools.lru_cache(maxsize=None)
-def permute_kernel(dtype):
-    """Gather dst[s] = src[idx[s]] for one array dtype (reordering particle data by cell)."""
+def _reorder_kernels(dtype):
+    """The reorder's kernels of one array dtype, defined together: one module, built once (a kernel added to a
+    module after it was loaded would have it built again)."""
+    mod = module_name(f"warpsph_permute_{wp.types.type_repr(dtype).replace(' ', '')}")
 
-    @wp.kernel(module=module_name(f"warpsph_permute_{wp.types.type_repr(dtype).replace(' ', '')}"))
+    @wp.kernel(module=mod)
     def permute(src: wp.array(dtype=dtype), idx: wp.array(dtype=wp.int32), dst: wp.array(dtype=dtype)):
         s = wp.tid()
         dst[s] = src[idx[s]]
 
-    return permute
+    @wp.kernel(module=mod)
+    def put_back(src: wp.array(dtype=dtype), n: int, zero: dtype, dst: wp.array(dtype=dtype)):
+        s = wp.tid()
+        if s < n:
+            dst[s] = src[s]
+        else:
+            dst[s] = zero
+
+    @wp.kernel(module=mod)
+    def copy(src: wp.array(dtype=dtype), dst: wp.array(dtype=dtype)):
+        s = wp.tid()
+        dst[s] = src[s]
+
+    return permute, put_back, copy
+
+
+def permute_kernel(dtype):
+    """Gather dst[s] = src[idx[s]] for one array dtype (reordering particle data by cell)."""
+    return _reorder_kernels(dtype)[0]
+
+
+def put_back_kernel(dtype):
+    """dst[s] = src[s] for the first n slots and `zero` past them (launched over dst's length): a permute's gather
+    put back into the field's own array, the slots past the live ones cleared, in one launch."""
+    return _reorder_kernels(dtype)[1]
+
+
+def copy_kernel(dtype):
+    """dst[s] = src[s]: a whole-array copy as a kernel, whose recorded launch costs the host less than `wp.copy`
+    (the device checkpoint's some twenty copies before every chunk)."""
+    return _reorder_kernels(dtype)[2]

@@ -300,3 +300,37 @@ def integrate_kernels(dim, dtype):
 
     return SimpleNamespace(save=save, stage1=stage1, stage2=stage2, kdk_drift=kdk_drift, kdk_kick=kdk_kick, reset_dt=reset_dt, choose_dt=choose_dt,
                            advance_clock=advance_clock, health=health)
+
+
+# the status block a chunk's end reads in one host copy (warpsph.driver.sync): the clock, then these slots
+STATUS_STEP, STATUS_FAIL, STATUS_NSING, STATUS_NCAP, STATUS_NFAIL, STATUS_NPEN, STATUS_NPROJ, STATUS_GRID, \
+    STATUS_MAXCOUNT = 0, 1, 5, 7, 8, 9, 10, 11, 12
+STATUS_SIZE = 13
+
+
+@functools.lru_cache(maxsize=None)
+def status_kernel():
+    """One thread gathers the clock and the run's counters and flags into one float64 block (every count is
+    exact there), so that the end of a chunk costs one host copy instead of ten."""
+
+    @wp.kernel(module=module_name("warpsph_status"))
+    def status(clock: wp.array(dtype=wp.float64), step: wp.array(dtype=wp.int64), fail: wp.array(dtype=wp.int32),
+               nsing: wp.array(dtype=wp.int32), ncap: wp.array(dtype=wp.int32), nfail: wp.array(dtype=wp.int32),
+               npen: wp.array(dtype=wp.int32), nproj: wp.array(dtype=wp.int32), grid: wp.array(dtype=wp.int32),
+               maxcount: wp.array(dtype=wp.int32), out: wp.array(dtype=wp.float64)):
+        nc = clock.shape[0]
+        for k in range(nc):
+            out[k] = clock[k]
+        out[nc + STATUS_STEP] = wp.float64(step[0])
+        for k in range(4):
+            out[nc + STATUS_FAIL + k] = wp.float64(fail[k])
+        out[nc + STATUS_NSING] = wp.float64(nsing[0])
+        out[nc + STATUS_NSING + 1] = wp.float64(nsing[1])
+        out[nc + STATUS_NCAP] = wp.float64(ncap[0])
+        out[nc + STATUS_NFAIL] = wp.float64(nfail[0])
+        out[nc + STATUS_NPEN] = wp.float64(npen[0])
+        out[nc + STATUS_NPROJ] = wp.float64(nproj[0])
+        out[nc + STATUS_GRID] = wp.float64(grid[0])
+        out[nc + STATUS_MAXCOUNT] = wp.float64(maxcount[0])
+
+    return status

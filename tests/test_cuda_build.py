@@ -24,17 +24,6 @@ def test_module_builds_for_sm90(name, tmp_path):
     assert any(f.endswith(".cubin") or f.endswith(".ptx") for f in built), built
 
 
-@pytest.mark.parametrize("precision", ["float32", "float64"])
-def test_permute_builds_for_sm90(precision, tmp_path):
-    from warpsph.kernels.grid import permute_kernel
-    from warpsph.particles import FIELDS, Particles
-    P = Particles(2, precision, 8, "cpu")
-    for name in FIELDS:
-        k = permute_kernel(getattr(P, name).dtype)
-        wp.compile_aot_module(k.module, device=None, arch=90, module_dir=str(tmp_path))
-    assert any(f.endswith(".cubin") for f in os.listdir(tmp_path))
-
-
 @pytest.mark.parametrize("dim", [2, 3])
 def test_interpolation_builds_for_sm90(dim, tmp_path):
     """The renderer's interpolation kernel (warpsph render --device cuda)."""

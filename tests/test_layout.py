@@ -168,3 +168,32 @@ def test_feature_options_live_with_their_features_and_answer_to_flat_names():
             SolverOptions(adapt=True).update(**bad)
     with pytest.raises(WarpsphError, match="unknown solver option 'foo'"):
         SolverOptions(foo=1)
+
+
+def test_the_device_checkpoint_is_lent_only_once_its_chunk_stands():
+    """The driver's device checkpoint serves a reorder or compaction as scratch (warpsph.stages.spare) only after
+    the chunk it was taken for was accepted, and never before the next chunk's checkpoint is taken; a rollback to
+    a checkpoint that was lent raises instead of restoring a spoiled state."""
+    import os
+
+    import pytest
+
+    from tests.conftest import TEST_SCENES
+    from warpsph.driver import checkpoint, rollback
+    from warpsph.run import build_scene
+    from warpsph.solver import Solver
+    from warpsph.stages import spare
+
+    sc = build_scene(os.path.join(TEST_SCENES, "box.py"), {"n": 8, "dim": 2, "amplitude": 0.1, "t_end": 1.0})
+    s = Solver(sc, device="cpu")
+    s.advance_to(0.01)
+    p = s.particles
+    lent = spare(s, p, "x")
+    assert lent is s._ckpt[s._ckpt_names.index((p, "x"))]  # the chunk stood: its checkpoint is spare
+    assert spare(s, s, "s_prev") is not None and spare(s, p, "no such field") is None
+    with pytest.raises(RuntimeError, match="served as scratch"):
+        rollback(s)
+    checkpoint(s)  # a new chunk's checkpoint: held for its rollback, lent to nobody
+    assert spare(s, p, "x") is None
+    rollback(s)
+

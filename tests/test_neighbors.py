@@ -245,6 +245,42 @@ def test_a_permute_reorders_in_place_and_clears_the_slots_past_the_live_ones():
     assert not P.x.numpy()[6:].any() and not P.m.numpy()[6:].any()
 
 
+def test_a_permute_gathers_into_the_arrays_lent_to_it():
+    """Particles.permute with `spare` (the solver lends its device checkpoint once the chunk stands): each field
+    is gathered into the array lent for it and put back, the same answer as with its own scratch, the fields
+    keep their identity, and a field nothing is lent for still gets its own scratch."""
+    from warpsph.particles import Particles
+    rng = np.random.default_rng(5)
+    n, cap = 9, 12
+    x = rng.uniform(size=(n, 2))
+    keep = np.array([3, 8, 0, 6, 1])
+
+    def build():
+        return Particles.from_numpy(2, device="cpu", capacity=cap, x=x, m=np.arange(1.0, n + 1),
+                                    id=np.arange(n) + 50)
+
+    ref = build()
+    ref.n = len(keep)
+    ref.permute(wp.array(keep.astype(np.int32), dtype=wp.int32, device="cpu"))
+    P = build()
+    before = {name: getattr(P, name) for name in P.state_fields}
+    lent = {name: wp.empty_like(getattr(P, name)) for name in P.state_fields if name != "m"}
+    asked = []
+
+    def spare(obj, name):
+        asked.append(name)
+        return lent.get(name)
+
+    P.n = len(keep)
+    P.permute(wp.array(keep.astype(np.int32), dtype=wp.int32, device="cpu"), spare=spare)
+    assert sorted(asked) == sorted(P.state_fields)
+    assert all(getattr(P, name) is before[name] for name in P.state_fields)
+    got, want = P.to_numpy(), ref.to_numpy()
+    assert all(np.array_equal(got[k], want[k]) for k in want)
+    assert np.array_equal(lent["x"].numpy()[:len(keep)], x[keep])  # the gather went through the lent array
+    assert not P.x.numpy()[len(keep):].any() and not P.id.numpy()[len(keep):].any()
+
+
 def test_host_copies_hold_the_live_particles_only_and_are_copies():
     """Particles.to_numpy (snapshots, the auto integrator's kept states): the first n slots of each field, as host
     arrays of their own (on the CPU a view would change with the next step)."""

@@ -136,22 +136,30 @@ class MovingShock:
             raise WarpsphError(f"MovingShock.void must hold {dim} (lo, hi) pairs with hi > lo, got {self.void}")
 
     def __call__(self, solver):
-        import warp as wp
-
         from warpsph.kernels.open import open_kernels
-        s, dim, dt, vec = solver, solver.dim, solver.dtype, solver.vec
+        s = solver
         p = s.particles
-        g1 = float(self.gamma) - 1.0
-        (rb, vb, pb), (ra, va, pa) = self.behind, self.ahead
-        n3 = [float(c) for c in self.normal] + [0.0] * (3 - dim)
-        big = 1e30
-        lo = [lo_ for lo_, _ in self.void] if self.void is not None else [big] * dim
-        hi = [hi_ for _, hi_ in self.void] if self.void is not None else [-big] * dim
-        launch(open_kernels(dim, dt).drive_moving_shock, dim=p.n,
-               inputs=[p.x, p.tag, p.vol, s.clock, wp.vec3d(*n3), wp.float64(self.offset), wp.float64(self.speed),
-                       dt(rb), vec(*vb), dt(pb / (g1 * rb)), dt(ra), vec(*va), dt(pa / (g1 * ra)),
-                       vec(*lo), vec(*hi), 1 if self.void is not None else 0, p.v, p.e, p.rho, p.m],
+        launch(open_kernels(s.dim, s.dtype).drive_moving_shock, dim=p.n,
+               inputs=[p.x, p.tag, p.vol, s.clock] + self._packed(s.dim, s.dtype, s.vec) + [p.v, p.e, p.rho, p.m],
                device=s.device)
+
+    def _packed(self, dim, dt, vec):
+        """The kernel's constant arguments, built once per precision (the same objects every step, so the recorded
+        launch matches them by identity, warpsph/launches.py)."""
+        import warp as wp
+        cache = self.__dict__.setdefault("_packed_args", {})
+        key = (dim, dt)
+        if key not in cache:
+            g1 = float(self.gamma) - 1.0
+            (rb, vb, pb), (ra, va, pa) = self.behind, self.ahead
+            n3 = [float(c) for c in self.normal] + [0.0] * (3 - dim)
+            big = 1e30
+            lo = [lo_ for lo_, _ in self.void] if self.void is not None else [big] * dim
+            hi = [hi_ for _, hi_ in self.void] if self.void is not None else [-big] * dim
+            cache[key] = [wp.vec3d(*n3), wp.float64(self.offset), wp.float64(self.speed),
+                          dt(rb), vec(*vb), dt(pb / (g1 * rb)), dt(ra), vec(*va), dt(pa / (g1 * ra)),
+                          vec(*lo), vec(*hi), 1 if self.void is not None else 0]
+        return cache[key]
 
 
 @dataclass

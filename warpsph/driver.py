@@ -18,8 +18,12 @@ import warp as wp
 from warpsph.domains import clear_halo, migrate
 from warpsph.errors import SimulationFailure
 from warpsph.integrators import fall_back, safe_point, step
-from warpsph.kernels.integrate import FAIL_DT, FAIL_E, FAIL_NAN, FAIL_RHO
+from warpsph.kernels.integrate import (FAIL_DT, FAIL_E, FAIL_NAN, FAIL_RHO, STATUS_FAIL, STATUS_GRID,
+                                       STATUS_MAXCOUNT, STATUS_NCAP, STATUS_NFAIL, STATUS_NPEN, STATUS_NPROJ,
+                                       STATUS_NSING, STATUS_STEP, status_kernel)
 from warpsph.kernels.layout import DT, DT_PREV, T, T_TARGET
+from warpsph.kernels.grid import copy_kernel
+from warpsph.launches import launch
 from warpsph.stages import PASS_ORDER, reorder
 
 FAIL_TEXT = {FAIL_RHO: "non-positive density", FAIL_E: "non-positive internal energy (pressure)",
@@ -77,6 +81,7 @@ def advance_to(s, t_target, progress=None):
                     raise
                 break
             if synced:
+                s._ckpt_spent = True  # the chunk stands: its checkpoint is spare until the next one
                 s.stats["particle_steps"] = s.stats.get("particle_steps", 0) + chunk * s.particle_count
                 # about one host round trip per second of work: the cap doubles up to CHUNK_WORK / N
                 if chunk >= s._chunk_cap:
@@ -109,15 +114,27 @@ def checkpoint(s):
         s._ckpt = [wp.empty_like(getattr(o, n)) for o, n in names]
         s._ckpt_cap = p.capacity
     s._ckpt_names = names
+    s._ckpt_of = {(id(o), n): a for (o, n), a in zip(names, s._ckpt)}
     for i, (o, n) in enumerate(names):
-        wp.copy(s._ckpt[i], getattr(o, n))
+        _copy(getattr(o, n), s._ckpt[i], s.device)
     s._ckpt_host = (s.time, s.step_count, s.dt_last, dict(s.stats), s._stale)
+    s._ckpt_spent = False
     s.nb.maxcount.zero_()
 
 
+def _copy(src, dst, device):
+    """A whole-array device copy through a recorded launch (less host time than `wp.copy`)."""
+    if src.ndim == 1:
+        launch(copy_kernel(src.dtype), dim=src.shape[0], inputs=[src, dst], device=device)
+    else:
+        wp.copy(dst, src)
+
+
 def rollback(s):
+    if s._ckpt_spent:
+        raise RuntimeError("internal: a rollback to a device checkpoint that served as scratch since")
     for i, (o, n) in enumerate(s._ckpt_names):
-        wp.copy(getattr(o, n), s._ckpt[i])
+        _copy(s._ckpt[i], getattr(o, n), s.device)
     s.time, s.step_count, s.dt_last, stats, s._stale = s._ckpt_host
     s.stats = dict(stats)
     s.nb.maxcount.zero_()
@@ -127,27 +144,32 @@ def rollback(s):
 
 
 def sync(s, progress):
-    """Read the clock and health flags (one host round trip per chunk). Returns False when a
-    neighbour list overflowed during the chunk (its lists are grown; the caller rolls back)."""
-    over = s.check_lists()
+    """Read the clock and health flags (one host round trip per chunk: the status block, one copy). Returns False
+    when a neighbour list overflowed during the chunk (its lists are grown; the caller rolls back)."""
+    nc = s.clock.shape[0]
+    nb = s.nb
+    launch(status_kernel(), dim=1, inputs=[s.clock, s.step_dev, s.fail, s.nsing, s.ncap, s.nfail, s.npen, s.nproj,
+                                           nb.status, nb.maxcount, s.status_block], device=s.device)
+    blk = s.status_block.numpy()
+    b = blk[nc:]
+    over = s.check_lists(read=(int(b[STATUS_GRID]), int(b[STATUS_MAXCOUNT])))
     comm = s.comm
     if comm is not None:
         over = comm.any(over)  # every rank redoes the chunk where one rank's lists overflowed
     if over:
         return False
-    c = s.clock.numpy()
+    c = blk[:nc]
     s.time = float(c[T])
-    step_now = int(s.step_dev.numpy()[0])
+    step_now = int(b[STATUS_STEP])
     if step_now > s.step_count:
         s.dt_last = float(c[DT])
         # the last real step's dt, for the progress line (steps past an output time have dt = 0)
         s.dt_shown = float(c[DT_PREV]) if c[DT_PREV] > 0 else s.dt_last
     s.step_count = step_now
-    fail = s.fail.numpy()
-    ns = s.nsing.numpy()
+    fail = [int(v) for v in b[STATUS_FAIL:STATUS_FAIL + 4]]
     walls = s.walls is not None
-    counts = np.array([int(ns[0]), int(ns[1]), int(s.ncap.numpy()[0]), int(s.nfail.numpy()[0])] + (
-        [int(s.npen.numpy()[0]), int(s.nproj.numpy()[0])] if walls else []), dtype=np.int64)
+    counts = np.array([int(b[STATUS_NSING]), int(b[STATUS_NSING + 1]), int(b[STATUS_NCAP]), int(b[STATUS_NFAIL])] + (
+        [int(b[STATUS_NPEN]), int(b[STATUS_NPROJ])] if walls else []), dtype=np.int64)
     if comm is not None:
         counts = comm.sum(counts)
     s.stats["nsing"] = int(counts[0])

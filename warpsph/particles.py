@@ -3,7 +3,7 @@ import numpy as np
 import warp as wp
 
 from warpsph.kernels.common import dtype_of, vec_t
-from warpsph.kernels.grid import permute_kernel
+from warpsph.kernels.grid import permute_kernel, put_back_kernel
 
 from warpsph.kernels.layout import Tag
 from warpsph.launches import forget, launch
@@ -34,6 +34,17 @@ def host_copy(arr, n):
                         dtype=wp.dtype_to_numpy(getattr(dt, "_wp_scalar_type_", dt)))
     part = arr[:n].numpy()
     return part if arr.device.is_cuda else np.array(part)
+
+
+_ZEROS = {}
+
+
+def _zero(dtype):
+    """The zero of a field's type, one object per type (a recorded launch matches it by identity)."""
+    z = _ZEROS.get(dtype)
+    if z is None:
+        z = _ZEROS[dtype] = dtype() if wp.types.type_is_vector(dtype) else dtype(0)
+    return z
 
 
 class Particles:
@@ -157,28 +168,32 @@ class Particles:
             setattr(self, name, new)
         self.capacity = capacity
 
-    def permute(self, idx, extra=()):
+    def permute(self, idx, extra=(), spare=None):
         """Reorder the live particles: new[s] = old[idx[s]] for every state field (and `extra`
         objects' listed arrays, given as (object, attribute-name) pairs). The slots past the live
         ones are zeroed: particles created there later (inlet, splits) then never read leftover
-        memory, whose contents differ from run to run. In place, through one scratch array per type: every
-        array keeps its identity, so the launches recorded with it stay valid (warpsph/launches.py); the
-        scratch arrays are kept on the CPU, where a launch with a new array is recorded anew, and freed on
-        CUDA, where device memory is counted."""
+        memory, whose contents differ from run to run. In place: each array is gathered into a spare one and put
+        back (two launches), so every array keeps its identity and the launches recorded with it stay valid
+        (warpsph/launches.py). `spare(obj, name)` may lend an array of the same type and length that holds nothing
+        needed (the solver's device checkpoint once its chunk is accepted); else one scratch array per type,
+        kept on the CPU and made for the call on CUDA, where device memory is counted."""
         targets = [(self, name) for name in self.state_fields] + list(extra)
         scratch = self._scratch if self.device.is_cpu else {}
         for key in [k for k in scratch if k[1][0] != self.capacity]:
             del scratch[key]  # of the size before the arrays grew
         for obj, name in targets:
             a = getattr(obj, name)
-            key = (a.dtype, a.shape)
-            if key not in scratch:
-                scratch[key] = wp.zeros_like(a)
-            tmp = scratch[key]
-            launch(permute_kernel(a.dtype), dim=self.n, inputs=[a, idx, tmp], device=self.device, key=name)
-            wp.copy(a, tmp, count=self.n)
-            if a.shape[0] > self.n:
-                a[self.n:].zero_()
+            tmp = spare(obj, name) if spare is not None else None
+            kept = tmp is not None or self.device.is_cpu  # an array the recorded launches may name again
+            if tmp is None:
+                key = (a.dtype, a.shape)
+                if key not in scratch:
+                    scratch[key] = wp.empty_like(a)
+                tmp = scratch[key]
+            launch(permute_kernel(a.dtype), dim=self.n, inputs=[a, idx, tmp], device=self.device, key=name,
+                   record=kept)
+            launch(put_back_kernel(a.dtype), dim=a.shape[0], inputs=[tmp, self.n, _zero(a.dtype), a],
+                   device=self.device, key=name, record=kept)
 
     def nbytes(self):
         """Device bytes held by the particle fields."""

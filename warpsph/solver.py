@@ -22,7 +22,7 @@ from warpsph.kernels.density import density_kernels
 from warpsph.kernels.forces import force_kernels
 from warpsph.kernels.forces_half import half_force_kernels
 from warpsph.kernels.gradients import gradient_kernels
-from warpsph.kernels.integrate import integrate_kernels
+from warpsph.kernels.integrate import STATUS_SIZE, integrate_kernels
 from warpsph.kernels.layout import DT_FLOOR, DT_MAX, T, T_TARGET
 from warpsph.kernels.open import open_kernels
 from warpsph.neighbors import NeighborSearch
@@ -132,6 +132,8 @@ class Solver:
                 self.next_id = int(comm.max(self.next_id))  # the next id of all ranks' particles
         state.alloc_work(self, cap)
         self.clock = wp.zeros(7, dtype=wp.float64, device=self.device)
+        # the clock and the counters, gathered for the one host copy at a chunk's end (warpsph.driver.sync)
+        self.status_block = wp.zeros(7 + STATUS_SIZE, dtype=wp.float64, device=self.device)
         self.step_dev = wp.zeros(1, dtype=wp.int64, device=self.device)
         self.fail = wp.zeros(4, dtype=wp.int32, device=self.device)
         self.nsing = wp.zeros(2, dtype=wp.int32, device=self.device)
@@ -156,7 +158,7 @@ class Solver:
         self.dt_last = 0.0
         self.rollbacks = 0
         self._chunk_cap = 8
-        self._ckpt, self._ckpt_cap = None, -1
+        self._ckpt, self._ckpt_cap, self._ckpt_spent = None, -1, False
         self._initialised = False
         self._total = 1 if opts.energy == "total" else 0
         self._lists_current = False  # the driver's word to the first pass between chunks (warpsph.driver)
@@ -282,10 +284,11 @@ class Solver:
             self.nb.ensure(self.particles.capacity, kmax=fit)
             self.update_lists()
 
-    def check_lists(self):
+    def check_lists(self, read=None):
         """Grow the neighbour lists where a count overflowed them; True when they were grown (the caller
-        redoes what used the truncated lists)."""
-        st, mc = self.nb.check()
+        redoes what used the truncated lists). `read`: the grid's status and the largest count, read already
+        (the driver's status block); else they are read here."""
+        st, mc = self.nb.check() if read is None else read
         if st:
             raise WarpsphError(self.nb.status_message(st))
         if mc > self.nb.kmax:

@@ -204,6 +204,18 @@ def reorder(s):
     """Sort the particles by cell (memory order follows space), with the work arrays that travel along."""
     p = s.particles
     s.nb.sort(p.x, p.h, p.n)
-    p.permute(s.nb.idx, extra=s.carried())
+    p.permute(s.nb.idx, extra=s.carried(), spare=lambda o, n: spare(s, o, n))
     s.nb.mark_sorted(p.n)
     s.n_halo = 0  # the slots after the live ones were cleared: the next evaluation plans the halo afresh
+
+
+def spare(s, obj, name):
+    """The device checkpoint's copy of obj.name, for a reorder or compaction to gather into, once the checkpoint's
+    chunk was accepted (nothing rolls back to it then; the next chunk takes a new one); None before."""
+    if not s._ckpt_spent or s._ckpt is None or s._ckpt_cap != s.particles.capacity:
+        return None
+    a = s._ckpt_of.get((id(obj), name))
+    if a is None:
+        return None
+    held = getattr(obj, name)
+    return a if a.shape == held.shape and a.dtype == held.dtype else None

@@ -16,6 +16,7 @@ import numpy as np
 import warp as wp
 
 from warpsph.launches import launch
+from warpsph.stages import spare
 
 GROW = 1.1  # particle arrays are sized (and regrown) to this factor over the live count
 
@@ -46,7 +47,7 @@ def flag_scan(s, flag):
     n = s.particles.n
     scan = wp.empty(n, dtype=wp.int32, device=s.device)
     wp.utils.array_scan(flag, scan, inclusive=False)
-    launch(s.kc.count_kept, dim=1, inputs=[flag, scan, n, s._cnt], device=s.device)
+    launch(s.kc.count_kept, dim=1, inputs=[flag, scan, n, s._cnt], device=s.device, record=False)  # a fresh scan
     return scan, int(s._cnt.numpy()[0])
 
 
@@ -60,10 +61,10 @@ def compact(s, keep, extra=()):
         idx = getattr(s, "_compact_idx", None)
         if idx is None or idx.shape[0] != p.capacity:
             idx = s._compact_idx = wp.empty(p.capacity, dtype=wp.int32, device=dev)
-        launch(s.kc.compact_index, dim=p.n, inputs=[keep, scan, idx], device=dev)
+        launch(s.kc.compact_index, dim=p.n, inputs=[keep, scan, idx], device=dev, record=False)
         p.n = kept
         p.n_dev.assign(np.array([kept], dtype=np.int32))
-        p.permute(idx, extra=s.carried() + list(extra))
+        p.permute(idx, extra=s.carried() + list(extra), spare=lambda o, n: spare(s, o, n))
     return kept
 
 
