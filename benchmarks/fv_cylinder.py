@@ -1,22 +1,27 @@
-"""A finite-volume reference for a cylinder's bow shock on a body-fitted polar grid (NumPy, vectorised over
-cells): the stand-off and nose pressure of the inviscid flow, which SPH's are held against beside Billig's
-correlation and Rayleigh's pitot formula (benchmarks/bow_shock.py).
+"""A finite-volume reference for the bow shock of a cylinder, or of a sphere, on a body-fitted polar grid (NumPy,
+vectorised over cells): the stand-off and nose pressure of the inviscid flow, which SPH's are held against beside
+Billig's correlation and Rayleigh's pitot formula (benchmarks/bow_shock.py, benchmarks/sphere3d.py).
 
-The half plane y >= 0 around a cylinder of radius R = 0.2 in a stream along +x (rho = 1, p = 1 / gamma, speed
-Mach), cells in (r, theta) with theta measured from the upstream stagnation line, R <= r <= `outer` R.
+The half plane y >= 0 around a body of radius R = 0.2 in a stream along +x (rho = 1, p = 1 / gamma, speed Mach),
+cells in (r, theta) with theta measured from the upstream stagnation line, R <= r <= `outer` R. For the sphere
+(`--body sphere`) the plane is the meridian of an axisymmetric flow, y the distance from the axis: every cell is
+the ring it sweeps about the axis (its volume and its faces weighted by y, integrated exactly, so that a uniform
+state stays uniform to round-off) and the ring's hoop pressure is the source of the y momentum, p times the
+cell's plane area.
 MUSCL reconstruction of the primitive variables (minmod), HLLC fluxes (or HLL's, which carry no contact wave and
 so no carbuncle at a shock aligned with the grid) in each face's normal frame, SSP-RK2 in time.
 Boundaries: a reflecting wall at r = R, mirror symmetry on the axis (theta = 0 and pi), and a far field at
 r = outer R whose exterior state is the free stream (the Riemann solver takes what flows in or out). The run
-starts impulsively (free stream everywhere, as scenes/cylinder.py does) and the bow shock is measured on the
-stagnation line (the cells next to theta = 0): where the pressure first rises through the middle of the normal
-shock's jump, and the wall pressure extrapolated from the first two cells.
+starts impulsively (free stream everywhere, as scenes/cylinder.py and scenes/sphere3d.py do) and the bow shock is
+measured on the stagnation line (the cells next to theta = 0): where the pressure first rises through the middle
+of the normal shock's jump, and the wall pressure extrapolated from the first two cells.
 
-  python -m benchmarks.fv_cylinder [--cases MACH:NR:NTHETA:OUTER:T_END[:FLUX],...] [--samples 12] [--window 0.375]
-                                   [--record]
+  python -m benchmarks.fv_cylinder [--body cylinder|sphere] [--cases MACH:NR:NTHETA:OUTER:T_END[:FLUX],...]
+                                   [--samples 12] [--window 0.375] [--record]
 
 Each case runs from the impulsive start to T_END and gives the means over `samples` times in the last `window`
 of the run, and the drift (the stand-off over the window's second half minus its first half, in Billig's units).
+`--record` writes the cylinder's table into benchmarks/results/bow_shock.md, the sphere's into sphere3d.md.
 """
 import argparse
 import math
@@ -43,7 +48,11 @@ def _flux(WL, WR, nx, ny, riemann=hllc):
 
 
 class Grid:
-    def __init__(self, nr, ntheta, outer):
+    """Cell volumes and face vectors (the outward normal integrated over the face, times y for the sphere's rings:
+    their sum over a cell's faces is (0, the cell's plane area) there, (0, 0) in the plane)."""
+
+    def __init__(self, nr, ntheta, outer, axisym=False):
+        self.axisym = bool(axisym)
         self.rf = R + (outer - 1.0) * R * np.linspace(0.0, 1.0, nr + 1)
         self.tf = np.linspace(0.0, math.pi, ntheta + 1)
         self.rc = 0.5 * (self.rf[1:] + self.rf[:-1])
@@ -54,6 +63,29 @@ class Grid:
         # outward radial unit vector at theta (position x = -r cos(theta), y = r sin(theta)), and the +theta one
         self.er = np.array([-np.cos(self.tc), np.sin(self.tc)])
         self.et = np.array([np.sin(self.tf), np.cos(self.tf)])
+        t1, t2 = self.tf[:-1], self.tf[1:]
+        if self.axisym:
+            # the ring's volume / 2 pi: integral of y r dr dtheta
+            self.vol = ((self.rf[1:] ** 3 - self.rf[:-1] ** 3) / 3.0)[:, None] * (np.cos(t1) - np.cos(t2))[None, :]
+            # r faces: r_f^2 times the integral of e_r(theta) sin(theta) over the cell's arc
+            ir = np.array([-(np.sin(t2) ** 2 - np.sin(t1) ** 2) / 2.0,
+                           (t2 - t1) / 2.0 - (np.sin(2 * t2) - np.sin(2 * t1)) / 4.0])
+            self.Sr = ir[:, None, :] * (self.rf ** 2)[None, :, None]
+            # theta faces: e_theta(theta_f) times the integral of y = r sin(theta_f) along the face
+            w = (0.5 * (self.rf[1:] ** 2 - self.rf[:-1] ** 2))[:, None] * np.sin(self.tf)[None, :]
+        else:
+            self.vol = self.area
+            # r faces: r_f times the integral of e_r(theta) over the cell's arc (the arc, not its chord)
+            ir = np.array([-(np.sin(t2) - np.sin(t1)), np.cos(t1) - np.cos(t2)])
+            self.Sr = ir[:, None, :] * self.rf[None, :, None]
+            w = np.broadcast_to(self.dr, (nr, ntheta + 1))
+        self.St = self.et[:, None, :] * w[None, :, :]
+
+
+def _unit(S):
+    size = np.hypot(S[0], S[1])
+    safe = np.where(size > 0.0, size, 1.0)
+    return S[0] / safe, S[1] / safe, size
 
 
 def _ghosts(W, g, free):
@@ -84,14 +116,17 @@ def _rate(U, g, free, riemann=hllc):
     Pi = P[:, 1:-1, 2:-2]
     WL = (Pi + 0.5 * si)[:, :-1]
     WR = (Pi - 0.5 * si)[:, 1:]
-    ex, ey = g.er
-    Fr = _flux(WL, WR, ex[None, :], ey[None, :], riemann) * (g.rf[:, None] * g.dt)
+    nx, ny, size = _unit(g.Sr)
+    Fr = _flux(WL, WR, nx, ny, riemann) * size
     Pj = P[:, 2:-2, 1:-1]
     WL = (Pj + 0.5 * sj)[:, :, :-1]
     WR = (Pj - 0.5 * sj)[:, :, 1:]
-    tx, ty = g.et
-    Ft = _flux(WL, WR, tx[None, :], ty[None, :], riemann) * g.dr
-    return -((Fr[:, 1:] - Fr[:, :-1]) + (Ft[:, :, 1:] - Ft[:, :, :-1])) / g.area
+    nx, ny, size = _unit(g.St)
+    Ft = _flux(WL, WR, nx, ny, riemann) * size
+    rate = -((Fr[:, 1:] - Fr[:, :-1]) + (Ft[:, :, 1:] - Ft[:, :, :-1]))
+    if g.axisym:
+        rate[2] += W[3] * g.area  # the ring's hoop pressure
+    return rate / g.vol
 
 
 def measure(U, g, mach):
@@ -111,8 +146,11 @@ def measure(U, g, mach):
     return standoff, pw / p_inf
 
 
-def solve(mach, nr, ntheta, outer, times, cfl=0.4, progress=True, flux="hllc"):
-    g = Grid(nr, ntheta, outer)
+BODIES = ("cylinder", "sphere")
+
+
+def solve(mach, nr, ntheta, outer, times, cfl=0.4, progress=True, flux="hllc", body="cylinder"):
+    g = Grid(nr, ntheta, outer, axisym=body == "sphere")
     riemann = FLUXES[flux]
     free = np.array([1.0, mach, 0.0, 1.0 / G])
     U = _cons(np.broadcast_to(free[:, None, None], (4, nr, ntheta)).copy())
@@ -128,21 +166,21 @@ def solve(mach, nr, ntheta, outer, times, cfl=0.4, progress=True, flux="hllc"):
             t += dt
             steps += 1
             if progress and steps % 2000 == 0:
-                print(f"  fv_cylinder M{mach:g} {nr}x{ntheta}: t = {t:.3f}  step {steps}  {time.time() - t0:.0f} s",
+                print(f"  fv_cylinder {body} M{mach:g} {nr}x{ntheta}: t = {t:.3f}  step {steps}  {time.time() - t0:.0f} s",
                       flush=True)
         out.append((t,) + measure(U, g, mach))
     return out, steps, time.time() - t0
 
 
-def run_case(mach, nr, ntheta, outer, t_end, flux="hllc", samples=12, window=0.375, progress=True):
+def run_case(mach, nr, ntheta, outer, t_end, flux="hllc", samples=12, window=0.375, progress=True, body="cylinder"):
     """One reference: the means over `samples` times in the last `window` of the run, and the drift."""
     times = t_end * (1.0 - window + window * np.arange(1, samples + 1) / samples)
-    out, steps, wall = solve(mach, nr, ntheta, outer, times, progress=progress, flux=flux)
-    ex_s, ex_p = billig_standoff(mach, "cylinder"), rayleigh_pitot(mach, G)
+    out, steps, wall = solve(mach, nr, ntheta, outer, times, progress=progress, flux=flux, body=body)
+    ex_s, ex_p = billig_standoff(mach, body), rayleigh_pitot(mach, G)
     s = np.array([o[1] for o in out])
     pw = np.array([o[2] for o in out])
     k = len(s) // 2
-    return {"mach": mach, "nr": nr, "ntheta": ntheta, "outer": outer, "flux": flux, "dr": (outer - 1.0) * R / nr, "t_end": t_end,
+    return {"body": body, "mach": mach, "nr": nr, "ntheta": ntheta, "outer": outer, "flux": flux, "dr": (outer - 1.0) * R / nr, "t_end": t_end,
             "window": (float(times[0]), float(times[-1])), "standoff": float(s.mean()), "billig": ex_s,
             "standoff_error": float(s.mean() / ex_s - 1.0), "drift": float((s[k:].mean() - s[:k].mean()) / ex_s),
             "nose": float(pw.mean()), "nose_error": float(pw.mean() / ex_p - 1.0), "steps": steps, "wall": wall,
@@ -166,10 +204,13 @@ def main(argv=None):
     ap.add_argument("--cases", default="3:40:80:4:5",
                     help="comma-separated mach:nr:ntheta:outer:t_end[:flux] (outer in body radii; flux hllc, the "
                          "default, or hll)")
+    ap.add_argument("--body", choices=BODIES, default="cylinder",
+                    help="cylinder (plane flow) or sphere (axisymmetric: the meridian plane)")
     ap.add_argument("--samples", type=int, default=12)
     ap.add_argument("--window", type=float, default=0.375)
     ap.add_argument("--record", action="store_true",
-                    help="write the table into benchmarks/results/bow_shock.md (section fv_cylinder)")
+                    help="write the table into benchmarks/results/bow_shock.md (section fv_cylinder) or, for the "
+                         "sphere, sphere3d.md (section fv_sphere)")
     a = ap.parse_args(argv)
     rows = []
     for spec in a.cases.split(","):
@@ -183,7 +224,7 @@ def main(argv=None):
         except ValueError:
             raise SystemExit(f"fv_cylinder: case {spec!r} is not mach:nr:ntheta:outer:t_end[:flux], flux one of "
                              f"{sorted(FLUXES)}") from None
-        rows.append(run_case(*case, samples=a.samples, window=a.window))
+        rows.append(run_case(*case, samples=a.samples, window=a.window, body=a.body))
         print(table(rows[-1:]).splitlines()[-1], flush=True)
     text = table(rows)
     print(text)
@@ -192,10 +233,12 @@ def main(argv=None):
 
         from benchmarks.common import replace_section, results_file
         card = f"NumPy {np.__version__} on the CPU ({platform.processor() or platform.machine()})"
-        replace_section(results_file("bow_shock"), "fv_cylinder",
-                        f"## Finite-volume reference: the inviscid bow shock on a body-fitted grid "
-                        f"(benchmarks/fv_cylinder.py)\n\n"
-                        f"`python -m benchmarks.fv_cylinder --cases {a.cases} --record`; "
+        what = ("the inviscid bow shock on a body-fitted grid" if a.body == "cylinder" else
+                "the sphere's inviscid bow shock, axisymmetric, on a body-fitted grid")
+        body = "" if a.body == "cylinder" else " --body sphere"
+        replace_section(results_file("bow_shock" if a.body == "cylinder" else "sphere3d"), f"fv_{a.body}",
+                        f"## Finite-volume reference: {what} (benchmarks/fv_cylinder.py)\n\n"
+                        f"`python -m benchmarks.fv_cylinder{body} --cases {a.cases} --record`; "
                         f"card: {card}; recorded {time.strftime('%Y-%m-%d')}\n\n{text}\n")
     return 0
 

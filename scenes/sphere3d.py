@@ -5,11 +5,13 @@ Mach `mach` (rho = 1, p = 1/gamma, sound speed 1), built by warpsph.setup.body_i
 x = -`upstream` and an outlet at x = `downstream` (both from the sphere's centre), a periodic cross-section
 [-`half_width`, `half_width`]^2 (a lattice of spheres far apart; a warning where it would choke the stream). A
 detached bow shock stands in front of the sphere; the pressure at the nose tends to the Rayleigh pitot value
-(warpsph.exact.rayleigh_pitot). With `adapt` (default), ds = dx / 2 within `body_distance` of the sphere and at
-shocks. The ghosts are cut from a lattice `ghost_refine` (2) times finer than the fluid at the wall (dx / 4 with
-`adapt`, dx / 2 without): the library's rule. Ghosts as coarse as the refined wall fluid (dx / 2 with `adapt`, the
-scene's former choice, for 8 times fewer ghosts) let the gas compressed on the sphere's shoulder crowd between
-them: from dx = 0.012 down the impulsive start blew up there (docs/decisions/sphere-ghosts.md).
+(warpsph.exact.rayleigh_pitot). The inviscid flow's stand-off at Mach 2 (axisymmetric finite volumes,
+benchmarks/fv_cylinder.py --body sphere) stands 9 % above Billig's correlation, which `measure` reports against.
+With `adapt` (default), ds = dx / 2 within `body_distance` of the sphere and at shocks. The ghosts are cut from a
+lattice `ghost_refine` (2) times finer than the fluid at the wall (dx / 4 with `adapt`, dx / 2 without): the
+library's rule. Ghosts as coarse as the refined wall fluid (dx / 2 with `adapt`, the scene's former choice, for 8
+times fewer ghosts) let the gas compressed on the sphere's shoulder crowd between them: from dx = 0.012 down the
+impulsive start blew up there (docs/decisions/sphere-ghosts.md).
 """
 from warpsph.analysis import bow_shock
 from warpsph.bodies import sphere

@@ -322,6 +322,28 @@ def test_finite_volume_reference_fluxes_and_a_coarse_bow_shock():
     assert abs(nose / rayleigh_pitot(3.0, 1.4) - 1.0) < 0.02
 
 
+def test_finite_volume_sphere_is_axisymmetric_and_detaches_its_bow_shock():
+    """The sphere's reference (benchmarks/fv_cylinder.py --body sphere, the meridian plane of an axisymmetric
+    flow): its rings' face vectors close on each cell (their sum is (0, the cell's plane area), so that a gas at
+    rest feels only its hoop pressure, and stays at rest to round-off; the plane grid's sum to zero), and on a coarse grid (20 x 40 cells) the
+    Mach 2 bow shock detaches to within 15 % of Billig's sphere stand-off with the nose pressure within 2 % of
+    pitot."""
+    from benchmarks import fv_cylinder as fv
+    from benchmarks.fv2d import G, _cons
+    rest = np.array([1.3, 0.0, 0.0, 0.9])
+    U = _cons(np.broadcast_to(rest[:, None, None], (4, 12, 24)).copy())
+    for axisym in (True, False):  # the plane grid's faces close too (its arcs integrated, not their chords)
+        g = fv.Grid(12, 24, 3.0, axisym=axisym)
+        for k, want in ((0, 0.0), (1, g.area if axisym else 0.0)):
+            close = (g.Sr[k][1:] - g.Sr[k][:-1]) + (g.St[k][:, 1:] - g.St[k][:, :-1])
+            assert np.allclose(close, want, rtol=0.0, atol=1e-15)
+        assert np.abs(fv._rate(U, g, rest)).max() < 1e-12
+    out, _, _ = fv.solve(2.0, 20, 40, 3.0, [3.0], progress=False, body="sphere")
+    _, standoff, nose = out[0]
+    assert abs(standoff / billig_standoff(2.0, "sphere") - 1.0) < 0.15
+    assert abs(nose / rayleigh_pitot(2.0, G) - 1.0) < 0.02
+
+
 def test_bow_shock_fidelity_per_particle_interpolates_between_uniform_runs():
     """benchmarks/bow_shock.py's per-particle figure: the uniform particle count at an adaptive run's error is
     log-linear in N between the two uniform runs that bracket it, and a bound (marked) outside them."""
