@@ -8,7 +8,8 @@ its kept states), with wall-clock timers around the parts of a run: the evaluati
 re-evaluations a chunk pass makes necessary (particles made, moved or removed: the leapfrog evaluates afresh before
 its next step), each feature's pass between chunks (adaptivity: split and merge with its lists; open: inflow and
 outflow; driven: the refilled layers), the snapshots, the device checkpoint before every chunk and the host copies
-the `auto` integrator keeps. "rest" is the step's other kernels (drift, kick, health check, wall projection, the
+the `auto` integrator keeps. The steps are launched from Python one by one (`capture` off: a captured step's
+replays would run past the timers; docs/decisions/step-capture.md measures what capture saves). "rest" is the step's other kernels (drift, kick, health check, wall projection, the
 after-step stages such as shifting), reorders and the driver's host reads. The time set-up and the first
 evaluation (`initialise`) take is not counted. On the CPU backend every launch is synchronous, so a timer holds
 the kernels it launched; on CUDA the timers synchronise the device, which the run itself does not. Every kernel module the case may use is compiled and loaded
@@ -79,6 +80,7 @@ def timed_run(case, device, size="small", kernels=False):
         prm, t_end = GPU_CASES[case]
     sc = build_scene(os.path.join(SCENES, f), dict(prm))
     sc.t_end = t_end
+    sc.options.capture = False  # the timers need every step's evaluation launched from Python
     dev = wp.get_device(device)
     load_modules(sc, dev)
     t = dict.fromkeys(PARTS, 0.0)

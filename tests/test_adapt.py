@@ -129,7 +129,9 @@ def test_a_pass_carries_the_leapfrogs_rates(energy, monkeypatch):
     stages.evaluate(s, want_dt=True, switch=False)
     dt_fresh = float(s.dt_min.numpy()[0])
     assert 0.5 * dt_fresh < dt_carried < 1.05 * dt_fresh, (dt_carried, dt_fresh)
-    # and the run goes on with one evaluation per step, none after the passes
+    # and the run goes on with one evaluation per step, none after the passes (counted as Python calls: each step
+    # launched from Python, not replayed from a capture)
+    s.opts.capture = False
     calls = []
     real = integrators.evaluate
     monkeypatch.setattr(integrators, "evaluate", lambda *a, **k: (calls.append(1), real(*a, **k)))

@@ -31,3 +31,36 @@ def test_restart_is_bit_for_bit(tmp_path, name):
     assert len(a["m"]) == len(b["m"])
     for k in ("x", "v", "m", "e", "rho", "h", "alpha", "id", "tag"):
         assert np.array_equal(a[k], b[k]), (k, float(np.max(np.abs(np.asarray(a[k], float) - np.asarray(b[k], float)))))
+
+
+@pytest.mark.parametrize("case", [
+    ("shock_tube.py", {"nx": 100}, 0.05),
+    ("double_mach.py", {"ny": 20, "adapt": True, "adapt_shock": True}, 0.008),
+    ("cylinder.py", {"dx": 0.04, "adapt": True}, 0.03),
+])
+def test_a_captured_chunk_replays_the_steps_bit_for_bit(case, monkeypatch):
+    """The `capture` option (the default): each chunk's step is captured once and replayed. The run's state equals,
+    bit for bit, that of the same run with every step launched from Python, through the features' steps (driven
+    layers, walls, inflow and outflow, adaptivity between chunks), and the replays did run."""
+    import warp as wp
+
+    from warpsph.run import build_scene
+    from warpsph.solver import Solver
+
+    f, prm, t_end = case
+    replays = []
+    real = wp.capture_launch
+    monkeypatch.setattr(wp, "capture_launch", lambda g, *a, **k: (replays.append(1), real(g, *a, **k)))
+    out = []
+    for capture in (True, False):
+        sc = build_scene(os.path.join(SCENES, f), dict(prm))
+        sc.options.capture = capture
+        s = Solver(sc, device="cpu")
+        s.advance_to(t_end)
+        out.append((s.particles.to_numpy(), s.step_count))
+        if capture:
+            assert len(replays) > s.step_count // 2, (len(replays), s.step_count)
+    (a, na), (b, nb) = out
+    assert na == nb and set(a) == set(b)
+    for k in a:
+        assert np.array_equal(a[k], b[k]), k

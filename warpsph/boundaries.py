@@ -167,8 +167,10 @@ class DrivenBoundary:
     """Boundary layers whose particles (tag 5) carry a prescribed state (an exact solution).
 
     state: what sets rho, v, e and m = rho vol of every tag-5 particle on the device before each force
-    evaluation: a MovingShock (launched by the library), or any callable(solver) that launches its own kernel.
-    Driven particles move with the velocity they are given.
+    evaluation: a MovingShock (launched by the library), or any callable(solver) that launches its own kernel,
+    reading the time from the device clock (`solver.clock`), not from the host: on the CPU backend a chunk's step
+    is captured once and replayed (the `capture` option), so the callable runs once a chunk. Driven particles move
+    with the velocity they are given.
     box: ((lo_0, hi_0), ...) the region of the fluid, or None. With a box, a fluid particle that
     leaves it becomes driven and a driven particle that enters it becomes fluid (a device pass after
     every step), so gas flows in and out through the layers.

@@ -23,12 +23,16 @@ from warpsph.kernels.integrate import (FAIL_DT, FAIL_E, FAIL_NAN, FAIL_RHO, STAT
                                        STATUS_NSING, STATUS_STEP, status_kernel)
 from warpsph.kernels.layout import DT, DT_PREV, T, T_TARGET
 from warpsph.kernels.grid import copy_kernel
-from warpsph.launches import launch
+from warpsph.launches import capturing, launch
 from warpsph.stages import PASS_ORDER, reorder
 
 FAIL_TEXT = {FAIL_RHO: "non-positive density", FAIL_E: "non-positive internal energy (pressure)",
              FAIL_NAN: "NaN or infinite value", FAIL_DT: "time step below the floor"}
 MAX_CHUNK = 1024  # steps between host round trips, at most
+CAPTURE_MIN = 3  # steps in a chunk from which its step is captured once and replayed
+# the backends whose chunks replay a captured step (the `capture` option): the CPU's, where it is measured
+# (docs/decisions/step-capture.md); CUDA's graphs join once measured on a GPU
+CAPTURE_DEVICES = ("cpu",)
 # particle-steps in one chunk, about a second of work
 CHUNK_WORK = {"cpu": 2.0e5, "cuda": 2.0e7}
 
@@ -68,8 +72,7 @@ def advance_to(s, t_target, progress=None):
             safe_point(s)
         checkpoint(s)
         while True:
-            for _ in range(chunk):
-                step(s)
+            run_steps(s, chunk)
             try:
                 synced = s.sync(progress)
             except SimulationFailure as exc:
@@ -103,6 +106,26 @@ def advance_to(s, t_target, progress=None):
                 break
             # a neighbour list overflowed inside the chunk: lists were grown; redo the chunk
             rollback(s)
+
+
+def run_steps(s, chunk):
+    """`chunk` steps. With the `capture` option, on one process, on a backend of CAPTURE_DEVICES and for at least
+    CAPTURE_MIN steps with no fresh evaluation pending, the step's launches are captured once (Warp's operation
+    stream on the CPU) and the capture is replayed: the host packs one step's launches a chunk instead of every
+    step's. The host-side state a step reads is the same all through a chunk (the passes that change it run
+    between chunks), so the replays launch what the steps would, bit for bit."""
+    if s._stale and chunk > 0:
+        step(s)  # the first step evaluates afresh: not the chunk's repeated step
+        chunk -= 1
+    if (chunk < CAPTURE_MIN or s.comm is not None or not s.opts.capture
+            or s.device.alias.split(":")[0] not in CAPTURE_DEVICES):
+        for _ in range(chunk):
+            step(s)
+        return
+    with capturing(), wp.ScopedCapture(device=s.device, force_module_load=False) as cap:
+        step(s)
+    for _ in range(chunk):
+        wp.capture_launch(cap.graph)
 
 
 def checkpoint(s):

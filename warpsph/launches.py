@@ -23,6 +23,7 @@ CUDA_BLOCK = 128  # threads per CUDA block: the heavy pair passes hold 100-255 r
 SLOTS = 4  # recorded commands kept per kernel (the Newton passes use two: every pass but the last, and the last)
 
 _cache = {}
+_capturing = False  # a step is being captured (warpsph.driver.run_steps)
 
 
 class _Slot:
@@ -71,7 +72,8 @@ def launch(kernel, dim, inputs, device=None, key=None, record=True):
     set of slots per key; `record=False` launches plainly (arrays made for this one launch)."""
     dev = device if isinstance(device, wp.Device) else wp.get_device(device)
     block = CUDA_BLOCK if dev.is_cuda else None
-    if not record or dim == 0:
+    if not record or dim == 0 or (_capturing and dev.is_cpu):
+        # (Warp's CPU capture records a launch from its unpacked arguments, which a recorded command drops)
         _plain(kernel, dim, inputs, dev, block)
         return
     slots = _cache.setdefault((kernel, dev.alias, key), [])
@@ -103,3 +105,18 @@ def _plain(kernel, dim, inputs, dev, block):
         wp.launch(kernel, dim=dim, inputs=inputs, device=dev)
     else:
         wp.launch(kernel, dim=dim, inputs=inputs, device=dev, block_dim=block)
+
+
+class capturing:
+    """Within: launches go to Warp's capture as it needs them (plain on the CPU, recorded commands on CUDA)."""
+
+    def __enter__(self):
+        global _capturing
+        self._was, _capturing = _capturing, True
+        return self
+
+    def __exit__(self, *exc):
+        global _capturing
+        _capturing = self._was
+        return False
+

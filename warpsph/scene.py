@@ -60,6 +60,8 @@ class SolverOptions:
     adaptivity: AdaptOptions = field(default_factory=AdaptOptions)
     precision: str = "float64"
     fast_math: bool = False        # CUDA float32 only: approximate division, sqrt and exp in the pair passes
+    capture: bool = True           # the CPU backend: launch a chunk's step once into Warp's operation stream
+    #                                and replay it (the same answer, bit for bit); false: every step from Python
 
     def __init__(self, **kw):
         for f in fields(self):
@@ -146,6 +148,9 @@ class SolverOptions:
             raise WarpsphError(f"h_envelope_passes={self.h_envelope_passes!r} must be at least 1")
         if self.h_iterations < 1:
             raise WarpsphError(f"h_iterations={self.h_iterations!r} must be at least 1")
+        for name in ("prune", "fast_math", "capture", "adapt"):
+            if not isinstance(getattr(self, name), (bool, int)) or getattr(self, name) not in (0, 1):
+                raise WarpsphError(f"solver option {name}={getattr(self, name)!r} must be true or false")
         if not (0 <= self.alpha_min <= self.alpha_max):
             raise WarpsphError(f"need 0 <= alpha_min ({self.alpha_min}) <= alpha_max ({self.alpha_max})")
 
