@@ -10,7 +10,9 @@ one whose inputs are the same: arrays by identity, every other argument by value
 the command it reuses. A command does not keep its arrays alive (the argument list Warp keeps beside the packed
 one, for its own capture of CPU launches, is dropped), and an array the caller dropped is never matched again: its
 key is a weak reference. A launch whose arrays are made anew for it (a scan, a scratch array, a slice) passes
-`record=False` and launches plainly. CUDA launches run in blocks of CUDA_BLOCK threads.
+`record=False` and launches plainly. CUDA launches run in blocks of CUDA_BLOCK threads. While the driver captures
+a chunk's step (`capturing`, docs/decisions/step-capture.md) the CPU's launches are plain ones: Warp's CPU capture
+records a launch from the unpacked arguments a recorded command no longer holds.
 """
 import weakref
 
