@@ -2,7 +2,7 @@
 `wp.launch` (`plain`), through the library's recorded commands (`recorded`, docs/decisions/recorded-launches.md),
 or, the default, with each chunk's step captured once and replayed (`captured`, docs/decisions/step-capture.md).
 
-  python -m benchmarks.launch_ab plain|recorded|captured CASES [costs] [--device cuda|cpu]
+  python -m benchmarks.launch_ab plain|recorded|captured CASES [costs] [--device cuda|cpu] [--cuda-graphs]
 
 CASES: comma-separated run_costs cases (dmr_adapt, cylinder_adapt, corner, sphere3d), at GPU sizes on CUDA and at
 the CPU's on the CPU. Without `costs` each case prints the run's wall time after `initialise`, with no timers, and
@@ -77,6 +77,8 @@ def main(argv=None):
     ap.add_argument("cases")
     ap.add_argument("costs", nargs="?", choices=("costs",))
     ap.add_argument("--device", default="cuda")
+    ap.add_argument("--cuda-graphs", action="store_true",
+                    help="with `captured`: capture the step on CUDA too (warpsph.driver.CAPTURE_DEVICES), to measure it")
     a = ap.parse_args(argv)
     cases = [c for c in a.cases.split(",") if c]
     bad = [c for c in cases if c not in rc.CASES]
@@ -89,6 +91,9 @@ def main(argv=None):
         return 2
     if a.mode == "plain":
         L._keys = lambda inputs: None  # nothing recorded: every launch a plain wp.launch
+    if a.cuda_graphs:
+        import warpsph.driver as driver
+        driver.CAPTURE_DEVICES = tuple(driver.CAPTURE_DEVICES) + ("cuda",)
     print(f"AB mode {a.mode}", flush=True)
     if a.costs:
         size = ["--size", "gpu", "--kernels", "6"] if a.device.startswith("cuda") else []

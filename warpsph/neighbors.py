@@ -99,7 +99,7 @@ class NeighborSearch:
 
     def _alloc(self, capacity):
         dev = self.device
-        forget()  # the commands recorded with the old arrays would keep them alive
+        forget()  # the commands recorded with the old arrays can match no launch again
         self.capacity = capacity
         self.keys = wp.zeros(2 * capacity, dtype=wp.int32, device=dev)
         self.idx = wp.zeros(2 * capacity, dtype=wp.int32, device=dev)
@@ -113,6 +113,10 @@ class NeighborSearch:
             self.nbr_rows = wp.zeros((capacity, self.kmax), dtype=wp.int32, device=dev)
             self.nbr = self.nbr_rows.transpose()
         self.count = wp.zeros(capacity, dtype=wp.int32, device=dev)
+        if dev.is_cuda:
+            # the radix sort's scratch grown here, for every count up to the capacity: a sort inside a captured step
+            # must not grow it there (NVIDIA/warp issue 1373; docs/decisions/step-capture.md)
+            wp.utils.radix_sort_pairs(self.keys, self.idx, capacity)
 
     def ensure(self, capacity, kmax=None):
         if kmax is not None and kmax != self.kmax:

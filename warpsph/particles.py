@@ -159,7 +159,7 @@ class Particles:
         capacity = int(capacity)
         if capacity <= self.capacity:
             return
-        forget()  # the commands recorded with the old arrays would keep them alive
+        forget()  # the commands recorded with the old arrays can match no launch again
         for name in self.fields:
             kind = FIELDS[name]
             old = getattr(self, name)

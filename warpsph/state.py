@@ -39,7 +39,7 @@ def alloc_work(s, cap):
     """The work arrays of an evaluation (and the integrator's copies), for `cap` particles."""
     from warpsph.integrators import alloc_stage_copies
     from warpsph.launches import forget
-    forget()  # the commands recorded with the old work arrays would keep them alive
+    forget()  # the commands recorded with the old work arrays can match no launch again
     dev, d, dt = s.device, s.dim, s.dtype
     sym = sym_t(d, dt)  # symmetric matrices are kept packed (kernels/common.py sym_funcs)
     s.C = wp.zeros(cap, dtype=sym, device=dev)
