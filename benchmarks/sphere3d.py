@@ -14,8 +14,9 @@ measure (warpsph.analysis.bow_shock). Progress is printed every 10 s of wall tim
 `--series` reads the snapshots of a run made by the command line (long runs go in restartable pieces:
 `warpsph run scenes/sphere3d.py -p dx=0.008 --output-dt 0.05 --out RUN_DIR`, then `--restart` from its last
 snapshot) and tables the stand-off and nose pressure at each output time, with the spacings across the stand-off
-(in the stream's spacing ahead of the shock and in the finest fluid spacing): the bow shock has settled when the
-last rows agree.
+(in the stream's spacing ahead of the shock and in the finest fluid spacing) and the shock layer's entropy on the
+stagnation line against the normal shock's jump (an excess lowers the nose pressure below pitot): the bow shock
+has settled when the last rows agree.
 """
 import argparse
 import json
@@ -156,11 +157,13 @@ def series(mod, folder, record=False):
               f"{bow['standoff'] / bow['standoff_exact']:.4f}", flush=True)
     lines = [f"### 3D sphere, the bow shock through the run ({os.path.basename(os.path.normpath(folder))})", "",
              head, "", "| t | step | fluid N | nose p / pitot | stand-off / Billig | spacings across (stream) | "
-             "spacings across (finest) | fallbacks |", "|---|---|---|---|---|---|---|---|"]
+             "spacings across (finest) | shock-layer entropy / Rankine-Hugoniot | fallbacks |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for t, step, n, bow, ds_min, radius, fb in rows:
         lines.append(f"| {t:.3f} | {step} | {n} | {bow['nose'] / bow['nose_exact']:.4f} | "
                      f"{bow['standoff'] / bow['standoff_exact']:.4f} | {bow['spacings']:.1f} | "
-                     f"{bow['standoff'] * radius / ds_min:.1f} | {fb} |")
+                     f"{bow['standoff'] * radius / ds_min:.1f} | {bow['entropy'] / bow['entropy_exact']:.4f} | "
+                     f"{fb} |")
     text = "\n".join(lines)
     print(text)
     if record:

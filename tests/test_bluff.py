@@ -102,6 +102,23 @@ def test_bow_shock_measure_finds_the_shock_and_the_nose(jitter):
     assert bow_shock(d, M, R)["spacings"] == pytest.approx(-(x_shock + R) / 0.01, abs=1.0)
 
 
+def test_bow_shock_measure_reads_the_shock_layers_entropy():
+    """The shock layer's entropy on the stagnation line (warpsph.analysis.bow_shock): a layer that holds the normal
+    shock's Rankine-Hugoniot state reads its entropy jump, and one whose entropy is 2 % higher (the same pressure,
+    a lower density) reads 2 % more; the nose region's lower pressure, at that entropy, changes neither."""
+    R, M, g = 0.2, 3.0, 1.4
+    x_shock = -R - billig_standoff(M) * R * 1.1
+    d = _synthetic(M, R, x_shock, p0=12.0)
+    behind = d["x"][:, 0] > x_shock
+    jump = normal_shock_p_ratio(M) / ((g + 1) * M * M / ((g - 1) * M * M + 2)) ** g
+    for excess in (1.0, 1.02):
+        # rho from p at the layer's entropy: p / rho^gamma = excess x the jump x the free stream's (1 / gamma)
+        d["rho"] = np.where(behind, (np.maximum(d["p"], 1e-12) / (excess * jump / g)) ** (1.0 / g), 1.0)
+        out = bow_shock(d, M, R)
+        assert out["entropy_exact"] == pytest.approx(jump, rel=1e-12)
+        assert out["entropy"] == pytest.approx(excess * jump, rel=1e-9)
+
+
 def test_body_in_stream_refuses_bad_input():
     c = circle((0.0, 0.0), 0.2, n=64)
     with pytest.raises(WarpsphError, match="mach = 1 must exceed 1"):

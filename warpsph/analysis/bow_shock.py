@@ -8,8 +8,9 @@ import numpy as np
 from warpsph.exact.shocks import billig_standoff, normal_shock_p_ratio, rayleigh_pitot
 
 
-def bow_shock(data, mach, radius, center=None, gamma=1.4, p_inf=None, body=None):
-    """Stand-off and nose pressure of a snapshot (a dict of particle fields, as warpsph.io.load gives).
+def bow_shock(data, mach, radius, center=None, gamma=1.4, p_inf=None, body=None, rho_inf=1.0):
+    """Stand-off and nose pressure of a snapshot (a dict of particle fields, as warpsph.io.load gives), in a
+    stream of density rho_inf (1) and pressure p_inf (1 / gamma).
 
     The stand-off: along the stagnation line (fluid within 1.5 spacings of the axis through the body's
     centre), the pressure is averaged in bins of half a spacing from the inlet side towards the nose, and the
@@ -17,9 +18,14 @@ def bow_shock(data, mach, radius, center=None, gamma=1.4, p_inf=None, body=None)
     the distance from there to the nose. The nose pressure: fluid within 1.5 spacings of the surface and 20
     degrees of the stagnation line, fitted by p0 + c theta^2 (on a blunt nose p falls as cos^2 theta, so a
     plain mean over the window would read low); p0 is returned.
+    The shock layer's entropy: the mean of p / rho^gamma over the stagnation line's fluid between the body and the
+    shock, leaving out the shock's outer 30 % (its width), against the free stream's (`entropy`), beside the
+    Rankine-Hugoniot jump of a normal shock (`entropy_exact`): in the inviscid flow the gas keeps that entropy from
+    the shock to the nose, and any excess lowers the nose's pressure below pitot (at gamma = 1.4 an entropy 1 % high
+    takes the stagnation pressure 2.5 % low).
     Returns a dict with the measured `standoff` (Delta / R), `standoff_exact` (Billig), their relative error
-    `standoff_error`, `nose` (p0 / p_inf), `nose_exact` (pitot / p_inf), `nose_error`, and the spacings across
-    the measured stand-off (`spacings`, in the free stream's particle spacing)."""
+    `standoff_error`, `nose` (p0 / p_inf), `nose_exact` (pitot / p_inf), `nose_error`, the spacings across
+    the measured stand-off (`spacings`, in the free stream's particle spacing), `entropy` and `entropy_exact`."""
     x = np.asarray(data["x"], dtype=np.float64)
     dim = x.shape[1]
     body = body or ("cylinder" if dim == 2 else "sphere")
@@ -40,6 +46,7 @@ def bow_shock(data, mach, radius, center=None, gamma=1.4, p_inf=None, body=None)
         float(np.median(spacing[ahead])) if np.any(ahead) else float(np.median(spacing)))
     line = (x[:, 0] < -radius) & (perp < 1.5 * ds)
     standoff = math.nan
+    x_shock = math.nan
     if np.count_nonzero(line) > 4:
         xs, ps = x[line, 0], p[line]
         w = 0.5 * ds
@@ -63,8 +70,18 @@ def bow_shock(data, mach, radius, center=None, gamma=1.4, p_inf=None, body=None)
         A = np.column_stack([np.ones(np.count_nonzero(sel)), ang[sel] ** 2])
         coef, *_ = np.linalg.lstsq(A, p[sel], rcond=None)
         nose = float(coef[0]) / p_inf
+    rho = np.asarray(data["rho"], dtype=np.float64)[f]
+    g, M2 = float(gamma), float(mach) ** 2
+    k_inf = p_inf / float(rho_inf) ** g  # the free stream's p / rho^gamma
+    jump = normal_shock_p_ratio(mach, gamma) / ((g + 1.0) * M2 / ((g - 1.0) * M2 + 2.0)) ** g
+    entropy = math.nan
+    if math.isfinite(x_shock):
+        inner = line & (x[:, 0] > x_shock + 0.3 * (-radius - x_shock)) & (x[:, 0] < -radius)
+        if np.count_nonzero(inner) >= 3:
+            entropy = float(np.mean(p[inner] / rho[inner] ** g)) / k_inf
     s_ex = billig_standoff(mach, body)
     n_ex = rayleigh_pitot(mach, gamma)
     return {"standoff": standoff, "standoff_exact": s_ex, "standoff_error": standoff / s_ex - 1.0,
             "nose": nose, "nose_exact": n_ex, "nose_error": nose / n_ex - 1.0,
-            "spacings": standoff * radius / ds if math.isfinite(standoff) else math.nan}
+            "spacings": standoff * radius / ds if math.isfinite(standoff) else math.nan,
+            "entropy": entropy, "entropy_exact": jump}
