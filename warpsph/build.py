@@ -50,12 +50,11 @@ def all_modules(dims=(1, 2, 3), dtypes=(wp.float32, wp.float64), kernels=KERNEL_
     # the driver's status block, and the reorder's gather, put-back and copy of every field type
     from warpsph.kernels.grid import permute_kernel
     from warpsph.kernels.integrate import status_kernel
-    from warpsph.particles import FIELDS, Particles
+    from warpsph.particles import FIELDS, field_type
     k = status_kernel()
     mods[k.module.name] = k.module
     for dim, dt in itertools.product(dims, dtypes):
-        P = Particles(dim, "float32" if dt == wp.float32 else "float64", 1, "cpu")
-        for name in FIELDS:
-            k = permute_kernel(getattr(P, name).dtype)  # defines its module's three kernels
+        for kind in set(FIELDS.values()):
+            k = permute_kernel(field_type(kind, dim, dt))  # defines its module's three kernels
             mods[k.module.name] = k.module
     return mods

@@ -73,10 +73,10 @@ def launch(kernel, dim, inputs, device=None, key=None, record=True):
     `key` gives a kernel launched on more than SLOTS sets of arrays in turn (one gather over every particle field) a
     set of slots per key; `record=False` launches plainly (arrays made for this one launch)."""
     dev = device if isinstance(device, wp.Device) else wp.get_device(device)
-    block = CUDA_BLOCK if dev.is_cuda else None
+    block = {"block_dim": CUDA_BLOCK} if dev.is_cuda else {}
     if not record or dim == 0 or (_capturing and dev.is_cpu):
         # (Warp's CPU capture records a launch from its unpacked arguments, which a recorded command drops)
-        _plain(kernel, dim, inputs, dev, block)
+        wp.launch(kernel, dim=dim, inputs=inputs, device=dev, **block)
         return
     slots = _cache.setdefault((kernel, dev.alias, key), [])
     for i, sl in enumerate(slots):
@@ -90,23 +90,13 @@ def launch(kernel, dim, inputs, device=None, key=None, record=True):
             return
     keys = _keys(inputs)
     if keys is None:
-        _plain(kernel, dim, inputs, dev, block)
+        wp.launch(kernel, dim=dim, inputs=inputs, device=dev, **block)
         return
-    if block is None:
-        cmd = wp.launch(kernel, dim=dim, inputs=inputs, device=dev, record_cmd=True)
-    else:
-        cmd = wp.launch(kernel, dim=dim, inputs=inputs, device=dev, record_cmd=True, block_dim=block)
+    cmd = wp.launch(kernel, dim=dim, inputs=inputs, device=dev, record_cmd=True, **block)
     cmd.fwd_args = cmd.adj_args = None  # the packed arguments are all a replay reads: the arrays may be freed
     slots.insert(0, _Slot(keys, dim, cmd))
     del slots[SLOTS:]
     cmd.launch()
-
-
-def _plain(kernel, dim, inputs, dev, block):
-    if block is None:
-        wp.launch(kernel, dim=dim, inputs=inputs, device=dev)
-    else:
-        wp.launch(kernel, dim=dim, inputs=inputs, device=dev, block_dim=block)
 
 
 class capturing:
@@ -121,4 +111,3 @@ class capturing:
         global _capturing
         _capturing = self._was
         return False
-

@@ -36,6 +36,11 @@ def host_copy(arr, n):
     return part if arr.device.is_cuda else np.array(part)
 
 
+def field_type(kind, dim, dtype):
+    """The Warp type of a particle field of kind "f", "v", "i" or "l" (FIELDS) in `dim` dimensions at `dtype`."""
+    return {"f": dtype, "v": vec_t(dim, dtype), "i": wp.int32, "l": wp.int64}[kind]
+
+
 _ZEROS = {}
 
 
@@ -75,7 +80,7 @@ class Particles:
             setattr(self, name, wp.zeros(size, dtype=self._wp_type(kind), device=self.device))
 
     def _wp_type(self, kind):
-        return {"f": self.dtype, "v": self.vec, "i": wp.int32, "l": wp.int64}[kind]
+        return field_type(kind, self.dim, self.dtype)
 
     def _np_type(self, kind):
         return {"f": np.float32 if self.precision == "float32" else np.float64,

@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 
-from warpsph.exact.shocks import billig_standoff, normal_shock_p_ratio, rayleigh_pitot
+from warpsph.exact.shocks import billig_standoff, normal_shock_p0_ratio, normal_shock_p_ratio, rayleigh_pitot
 
 
 def bow_shock(data, mach, radius, center=None, gamma=1.4, p_inf=None, body=None, rho_inf=1.0):
@@ -71,9 +71,10 @@ def bow_shock(data, mach, radius, center=None, gamma=1.4, p_inf=None, body=None,
         coef, *_ = np.linalg.lstsq(A, p[sel], rcond=None)
         nose = float(coef[0]) / p_inf
     rho = np.asarray(data["rho"], dtype=np.float64)[f]
-    g, M2 = float(gamma), float(mach) ** 2
+    g = float(gamma)
     k_inf = p_inf / float(rho_inf) ** g  # the free stream's p / rho^gamma
-    jump = normal_shock_p_ratio(mach, gamma) / ((g + 1.0) * M2 / ((g - 1.0) * M2 + 2.0)) ** g
+    # the shock's entropy jump, p2 / rho2^gamma over p1 / rho1^gamma = (p0_2 / p0_1)^-(gamma - 1)
+    jump = normal_shock_p0_ratio(mach, gamma) ** (1.0 - g)
     entropy = math.nan
     if math.isfinite(x_shock):
         inner = line & (x[:, 0] > x_shock + 0.3 * (-radius - x_shock)) & (x[:, 0] < -radius)
