@@ -379,3 +379,13 @@ def test_bow_shock_fidelity_per_particle_interpolates_between_uniform_runs():
     assert np.isnan(uniform_particles(cases, dict(case(0, 0.04, True), mach=2.0), "standoff_error")[0])
     rows = per_particle(cases + [case(3000, 0.03, True)]).splitlines()
     assert len(rows) == 3 and "| 8000 | 38 % |" in rows[2]
+
+
+def test_a_switch_option_refuses_what_is_not_true_or_false():
+    """A scene's options set from Python: a switch (capture, prune, fast_math, adapt) given anything but a truth
+    value is refused by name."""
+    from warpsph.scene import SolverOptions
+    with pytest.raises(WarpsphError, match="solver option capture='yes' must be true or false"):
+        SolverOptions(capture="yes").validate()
+    SolverOptions(capture=False).validate()
+

@@ -37,6 +37,7 @@ BAD = [
     (["run", BOX, "--t-end", "-1"], "--t-end must be positive", None),
     (["run", BOX, "-o", "integrator=euler", "--dry-run"], "integrator='euler' must be 'rk2', 'kdk' or 'auto'", None),
     (["run", BOX, "-o", "cfll=0.2", "--dry-run"], "unknown solver option 'cfll'", None),
+    (["run", BOX, "-o", "capture=maybe", "--dry-run"], "solver option capture='maybe' must be true or false", None),
     (["run", BOX, "-o", "adapt=true", "-o", "refine_boxes=0.1 0.1 0.5", "--dry-run"], "needs lo and hi corners", None),
     (["run", BOX, "-o", "adapt=true", "-o", "refine_boxes=0.5 0.1 0.2 0.4", "--dry-run"], "has lo >= hi", None),
 ]
