@@ -30,8 +30,8 @@ FAIL_TEXT = {FAIL_RHO: "non-positive density", FAIL_E: "non-positive internal en
              FAIL_NAN: "NaN or infinite value", FAIL_DT: "time step below the floor"}
 MAX_CHUNK = 1024  # steps between host round trips, at most
 CAPTURE_MIN = 3  # steps in a chunk from which its step is captured once and replayed
-# the backends whose chunks replay a captured step (the `capture` option): the CPU's, where it is measured
-# (docs/decisions/step-capture.md); CUDA's graphs join once measured on a GPU
+# the backends whose chunks replay a captured step (the `capture` option): the CPU's; CUDA graphs of the step were
+# measured and gain nothing there (docs/decisions/step-capture.md)
 CAPTURE_DEVICES = ("cpu",)
 # particle-steps in one chunk, about a second of work
 CHUNK_WORK = {"cpu": 2.0e5, "cuda": 2.0e7}
