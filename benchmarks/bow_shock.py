@@ -74,7 +74,7 @@ def run_one(scene, mach, dx, adapt, device, t_end, samples=24, extra=None, windo
            "params": dict(extra or {}),
            "t_end": sc.t_end, "steps": s.step_count, "wall": wall, "fallback": s.fallback is not None,
            "card": card(s.device), "precision": sc.options.precision, "samples": samples, "window": window}
-    for k in ("standoff", "standoff_exact", "nose", "nose_exact", "spacings", "N"):
+    for k in ("standoff", "standoff_exact", "nose", "nose_exact", "nose_static", "spacings", "N"):
         out[k] = mean(k)
     out["standoff_error"] = out["standoff"] / out["standoff_exact"] - 1.0
     out["nose_error"] = out["nose"] / out["nose_exact"] - 1.0
@@ -104,20 +104,22 @@ def across(c):
 
 def table(cases):
     lines = ["| scene | Mach | dx | mode | fluid N | spacings across | stand-off / R (Billig) | error | "
-             "nose p / p_inf (pitot) | error | samples | drift | steps | wall s | fallback |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "nose p / p_inf (pitot) | error | static p's error | samples | drift | steps | wall s | fallback |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for c in sorted(cases, key=lambda c: (c["scene"], c["mach"], c["adapt"], -c["dx"])):
         if not c["completed"]:
             lines.append(f"| {c['scene']} | {c['mach']:g} | {c['dx']:g} | {'adaptive' if c['adapt'] else 'uniform'} "
-                         f"| | | failed: {c['message'][:80]} | | | | | | {c['steps']} | {c['wall']:.0f} | |")
+                         f"| | | failed: {c['message'][:80]} | | | | | | | {c['steps']} | {c['wall']:.0f} | |")
             continue
         se_s = f" ± {100 * c['standoff_se']:.1f}" if "standoff_se" in c else ""
         se_n = f" ± {100 * c['nose_se']:.2f}" if "nose_se" in c else ""
         ns = f"{c['samples']} over the last {c['window']:g}" if "samples" in c else "8 over the last 0.25"
+        ns += f" of t_end = {c['t_end']:g}" if "t_end" in c else ""
+        st = f"{100 * (c['nose_static'] / c['nose_exact'] - 1.0):+.2f} %" if "nose_static" in c else ""
         lines.append(
             f"| {c['scene']} | {c['mach']:g} | {c['dx']:g} | {'adaptive' if c['adapt'] else 'uniform'} | {c['N']:.0f} | "
             f"{across(c):.1f} | {c['standoff']:.3f} ({c['standoff_exact']:.3f}) | {100 * c['standoff_error']:+.1f}{se_s} % | "
-            f"{c['nose']:.3f} ({c['nose_exact']:.3f}) | {100 * c['nose_error']:+.2f}{se_n} % | {ns} | {drift(c)} | "
+            f"{c['nose']:.3f} ({c['nose_exact']:.3f}) | {100 * c['nose_error']:+.2f}{se_n} % | {st} | {ns} | {drift(c)} | "
             f"{c['steps']} | "
             f"{c['wall']:.0f} | {'yes' if c['fallback'] else 'no'} |")
     return "\n".join(lines)

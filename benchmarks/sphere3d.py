@@ -156,11 +156,12 @@ def series(mod, folder, record=False):
         print(f"  {name}: t = {rows[-1][0]:.3f}  nose {bow['nose'] / bow['nose_exact']:.4f}  stand-off "
               f"{bow['standoff'] / bow['standoff_exact']:.4f}", flush=True)
     lines = [f"### 3D sphere, the bow shock through the run ({os.path.basename(os.path.normpath(folder))})", "",
-             head, "", "| t | step | fluid N | nose p / pitot | stand-off / Billig | spacings across (stream) | "
-             "spacings across (finest) | shock-layer entropy / Rankine-Hugoniot | fallbacks |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             head, "", "| t | step | fluid N | nose p / pitot | static p / pitot | stand-off / Billig | "
+             "spacings across (stream) | spacings across (finest) | shock-layer entropy / Rankine-Hugoniot | fallbacks |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for t, step, n, bow, ds_min, radius, fb in rows:
         lines.append(f"| {t:.3f} | {step} | {n} | {bow['nose'] / bow['nose_exact']:.4f} | "
+                     f"{bow['nose_static'] / bow['nose_exact']:.4f} | "
                      f"{bow['standoff'] / bow['standoff_exact']:.4f} | {bow['spacings']:.1f} | "
                      f"{bow['standoff'] * radius / ds_min:.1f} | {bow['entropy'] / bow['entropy_exact']:.4f} | "
                      f"{fb} |")

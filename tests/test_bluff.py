@@ -102,6 +102,31 @@ def test_bow_shock_measure_finds_the_shock_and_the_nose(jitter):
     assert bow_shock(d, M, R)["spacings"] == pytest.approx(-(x_shock + R) / 0.01, abs=1.0)
 
 
+def test_bow_shock_nose_is_the_stagnation_pressure_of_the_gas_still_moving_to_the_wall():
+    """Next to the stagnation point the gas still flows towards the wall, slowing as it nears it: its static
+    pressure lies below the wall's, the more the farther out. Built here from the isentropic relations, a layer
+    whose stagnation pressure is p0 (1 - 0.3 theta^2) while its Mach number grows from the wall outwards: the nose
+    reads p0 from the particles' stagnation pressures, their static pressures' fit reads low."""
+    R, M, g, p0 = 0.2, 3.0, 1.4, 12.0
+    x_shock = -R - billig_standoff(M) * R * 1.1
+    d = _synthetic(M, R, x_shock, p0=p0)
+    x = d["x"]
+    r = np.linalg.norm(x, axis=1)
+    near = r - R < 2 * 0.01
+    mach = np.where(near, 0.6 * (r - R) / 0.02, 0.0)
+    d["p"] = np.where(near, d["p"] * (1.0 + 0.5 * (g - 1.0) * mach ** 2) ** (-g / (g - 1.0)), d["p"])
+    speed = mach * np.sqrt(g * d["p"] / d["rho"])
+    d["v"] = -speed[:, None] * x / r[:, None]  # towards the centre
+    out = bow_shock(d, M, R, gamma=g)
+    assert out["nose"] == pytest.approx(p0, rel=1e-9)
+    assert out["nose_static"] < 0.98 * p0
+    # at rest the two agree
+    d["v"] = np.zeros_like(x)
+    d["p"] = _synthetic(M, R, x_shock, p0=p0)["p"]
+    out = bow_shock(d, M, R, gamma=g)
+    assert out["nose"] == pytest.approx(p0, rel=1e-9) and out["nose_static"] == pytest.approx(p0, rel=1e-9)
+
+
 def test_bow_shock_measure_reads_the_shock_layers_entropy():
     """The shock layer's entropy on the stagnation line (warpsph.analysis.bow_shock): a layer that holds the normal
     shock's Rankine-Hugoniot state reads its entropy jump, and one whose entropy is 2 % higher (the same pressure,
@@ -389,3 +414,24 @@ def test_a_switch_option_refuses_what_is_not_true_or_false():
         SolverOptions(capture="yes").validate()
     SolverOptions(capture=False).validate()
 
+
+
+def test_sphere_series_reads_the_stream_at_the_start(tmp_path, capsys):
+    """`benchmarks/sphere3d.py --series` on a command-line run's snapshots: at t = 0 the stream moves at Mach 2
+    everywhere, so the nose band's static pressure is the stream's and its stagnation pressure the stream's
+    isentropic one (no shock yet: above pitot), each within 3 % (the band's SPH density next to the ghosts)."""
+    from benchmarks.sphere3d import main
+    out = tmp_path / "run"
+    r = subprocess.run([sys.executable, "-m", "warpsph", "run", os.path.join(SCENES, "sphere3d.py"), "-p", "dx=0.04",
+                        "-p", "adapt=false", "--t-end", "0.01", "--output-dt", "0.01", "--out", str(out), "--quiet"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    capsys.readouterr()
+    assert main(["--series", str(out)]) == 0
+    rows = [ln.split("|")[1:-1] for ln in capsys.readouterr().out.splitlines() if ln.startswith("| 0.000 |")]
+    assert len(rows) == 1
+    nose, static = float(rows[0][3]), float(rows[0][4])
+    g, M = 1.4, 2.0
+    pitot = rayleigh_pitot(M, g)
+    assert nose == pytest.approx((1.0 + 0.5 * (g - 1.0) * M * M) ** (g / (g - 1.0)) / pitot, rel=0.03)
+    assert static == pytest.approx(1.0 / pitot, rel=0.03)
