@@ -415,7 +415,6 @@ def test_a_switch_option_refuses_what_is_not_true_or_false():
     SolverOptions(capture=False).validate()
 
 
-
 def test_sphere_series_reads_the_stream_at_the_start(tmp_path, capsys):
     """`benchmarks/sphere3d.py --series` on a command-line run's snapshots: at t = 0 the stream moves at Mach 2
     everywhere, so the nose band's static pressure is the stream's and its stagnation pressure the stream's

@@ -5,7 +5,8 @@ import math
 
 import numpy as np
 
-from warpsph.exact.shocks import billig_standoff, normal_shock_p0_ratio, normal_shock_p_ratio, rayleigh_pitot
+from warpsph.exact.shocks import (billig_standoff, isentropic_p_ratio, normal_shock_p0_ratio, normal_shock_p_ratio,
+                                  rayleigh_pitot)
 
 
 def bow_shock(data, mach, radius, center=None, gamma=1.4, p_inf=None, body=None, rho_inf=1.0):
@@ -80,8 +81,7 @@ def bow_shock(data, mach, radius, center=None, gamma=1.4, p_inf=None, body=None,
         pt = p[sel]
         if "v" in data:
             v2 = np.sum(np.asarray(data["v"], dtype=np.float64)[f][sel] ** 2, axis=1)
-            mach2 = rho[sel] * v2 / (g * np.maximum(pt, 1e-300))
-            pt = pt * (1.0 + 0.5 * (g - 1.0) * mach2) ** (g / (g - 1.0))
+            pt = pt / isentropic_p_ratio(np.sqrt(rho[sel] * v2 / (g * np.maximum(pt, 1e-300))), g)
         nose = float(np.linalg.lstsq(A, pt, rcond=None)[0][0]) / p_inf
     k_inf = p_inf / float(rho_inf) ** g  # the free stream's p / rho^gamma
     # the shock's entropy jump, p2 / rho2^gamma over p1 / rho1^gamma = (p0_2 / p0_1)^-(gamma - 1)

@@ -102,9 +102,9 @@ def _mach_from_nu(nu, gamma):
     return 0.5 * (lo + hi)
 
 
-def _p0_ratio(M, g):
-    """p / p_total (isentropic)."""
-    return (1 + 0.5 * (g - 1) * M * M) ** (-g / (g - 1))
+def isentropic_p_ratio(mach, gamma=1.4):
+    """p / p_total of gas at Mach number `mach` (isentropic; numbers or NumPy arrays)."""
+    return (1 + 0.5 * (gamma - 1) * mach * mach) ** (-gamma / (gamma - 1))
 
 
 def shock_expansion_cp(surface_angle_deg, mach, gamma=1.4):
@@ -121,12 +121,12 @@ def shock_expansion_cp(surface_angle_deg, mach, gamma=1.4):
         M2, p2 = ob.mach2, ob.p_ratio
     else:
         M2 = _mach_from_nu(prandtl_meyer(M, g) + math.radians(-d0), g)
-        p2 = _p0_ratio(M2, g) / _p0_ratio(M, g)
+        p2 = isentropic_p_ratio(M2, g) / isentropic_p_ratio(M, g)
     nu2 = prandtl_meyer(M2, g)
     cp = np.empty_like(th)
     for k, t in enumerate(th):
         Mk = _mach_from_nu(nu2 + math.radians(d0 - t), g)
-        pk = p2 * _p0_ratio(Mk, g) / _p0_ratio(M2, g)
+        pk = p2 * isentropic_p_ratio(Mk, g) / isentropic_p_ratio(M2, g)
         cp[k] = (pk - 1.0) / (0.5 * g * M * M)
     return cp
 
@@ -153,7 +153,7 @@ def rayleigh_pitot(mach, gamma=1.4):
     pitot formula): the pressure at the nose of a blunt body in supersonic flow."""
     M, g = float(mach), float(gamma)
     if M <= 1:
-        return (1 + 0.5 * (g - 1) * M * M) ** (g / (g - 1))
+        return 1.0 / isentropic_p_ratio(M, g)
     a = ((g + 1) ** 2 * M * M / (4 * g * M * M - 2 * (g - 1))) ** (g / (g - 1))
     return a * (1 - g + 2 * g * M * M) / (g + 1)
 
