@@ -10,10 +10,13 @@ only particles with a ghost neighbour ask), in 3D Warp's BVH answers.
 Ghosts (Adami et al. 2012, with the compressible extensions of Villodi & Ramachandran 2024).
 Ghost particles sit at fixed places inside the bodies, filling a layer at least one kernel support
 deep. Before every force evaluation each ghost takes Shepard averages over its fluid neighbours
-(weights W(r, h_fluid); frozen buffer and inlet particles count as fluid) of p, e and h; its velocity is the averaged fluid velocity with the normal
-component flipped (slip) or all of it flipped (no-slip); its density follows from the EOS with the
-averaged e and p, and its mass from its fixed volume, m = rho V. A ghost without fluid neighbours
-keeps its last state.
+(weights W(r, h_fluid); frozen buffer and inlet particles count as fluid) of p, e and h. Its velocity comes
+from their Shepard mean and a weighted linear fit to their velocities read at the ghost's mirror image (the
+default, WallOptions.ghost_velocity = "fit"): at a slip wall the mean's tangential part and the fit's normal
+part, negated; at a no-slip wall the fit, negated; where the neighbours do not span every direction the fit
+fades to the mean (ghost_velocity = "shepard": the mean everywhere). Its density
+follows from the EOS with the averaged e and p, and its mass from its fixed volume, m = rho V. A ghost
+without fluid neighbours keeps its last state.
 
 Fluid particles with a ghost neighbour store the distance and outward normal of the nearest wall
 point (`wd`, `wn`); the time integrator's shield uses them, and a negative distance (a fluid
@@ -24,7 +27,7 @@ from types import SimpleNamespace
 
 import warp as wp
 
-from .common import SUPPORT, geometry, module_name, sph_kernel, vec_t
+from .common import SUPPORT, geometry, mat_t, module_name, sph_kernel, vec_t
 from .layout import DT, FLUID, GHOST, T, T_TARGET
 
 FAR = 1.0e30  # "no wall nearby"
@@ -147,6 +150,7 @@ def wall_kernels(dim, dtype, kernel):
     K = sph_kernel(kernel, dim, dtype)
     sep = geometry(dim, dtype).separation
     vec = vec_t(dim, dtype)
+    mat = mat_t(dim, dtype)
     query = geometry_query(dim, dtype)
     inv_dim = INV_DIM[dim]
     mod = module_name(f"warpsph_walls_{dim}d_{dtype.__name__}_{kernel}")
@@ -184,9 +188,36 @@ def wall_kernels(dim, dtype, kernel):
         wn[a] = nv
         return r[0]
 
+    @wp.func
+    def fit_inverse(S: mat, ym: vec):
+        """S^-1 for the ghost velocity fit's covariance of offsets, faded to 0 (the Shepard mean) where the fluid
+        neighbours do not span every direction: by the conditioning q = det S / (tr S / d)^d (in 1D the spread
+        against the centroid's offset, S / (S + y_mean^2)), the full fit from q = 1e-2, none below 1e-3 (too few
+        neighbours, or all in a thin slab, as under a ghost deep in the layer), linear between: continuous in
+        the neighbours' places, so that round-off is not amplified by a switch."""
+        tr = wp.trace(S)
+        out = mat()
+        if tr > dtype(0.0):
+            q = dtype(0.0)
+            if wp.static(dim == 1):
+                q = S[0, 0] / (S[0, 0] + ym[0] * ym[0])
+            else:
+                sc = tr / dtype(dim)
+                sd = sc
+                for _k in range(wp.static(dim - 1)):
+                    sd = sd * sc
+                q = wp.determinant(S) / sd
+            fade = wp.clamp((q - dtype(1.0e-3)) / dtype(9.0e-3), dtype(0.0), dtype(1.0))
+            if fade > dtype(0.0):
+                if wp.static(dim == 1):
+                    out = mat(fade / S[0, 0])
+                else:
+                    out = fade * wp.inverse(S)
+        return out
+
     @wp.kernel(module=mod)
     def update(x: wp.array(dtype=vec), tag: wp.array(dtype=wp.int32), nbr: wp.array2d(dtype=wp.int32),
-               count: wp.array(dtype=wp.int32), period: vec, gm1: dtype, noslip: int,
+               count: wp.array(dtype=wp.int32), period: vec, gm1: dtype, noslip: int, fit: int,
                hlim: wp.array(dtype=dtype), skin: dtype, hmax: dtype,
                seg: wp.array(dtype=wp.vec4d), nseg: int, mesh: wp.uint64, clock: wp.array(dtype=wp.float64),
                v: wp.array(dtype=vec), e: wp.array(dtype=dtype), m: wp.array(dtype=dtype),
@@ -203,6 +234,14 @@ def wall_kernels(dim, dtype, kernel):
             se = dtype(0.0)
             sh = dtype(0.0)
             sv = vec()
+            # for the velocity's linear fit: the fluid neighbours' offsets y = x_b - x_a, their first and
+            # second moments, the velocity's first moments, and its components' second moments
+            sy = vec()
+            syy = mat()
+            syv = mat()
+            svv = vec()
+            v0 = vec()  # the first fluid neighbour's velocity: the velocity moments are taken about it
+            nf = int(0)
             for k in range(count[a]):
                 b = nbr[k, a]
                 tb = tag[b]
@@ -212,21 +251,52 @@ def wall_kernels(dim, dtype, kernel):
                     hb = h[b]
                     if rr < dtype(SUPPORT) * hb:
                         w = K.W(rr, hb)
+                        vb = v[b]
                         sw += w
                         sp += w * gm1 * rho[b] * e[b]
                         se += w * e[b]
                         sh += w * hb
-                        sv += w * v[b]
+                        sv += w * vb
+                        if fit != 0:
+                            y = -dx
+                            sy += w * y
+                            syy += w * wp.outer(y, y)
+                            if nf == 0:
+                                v0 = vb
+                            nf += 1
+                            # about v0, so that the spread of a near-uniform stream is not the round-off
+                            # of two nearly equal sums
+                            dv = vb - v0
+                            syv += w * wp.outer(dv, y)
+                            svv += w * wp.cw_mul(dv, dv)
             if sw > dtype(0.0):
                 inv = dtype(1.0) / sw
                 pg = sp * inv
                 eg = se * inv
                 vg = sv * inv
                 nrm = wn[a]
+                vmir = vg  # the fluid velocity at the ghost's mirror image x_a + 2 wd_a n_a (wd: the depth)
+                if fit != 0:
+                    # the weighted linear fit v(y) = v_mean + B S^-1 (y - y_mean) to the fluid neighbours, read at
+                    # the mirror image: the Shepard mean is its value at the neighbours' centroid, half a support
+                    # out in the fluid, which hands every ghost about the same normal velocity where the fluid's
+                    # grows linearly from the wall (a stagnation flow), and the gas next to the wall then reads
+                    # the flow as an expansion (docs/decisions/ghost-velocity-fit.md). The fit's departure from the
+                    # mean is kept within 3 of the neighbours' weighted standard deviations in each component.
+                    ym = sy * inv
+                    Sinv = fit_inverse(syy * inv - wp.outer(ym, ym), ym)
+                    dvm = vg - v0
+                    B = syv * inv - wp.outer(dvm, ym)
+                    lim = vec()
+                    for c in range(wp.static(dim)):
+                        lim[c] = dtype(3.0) * wp.sqrt(wp.max(svv[c] * inv - dvm[c] * dvm[c], dtype(0.0)))
+                    vmir = vg + wp.min(wp.max(B * (Sinv * (dtype(2.0) * wp.abs(wd[a]) * nrm - ym)), -lim), lim)
+                # slip: the mean's tangential part (the fit carried there as well made a sharp leading edge fail)
+                # and the mirror image's normal part, flipped; no-slip: the mirror image's velocity, flipped
                 if noslip != 0:
-                    vg = -vg
+                    vg = -vmir
                 else:
-                    vg = vg - dtype(2.0) * wp.dot(vg, nrm) * nrm
+                    vg = vg - (wp.dot(vg, nrm) + wp.dot(vmir, nrm)) * nrm
                 rg = pg / (gm1 * eg)
                 v[a] = vg
                 e[a] = eg

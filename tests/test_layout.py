@@ -163,6 +163,7 @@ def test_feature_options_live_with_their_features_and_answer_to_flat_names():
     assert d["adaptivity"]["c_r"] == 1.3 and d["walls"]["shield"] == 0.3 and "c_r" not in d
     assert copy.deepcopy(o) == o
     for bad, words in (({"c_r": 0.5}, "c_r=0.5 must exceed 1"), ({"shield": -1.0}, "shield=-1.0 must be >= 0"),
+                       ({"ghost_velocity": "mirror"}, "ghost_velocity='mirror' must be one of"),
                        ({"cfll": 1}, "unknown solver option 'cfll'")):
         with pytest.raises(WarpsphError, match=words):
             SolverOptions(adapt=True).update(**bad)

@@ -97,7 +97,7 @@ CASES = {
     # driven layers laid down afresh on every rank, each keeping its own (the double Mach reflection)
     "double Mach reflection": ("double_mach", {"ny": 20}, 0.035, False, 1e-10),
     # the h envelope's passes, each reading the halo's envelope of the pass before (the airfoil)
-    "biconvex airfoil": ("biconvex_airfoil", {"dx": 0.05}, 0.45, False, None),
+    "biconvex airfoil": ("biconvex_airfoil", {"dx": 0.05}, 0.5, False, None),
 }
 
 

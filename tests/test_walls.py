@@ -117,6 +117,32 @@ def _ghost_scene(dim, slip=True, seed=0):
                  options=SolverOptions(eta=eta))
 
 
+def _velocity_fit(y, v, w, y_mirror):
+    """NumPy reference of the ghost velocity rule: a weighted least-squares plane v = c + G y through the fluid
+    neighbours at offsets y, read at the ghost's mirror image, its departure from the Shepard mean faded out as the
+    offsets' covariance turns singular and kept within 3 weighted standard deviations."""
+    k = w > 0
+    y, v, w = y[k], v[k], w[k]
+    dim = y.shape[1]
+    mean = (w @ v) / w.sum()
+    ym = (w @ y) / w.sum()
+    cov = np.cov(y.T, aweights=w, bias=True).reshape(dim, dim)
+    if np.trace(cov) <= 0:  # one neighbour, or several at one place
+        q = 0.0
+    elif dim == 1:
+        q = cov[0, 0] / (cov[0, 0] + ym[0] ** 2)
+    else:
+        q = np.linalg.det(cov) / (np.trace(cov) / dim) ** dim
+    fade = np.clip((q - 1e-3) / 9e-3, 0.0, 1.0)
+    if fade == 0:
+        return mean
+    X = np.hstack([np.ones((len(y), 1)), y]) * np.sqrt(w)[:, None]
+    coef = np.linalg.lstsq(X, v * np.sqrt(w)[:, None], rcond=None)[0]
+    lim = 3 * np.sqrt(np.maximum((w @ (v * v)) / w.sum() - mean ** 2, 0))
+    # the plane's value at the centroid is the mean: its departure from it, faded
+    return mean + np.clip(fade * ((y_mirror - ym) @ coef[1:]), -lim, lim)
+
+
 @pytest.mark.parametrize("dim,slip", [(1, True), (2, True), (2, False)])
 def test_ghost_update_matches_numpy(dim, slip):
     sc = _ghost_scene(dim, slip)
@@ -128,7 +154,7 @@ def test_ghost_update_matches_numpy(dim, slip):
     W = py_kernel("cubic", dim)[0]
     p_f = 0.4 * d["rho"] * d["e"]
     worst = 0.0
-    checked = 0
+    checked = fitted = 0
     gi = np.nonzero(g)[0]
     for i in gi[:: max(1, len(gi) // 40)]:
         r = np.linalg.norm(x[f] - x[i], axis=1)
@@ -139,19 +165,59 @@ def test_ghost_update_matches_numpy(dim, slip):
         checked += 1
         pg = np.dot(w, p_f[f]) / w.sum()
         eg = np.dot(w, d["e"][f]) / w.sum()
-        vg = (w @ d["v"][f]) / w.sum()
         nrm = d["wn"][i]
-        vg = -vg if not slip else vg - 2 * np.dot(vg, nrm) * nrm
+        mean = (w @ d["v"][f]) / w.sum()
+        at_mirror = _velocity_fit(x[f] - x[i], d["v"][f], w, 2 * abs(d["wd"][i]) * nrm)
+        fitted += bool(np.linalg.norm(at_mirror - mean) > 1e-6)
+        vg = -at_mirror if not slip else mean - (np.dot(mean, nrm) + np.dot(at_mirror, nrm)) * nrm
         rg = pg / (0.4 * eg)
         worst = max(worst, abs(d["e"][i] - eg) / eg, abs(d["rho"][i] - rg) / rg,
                     np.max(np.abs(d["v"][i] - vg)), abs(d["m"][i] - rg * d["vol"][i]) / (rg * d["vol"][i]))
     assert checked >= min(5, len(gi) // 2)
+    assert fitted >= checked // 3  # the fit, not only its Shepard fallback, is what is checked
     assert worst < 1e-9, worst
     # every fluid particle's wall distance and normal are those of the geometry
     near = f & (d["wd"] < 1e29)
     dref, nref = sc.walls.query(x[near])
     assert near.sum() >= 2
     assert np.allclose(d["wd"][near], dref, atol=1e-12) and np.allclose(d["wn"][near], nref, atol=1e-9)
+
+
+def _potential_flow_divergence(ghost_velocity, dx=0.02, R=0.2):
+    """div v (MI1's gradient pass) of the fluid next to a circle in the incompressible potential flow past it
+    (divergence-free and tangent to the wall), in units of U / dx, by distance band and angle from the nose."""
+    walls = Walls([circle((0.0, 0.0), R, 200)], 2, slip=True)
+    P = particles_with_walls(walls, (-0.5, -0.5), (0.5, 0.5), dx, 1.2, 1.0, 2.0)
+    x = P["x"]
+    r2 = np.sum(x * x, axis=1)[:, None]
+    ex = np.array([1.0, 0.0])
+    f = P["tag"] == 0
+    P["v"][f] = (ex + R * R * (ex / r2 - 2 * x[:, :1] * x / r2 ** 2))[f]
+    domain = tuple((float(x[:, k].min() - dx), float(x[:, k].max() + dx)) for k in range(2))
+    sc = Scene(name="potential", dim=2, particles=P, domain=domain, walls=walls, gamma=1.4, t_end=1.0,
+               options=SolverOptions(eta=1.2, ghost_velocity=ghost_velocity))
+    s = Solver(sc, device="cpu")
+    s.initialise()
+    d = s.particles.to_numpy()
+    fl = d["tag"] == 0
+    r = np.linalg.norm(d["x"], axis=1)
+    nose = -d["x"][:, 0] / r
+    div = d["div_v"] * dx
+    first = fl & (r - R < 0.5 * dx)
+    return div[first & (nose > 0.8)], div[first], div[fl & (r - R > 2.5 * dx)]
+
+
+def test_ghost_velocity_fit_keeps_a_curved_walls_flow_divergence_free():
+    """The flow past a cylinder is divergence-free and tangent to the wall. With ghosts that take the fluid's
+    Shepard mean velocity the first fluid layer reads a divergence of 0.037 U / dx at the nose (the stagnation
+    flow as an expansion, which cooled the gas there in the bow-shock runs) and of the opposite sign at the
+    rear; the fitted ghost velocity cuts it to 0.001 (docs/decisions/ghost-velocity-fit.md)."""
+    nose, first, bulk = _potential_flow_divergence("fit")
+    nose_s, first_s, _ = _potential_flow_divergence("shepard")
+    assert nose.size >= 4 and first.size >= 12
+    assert np.max(np.abs(bulk)) < 1e-3  # away from the wall the lattice's own error
+    assert abs(np.mean(nose)) < 0.005 and np.max(np.abs(first)) < 0.03
+    assert abs(np.mean(nose_s)) > 0.03 and np.max(np.abs(first_s)) > 0.03
 
 
 def test_lattice_split_is_uniform_next_to_a_slanted_wall():

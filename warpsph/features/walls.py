@@ -17,15 +17,24 @@ from warpsph.launches import launch
 from warpsph.stages import Stage
 
 
+GHOST_VELOCITIES = ("fit", "shepard")
+
+
 @dataclass
 class WallOptions:
     """The options of walls (SolverOptions.walls; also by their flat names, SolverOptions.shield)."""
     ghost_volume_count: bool = True   # ghosts count in the number density by their volume (kernels/density.py)
     shield: float = 0.25           # closest approach to a wall, in local spacings (0: no shield)
+    # the ghosts' velocity: "fit", the fluid's linear fit carried to the ghost (tangential part) and to its mirror
+    # image (normal part); "shepard", the fluid's Shepard mean, mirrored (docs/decisions/ghost-velocity-fit.md)
+    ghost_velocity: str = "fit"
 
     def validate(self):
         if not self.shield >= 0:
             raise WarpsphError(f"solver option shield={self.shield!r} must be >= 0")
+        if self.ghost_velocity not in GHOST_VELOCITIES:
+            raise WarpsphError(f"solver option ghost_velocity={self.ghost_velocity!r} must be one of "
+                               f"{GHOST_VELOCITIES}")
 
 
 class WallFeature(Feature):
@@ -63,7 +72,8 @@ class WallFeature(Feature):
         seg, nseg, mesh, _ = self.geo
         launch(self.kw.update, dim=p.n,
                inputs=[p.x, p.tag, s.nb.nbr, s.nb.count, s.period, s.dtype(s.scene.gamma - 1.0),
-                       0 if self.walls.slip else 1, s.hlim, s.dtype(o.skin), s.dtype(self.hmax),
+                       0 if self.walls.slip else 1, 1 if o.ghost_velocity == "fit" else 0, s.hlim, s.dtype(o.skin),
+                       s.dtype(self.hmax),
                        seg, nseg, mesh, s.clock,
                        p.v, p.e, p.m, p.rho, p.h, p.vol, p.wn, p.wd, s.npen], device=s.device)
 
