@@ -25,8 +25,9 @@ class WallOptions:
     """The options of walls (SolverOptions.walls; also by their flat names, SolverOptions.shield)."""
     ghost_volume_count: bool = True   # ghosts count in the number density by their volume (kernels/density.py)
     shield: float = 0.25           # closest approach to a wall, in local spacings (0: no shield)
-    # the ghosts' velocity: "fit", the fluid's linear fit carried to the ghost (tangential part) and to its mirror
-    # image (normal part); "shepard", the fluid's Shepard mean, mirrored (docs/decisions/ghost-velocity-fit.md)
+    # the ghosts' velocity: "fit", the fluid's Shepard mean with its normal part taken from the fluid's linear fit
+    # at the ghost's mirror image (no-slip: all of it); "shepard", the mean mirrored
+    # (docs/decisions/ghost-velocity-fit.md)
     ghost_velocity: str = "fit"
 
     def validate(self):
