@@ -30,7 +30,7 @@ from warpsph.scene import Scene, SolverOptions
 from warpsph.solver import Solver
 
 
-def box_scene(dim, N, precision, prune=False, fast_math=False, integrator="auto", adapt=False):
+def box_scene(dim, N, precision, prune=False, fast_math=False, integrator="auto", adapt=False, reuse=False):
     n = int(round(N ** (1.0 / dim)))
     dx = 1.0 / n
     axes = [(np.arange(n, dtype=np.float64) + 0.5) * dx for _ in range(dim)]
@@ -43,7 +43,7 @@ def box_scene(dim, N, precision, prune=False, fast_math=False, integrator="auto"
     # adapt: the arrays and headroom of an adaptive run (volume adaptivity at the box's spacing: nothing
     # splits or merges, and the timed steps are the plain steps between adaptivity passes)
     opts = SolverOptions(precision=precision, prune=prune, fast_math=fast_math, integrator=integrator, adapt=adapt,
-                         adapt_shock=False)
+                         adapt_shock=False, list_reuse=reuse)
     return Scene(name="box", dim=dim, domain=tuple((0.0, 1.0) for _ in range(dim)), periodic=(True,) * dim,
                  gamma=1.4, t_end=1e9, particles={"x": x, "v": v, "m": np.full(M, dx ** dim), "e": np.full(M, 2.5),
                                                   "rho": np.ones(M)}, options=opts)
@@ -104,8 +104,8 @@ def stage_times(s, reps=3):
 
 
 def run(dim, N, precision, device, steps, graph, prune=False, fast_math=False, integrator="auto", adapt=False,
-        repeats=1, kernels=0):
-    sc = box_scene(dim, N, precision, prune, fast_math, integrator, adapt)
+        repeats=1, kernels=0, reuse=False):
+    sc = box_scene(dim, N, precision, prune, fast_math, integrator, adapt, reuse)
     s = Solver(sc, device=device)
     s.initialise()
     c = s.clock.numpy()
@@ -115,6 +115,7 @@ def run(dim, N, precision, device, steps, graph, prune=False, fast_math=False, i
         s.step()
     checkpoint(s)  # what advance_to holds on the device while a chunk runs (counted in the memory)
     wp.synchronize_device(s.device)
+    b0 = s.nb.builds.numpy().copy()
     captured = None
     if graph and s.device.is_cuda:
         try:
@@ -148,11 +149,12 @@ def run(dim, N, precision, device, steps, graph, prune=False, fast_math=False, i
         print(f"dim {dim} {precision} N {s.particles.n}: device activity over {steps} steps\n"
               + activity_table(wp.timing_end(), time.perf_counter() - t0, kernels), flush=True)
     s.sync(None)
+    built = (s.nb.builds.numpy() - b0).tolist()
     n = s.particles.n
     rate = n * steps / wall
     st = stage_times(s)
     return {"N": n, "rate": rate, "wall": wall, "spread": (n * steps / max(walls), n * steps / min(walls)), "stages": st, "bytes_pp": device_bytes(s) / n,
-            "floor_pp": floor_bytes(s), "graph": captured is not None, "K": float(np.mean(s.nb.count.numpy()[:n]))}
+            "floor_pp": floor_bytes(s), "graph": captured is not None, "built": built, "K": float(np.mean(s.nb.count.numpy()[:n]))}
 
 
 def main(argv=None):
@@ -172,6 +174,8 @@ def main(argv=None):
                     help="auto (the default: the leapfrog, TVD-RK2 after a failed chunk), kdk, rk2 or a list "
                          "(evaluations per step: kdk and auto 1, rk2 2)")
     ap.add_argument("--adapt", default="0", help="0, 1 or 0,1: with an adaptive run's arrays and headroom")
+    ap.add_argument("--list-reuse", default="0", help="0, 1 or 0,1: the solver option list_reuse (lists kept while "
+                                                      "they hold every pair)")
     ap.add_argument("--kernels", type=int, default=0, metavar="K",
                     help="CUDA: print the K kernels with the most device time over one more block of steps")
     a = ap.parse_args(argv)
@@ -182,22 +186,25 @@ def main(argv=None):
     print(f"{header(a.device)}; measured copy bandwidth {bw / 1e9:.0f} GB/s")
     lines = [f"### Throughput ({a.device})", "", f"{header(a.device)}; measured device copy bandwidth "
              f"{bw / 1e9:.0f} GB/s", "",
-             "| dim | precision | N | integrator | adaptive arrays | prune | fast math | mean neighbours | particle-steps/s | "
+             "| dim | precision | N | integrator | adaptive arrays | prune | fast math | kept lists (built / "
+             "evaluations) | mean neighbours | particle-steps/s | "
              "slowest-fastest block | step [ms] | graph | "
              "device bytes/particle | floor bytes/particle-step | achieved fraction of floor | "
              "neighbours (sort + lists) / sort alone / density / [prune] / gradients / forces [ms] |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for dim in [int(d) for d in a.dims.split(",")]:
         for prec in a.precisions.split(","):
-            variants = [(int(float(x)), int(q), int(fm), ig, int(ad)) for x in a.sizes.split(",")
+            variants = [(int(float(x)), int(q), int(fm), ig, int(ad), int(ru)) for x in a.sizes.split(",")
                         for q in a.prune.split(",") for fm in a.fast_math.split(",") for ig in a.integrators.split(",")
-                        for ad in a.adapt.split(",")]
-            for N, pr, fm, ig, ad in variants:
+                        for ad in a.adapt.split(",") for ru in a.list_reuse.split(",")]
+            for N, pr, fm, ig, ad, ru in variants:
+                if ru and pr:
+                    continue
                 if fm and prec != "float32":
                     continue
                 try:
                     r = run(dim, N, prec, a.device, a.steps, a.graph, bool(pr), bool(fm), ig, bool(ad), a.repeats,
-                            a.kernels)
+                            a.kernels, bool(ru))
                 except Exception as exc:
                     print(f"dim {dim} {prec} N {N}: failed: {type(exc).__name__}: {exc}")
                     continue
@@ -208,7 +215,8 @@ def main(argv=None):
                 print(f"dim {dim} {prec} N {r['N']} {ig} adapt {ad} prune {pr} fast_math {fm}: {r['rate']:.3e} particle-steps/s, {step_ms:.2f} ms/step, "
                       f"graph {r['graph']}, {r['bytes_pp']:.0f} B/particle, K {r['K']:.1f}, floor fraction "
                       f"{frac:.3f}, stages [ms] {st}")
-                lines.append(f"| {dim} | {prec} | {r['N']} | {ig} | {'yes' if ad else 'no'} | {'yes' if pr else 'no'} | {'yes' if fm else 'no'} | {r['K']:.1f} | {r['rate']:.3e} | "
+                kept = f"{r['built'][0]} / {r['built'][1]}" if ru else "no"
+                lines.append(f"| {dim} | {prec} | {r['N']} | {ig} | {'yes' if ad else 'no'} | {'yes' if pr else 'no'} | {'yes' if fm else 'no'} | {kept} | {r['K']:.1f} | {r['rate']:.3e} | "
                              f"{r['spread'][0]:.2e}-{r['spread'][1]:.2e} | {step_ms:.2f} | "
                              f"{'yes' if r['graph'] else 'no'} | {r['bytes_pp']:.0f} | {r['floor_pp']:.0f} | "
                              f"{frac:.3f} | {st} |")

@@ -48,7 +48,8 @@ def density_kernels(dim, dtype, kernel, fast_math=False):
                skin: dtype, tol: dtype, final: int, clock: wp.array(dtype=wp.float64), hcap: dtype,
                ncap: wp.array(dtype=wp.int32), gvol: int, tag: wp.array(dtype=wp.int32), vol: wp.array(dtype=dtype),
                h: wp.array(dtype=dtype), rho: wp.array(dtype=dtype), numden: wp.array(dtype=dtype),
-               conv: wp.array(dtype=wp.int32), nfail: wp.array(dtype=wp.int32)):
+               conv: wp.array(dtype=wp.int32), nfail: wp.array(dtype=wp.int32), reach: wp.array(dtype=dtype),
+               reuse: int):
         a = wp.tid()
         if conv[a] != 0:
             return
@@ -137,7 +138,10 @@ def density_kernels(dim, dtype, kernel, fast_math=False):
                     wp.atomic_add(ncap, 0, 1)
             hn = hcap
         hn = wp.clamp(hn, dtype(0.8) * ha, dtype(1.25) * ha)
-        hn = wp.min(hn, hlim[a] * skin)
+        if reuse != 0:
+            hn = wp.min(hn, reach[a])  # the largest h a kept list holds (kernels/grid.py reuse_reach)
+        else:
+            hn = wp.min(hn, hlim[a] * skin)
         if done:
             # take the last (small) step too, so h never lags the flow by up to tol * h, and carry rho and n to the
             # new h to second order (the residual is O(dh^3))
@@ -162,7 +166,8 @@ def density_kernels(dim, dtype, kernel, fast_math=False):
     @wp.kernel(module=mod)
     def envelope(x: wp.array(dtype=vec), h_in: wp.array(dtype=dtype), nbr: wp.array2d(dtype=wp.int32),
                  count: wp.array(dtype=wp.int32), period: vec, slope: dtype, hlim: wp.array(dtype=dtype),
-                 skin: dtype, hcap: dtype, tag: wp.array(dtype=wp.int32), h_out: wp.array(dtype=dtype)):
+                 skin: dtype, hcap: dtype, tag: wp.array(dtype=wp.int32), h_out: wp.array(dtype=dtype),
+                 reach: wp.array(dtype=dtype), reuse: int):
         a = wp.tid()
         ha = h_in[a]
         if tag[a] == FLUID:
@@ -173,7 +178,10 @@ def density_kernels(dim, dtype, kernel, fast_math=False):
                     dx = sep(xa, x[b], period)
                     ha = wp.max(ha, h_in[b] - slope * wp.sqrt(wp.dot(dx, dx)))
             # within the neighbour list's reach, and the periodic box's cap
-            ha = wp.min(wp.min(ha, hlim[a] * skin), wp.max(hcap, h_in[a]))
+            reach_a = hlim[a] * skin
+            if reuse != 0:
+                reach_a = reach[a]
+            ha = wp.min(wp.min(ha, reach_a), wp.max(hcap, h_in[a]))
         h_out[a] = ha
 
     @wp.kernel(module=mod)

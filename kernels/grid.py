@@ -147,10 +147,11 @@ def grid_kernels(dim, dtype):
               width: wp.array(dtype=vec), dims: wp.array(dtype=wp.vec3i),
               start: wp.array(dtype=wp.int32), end: wp.array(dtype=wp.int32), idx: wp.array(dtype=wp.int32),
               kmax: int, nbr: wp.array2d(dtype=wp.int32), count: wp.array(dtype=wp.int32),
-              maxcount: wp.array(dtype=wp.int32), subs: wp.array(dtype=wp.int32)):
+              maxcount: wp.array(dtype=wp.int32), subs: wp.array(dtype=wp.int32), stale: wp.array(dtype=wp.int32)):
         # cells of the full search radius, 3 per axis (the CUDA path: fewer, fuller cells ran faster); where
-        # the cells were narrowed for a spread of h (subs > 1), kernels/grid_fine.py lists instead
-        if subs[0] > 1:
+        # the cells were narrowed for a spread of h (subs > 1), kernels/grid_fine.py lists instead; lists still
+        # valid (stale 0: list reuse, kernels/grid_reuse.py) are kept
+        if subs[0] > 1 or stale[0] == 0:
             return
         a = wp.tid()
         xa = x[a]

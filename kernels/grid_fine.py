@@ -38,10 +38,10 @@ def grid_fine_kernels(dim, dtype):
                    end: wp.array(dtype=wp.int32), idx: wp.array(dtype=wp.int32), kmax: int,
                    rmax: wp.array(dtype=dtype), subs: wp.array(dtype=wp.int32), hcell: wp.array(dtype=wp.float32),
                    nbr: wp.array2d(dtype=wp.int32), count: wp.array(dtype=wp.int32),
-                   maxcount: wp.array(dtype=wp.int32)):
+                   maxcount: wp.array(dtype=wp.int32), stale: wp.array(dtype=wp.int32)):
         S = subs[0]
-        if S == 1:
-            return  # cells of the full radius: build_plain lists
+        if S == 1 or stale[0] == 0:
+            return  # cells of the full radius: build_plain lists; or the lists are kept (list reuse)
         a = wp.tid()
         xa = x[a]
         d = dims[0]

@@ -104,8 +104,11 @@ def grid_half_kernels(dim, dtype):
                    width: wp.array(dtype=vec), dims: wp.array(dtype=wp.vec3i), start: wp.array(dtype=wp.int32),
                    end: wp.array(dtype=wp.int32), idx: wp.array(dtype=wp.int32), n: int, kmax: int,
                    rmax: wp.array(dtype=dtype), subs: wp.array(dtype=wp.int32), hcell: wp.array(dtype=wp.float32),
-                   nbr: wp.array2d(dtype=wp.int32), count: wp.array(dtype=wp.int32)):
+                   nbr: wp.array2d(dtype=wp.int32), count: wp.array(dtype=wp.int32), stale: wp.array(dtype=wp.int32)):
         # launched over the n listed particles and the halo after them, one thread, in index order; count starts at 0
+        # (zero_count); lists still valid (stale 0: list reuse, kernels/grid_reuse.py) are kept
+        if stale[0] == 0:
+            return
         a = wp.tid()
         xa = x[a]
         d = dims[0]
@@ -158,11 +161,19 @@ def grid_half_kernels(dim, dtype):
                     scan_half(cell, a, own, xa, Ra, x, h, skin, period, start, end, idx, n, kmax, nbr, count)
 
     @wp.kernel(module=mod)
-    def finish(kmax: int, count: wp.array(dtype=wp.int32), maxcount: wp.array(dtype=wp.int32)):
+    def finish(kmax: int, count: wp.array(dtype=wp.int32), maxcount: wp.array(dtype=wp.int32),
+               stale: wp.array(dtype=wp.int32)):
+        if stale[0] == 0:
+            return
         a = wp.tid()
         c = count[a]
         wp.atomic_max(maxcount, 0, c)
         count[a] = wp.min(c, kmax)
 
-    return SimpleNamespace(build_half=build_half, finish=finish, stencil_cell=stencil_cell, stencil_gap=stencil_gap,
+    @wp.kernel(module=mod)
+    def zero_count(stale: wp.array(dtype=wp.int32), count: wp.array(dtype=wp.int32)):
+        if stale[0] != 0:
+            count[wp.tid()] = 0
+
+    return SimpleNamespace(build_half=build_half, finish=finish, zero_count=zero_count, stencil_cell=stencil_cell, stencil_gap=stencil_gap,
                            pad3=pad3, unwrapped_cell=unwrapped_cell)

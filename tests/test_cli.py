@@ -38,6 +38,8 @@ BAD = [
     (["run", BOX, "-o", "integrator=euler", "--dry-run"], "integrator='euler' must be 'rk2', 'kdk' or 'auto'", None),
     (["run", BOX, "-o", "cfll=0.2", "--dry-run"], "unknown solver option 'cfll'", None),
     (["run", BOX, "-o", "capture=maybe", "--dry-run"], "solver option capture='maybe' must be true or false", None),
+    (["run", BOX, "-o", "list_reuse=true", "-o", "prune=true", "--dry-run"],
+     "list_reuse=true and prune=true exclude each other", None),
     (["run", BOX, "-o", "adapt=true", "-o", "refine_boxes=0.1 0.1 0.5", "--dry-run"], "needs lo and hi corners", None),
     (["run", BOX, "-o", "adapt=true", "-o", "refine_boxes=0.5 0.1 0.2 0.4", "--dry-run"], "has lo >= hi", None),
 ]

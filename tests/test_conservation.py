@@ -138,6 +138,30 @@ def test_pruned_lists_give_the_same_run():
         assert np.allclose(runs[0][k], runs[1][k], rtol=1e-12, atol=1e-14), k
 
 
+@pytest.mark.parametrize("integrator", ["kdk", "rk2"])
+def test_kept_lists_conserve_and_give_the_run_of_fresh_lists(integrator):
+    """list_reuse=True: the lists are kept over evaluations (built in fewer than two thirds of them here), the run
+    conserves mass, momentum and energy to round-off, and it is the run with lists built every evaluation up to
+    the summation order (the kept lists hold the same pairs inside the kernels' support, in another order)."""
+    runs = []
+    for reuse in (False, True):
+        sc = build_scene(os.path.join(TEST_SCENES, "box.py"), {"n": 12, "dim": 2, "amplitude": 0.3, "t_end": 10.0})
+        sc.options.update(list_reuse=reuse, integrator=integrator)
+        s = Solver(sc, device="cpu")
+        s.initialise()
+        t0 = s.totals()
+        s.advance_to(0.3)
+        assert s.step_count > 40
+        _conserved(s, t0)
+        assert abs(s.totals()["mass"] - t0["mass"]) <= 1e-14 * t0["mass"]
+        runs.append(s.particles.to_numpy(("x", "v", "e", "rho", "h")))
+        builds, updates = s.nb.builds.numpy()
+        if reuse:
+            assert updates >= s.step_count and builds < 0.67 * updates, (builds, updates)
+    for k in runs[0]:
+        assert np.allclose(runs[0][k], runs[1][k], rtol=1e-10, atol=1e-12), k
+
+
 def _auto_box(fail_when):
     """A periodic box with integrator "auto" (fallback_steps 100) whose health check is made to fail at the
     chunk ends where fail_when(solver) says so; returns the solver, the failed steps and the start totals."""

@@ -297,3 +297,73 @@ def test_host_copies_hold_the_live_particles_only_and_are_copies():
     full = {k: getattr(P, k).numpy() for k in P.fields}
     for k, v in P.to_numpy().items():  # no rows cross, but each field keeps its shape and type
         assert v.shape == (0,) + full[k].shape[1:] and v.dtype == full[k].dtype, k
+
+
+@pytest.mark.parametrize("dim,periodic", [(2, (True, False)), (3, (False, True, False))])
+@pytest.mark.parametrize("gather", [False, True])
+def test_kept_lists_hold_every_pair_within_their_reach(dim, periodic, gather):
+    """List reuse (NeighborSearch(reuse=True), update(reuse=True)): after small moves the lists are kept, and they
+    hold every pair (a, b) closer than SUPPORT max(reach_a, reach_b) at the new positions, reach being the largest h
+    the density pass may then give (kernels/grid.py reuse_reach); after large moves they are built afresh, equal to
+    the brute-force lists, with reach = skin h. Both list builds: the CPU's half build and CUDA's gather."""
+    from warpsph.neighbors import REUSE_ROOM
+    rng = np.random.default_rng(70 + dim)
+    n = {2: 600, 3: 700}[dim]
+    L = np.array([1.6, 1.3, 1.1][:dim])
+    vec = wp.types.vector(dim, wp.float64)
+    x = rng.uniform(0.0, 1.0, size=(n, dim)) * L
+    h0 = 0.6 * (L.prod() / n) ** (1.0 / dim)
+    h = h0 * rng.uniform(1.0, 1.5, size=n)
+    skin = 1.15
+    period = tuple(float(L[k]) if periodic[k] else 0.0 for k in range(dim))
+    ns = NeighborSearch(dim, wp.float64, n, period, (0.0,) * dim, L, h0, skin=skin, kmax=400, device="cpu",
+                        sub=None if gather else 2, gather=gather, reuse=True)
+
+    def wrap(y):
+        for k in range(dim):
+            if period[k] > 0:
+                y[:, k] %= period[k]
+        return y
+
+    ns.update(wp.array(x, dtype=vec, device="cpu"), wp.array(h, dtype=wp.float64, device="cpu"), n, reuse=True)
+    assert ns.builds.numpy().tolist() == [1, 1]  # the first update builds
+    first = ns.pairs_numpy(n)
+    assert first == brute_pairs(x, h, period, skin)
+    # small moves (some across a periodic boundary) and h changes of a part in 100: the lists are kept
+    u = rng.standard_normal((n, dim))
+    step = 0.02 * h[:, None] * u / np.linalg.norm(u, axis=1, keepdims=True)
+    x1 = wrap(x + step)
+    h1 = h * rng.uniform(0.99, 1.01, size=n)
+    ns.update(wp.array(x1, dtype=vec, device="cpu"), wp.array(h1, dtype=wp.float64, device="cpu"), n, reuse=True)
+    assert ns.builds.numpy().tolist() == [1, 2]
+    assert ns.pairs_numpy(n) == first
+    reach = ns.reach.numpy()[:n]
+    assert np.all(reach >= REUSE_ROOM * h1) and np.all(reach < skin * h)
+    needed = brute_pairs(x1, reach, period, 1.0)
+    assert sum(len(s) for s in needed) > sum(len(s) for s in brute_pairs(x1, h1, period, 1.0))
+    assert all(needed[a] <= first[a] for a in range(n))
+    # a stream with a shear, from the build's positions: every particle moves 0.6 h along x, and the moves differ by
+    # 0.01 per unit of y across the stream: the moves' cell boxes (kernels/grid_reuse.py) keep the lists, where the bound
+    # d_a + D would not, and they still hold every pair in reach
+    y = x[:, 1] - x[:, 1].mean()
+    shear = np.zeros_like(x)
+    shear[:, 0] = 0.6 * h0 + 0.01 * y
+    xs = wrap(x + shear + 0.01 * h0 * rng.uniform(-1.0, 1.0, size=x.shape))
+    ns2 = NeighborSearch(dim, wp.float64, n, period, (0.0,) * dim, L, h0, skin=skin, kmax=400, device="cpu",
+                         sub=None if gather else 2, gather=gather, reuse=True)
+    ns2.update(wp.array(x, dtype=vec, device="cpu"), wp.array(h, dtype=wp.float64, device="cpu"), n, reuse=True)
+    ns2.update(wp.array(xs, dtype=vec, device="cpu"), wp.array(h, dtype=wp.float64, device="cpu"), n, reuse=True)
+    assert ns2.builds.numpy().tolist() == [1, 2]
+    reach = ns2.reach.numpy()[:n]
+    assert np.all(reach >= REUSE_ROOM * h) and np.all(reach < skin * h)
+    needed = brute_pairs(xs, reach, period, 1.0)
+    assert all(needed[a] <= first[a] for a in range(n))
+    # moves of 0.3 h: rebuilt, the brute-force lists at the new positions, reach back to skin h
+    x2 = wrap(x1 + 15.0 * step)
+    ns.update(wp.array(x2, dtype=vec, device="cpu"), wp.array(h1, dtype=wp.float64, device="cpu"), n, reuse=True)
+    assert ns.builds.numpy().tolist() == [2, 3]
+    assert ns.pairs_numpy(n) == brute_pairs(x2, h1, period, skin)
+    assert np.array_equal(ns.reach.numpy()[:n], h1 * skin)
+    # an update that may not reuse builds whatever the moves
+    ns.update(wp.array(x2, dtype=vec, device="cpu"), wp.array(h1, dtype=wp.float64, device="cpu"), n)
+    assert ns.builds.numpy().tolist() == [3, 4]

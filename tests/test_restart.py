@@ -33,6 +33,31 @@ def test_restart_is_bit_for_bit(tmp_path, name):
         assert np.array_equal(a[k], b[k]), (k, float(np.max(np.abs(np.asarray(a[k], float) - np.asarray(b[k], float)))))
 
 
+@pytest.mark.parametrize("name", ["cylinder_adapt", "dmr_shock_adapt"])
+def test_restart_with_kept_lists_is_bit_for_bit(tmp_path, name):
+    """list_reuse=True: every chunk starts from freshly built lists, so a restart (and a redone chunk) lists what the
+    run did, bit for bit, through walls, inflow, outflow, driven layers and adaptivity between chunks."""
+    path, params, t_end = CASES[name]
+    prm = dict(params, t_end=t_end, output_dt=0.5 * t_end)
+
+    def scene():
+        sc = build_scene(os.path.join(SCENES, path), prm)
+        sc.options.update(list_reuse=True)
+        return sc
+
+    full, part = tmp_path / "full", tmp_path / "part"
+    s = run_scene(scene(), str(full), device="cpu", progress=False)
+    builds, updates = s.nb.builds.numpy()
+    assert builds < updates
+    shutil.copytree(full, part)
+    os.remove(part / f"{s.scene.name}_00002.h5")
+    run_scene(scene(), str(part), device="cpu", progress=False, restart=str(part / f"{s.scene.name}_00001.h5"))
+    a, b = io.load(str(full / f"{s.scene.name}_00002.h5")), io.load(str(part / f"{s.scene.name}_00002.h5"))
+    assert a["attrs"]["step"] == b["attrs"]["step"]
+    for k in ("x", "v", "m", "e", "rho", "h", "alpha", "id", "tag"):
+        assert np.array_equal(a[k], b[k]), k
+
+
 @pytest.mark.parametrize("case", [
     ("shock_tube.py", {"nx": 100}, 0.05),
     ("double_mach.py", {"ny": 20, "adapt": True, "adapt_shock": True}, 0.008),

@@ -19,6 +19,7 @@ def all_modules(dims=(1, 2, 3), dtypes=(wp.float32, wp.float64), kernels=KERNEL_
     from warpsph.kernels.grid import grid_kernels
     from warpsph.kernels.grid_fine import grid_fine_kernels
     from warpsph.kernels.grid_half import grid_half_kernels
+    from warpsph.kernels.grid_reuse import reuse_kernels
     from warpsph.kernels.integrate import integrate_kernels
 
     mods = {}
@@ -32,6 +33,7 @@ def all_modules(dims=(1, 2, 3), dtypes=(wp.float32, wp.float64), kernels=KERNEL_
         add(grid_kernels(dim, dt))
         add(grid_half_kernels(dim, dt))
         add(grid_fine_kernels(dim, dt))
+        add(reuse_kernels(dim, dt))
         add(integrate_kernels(dim, dt))
         add(open_kernels(dim, dt))
         for kern in kernels:

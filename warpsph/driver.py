@@ -72,6 +72,8 @@ def advance_to(s, t_target, progress=None):
             safe_point(s)
         checkpoint(s)
         while True:
+            if s.nb.reuse:
+                s.nb.force()  # each chunk starts from fresh lists: a restart, or a redo, lists the same pairs
             run_steps(s, chunk)
             try:
                 synced = s.sync(progress)

@@ -6,10 +6,14 @@ from warpsph.kernels.common import SUPPORT
 from warpsph.kernels.grid import STATUS_PERIOD_TOO_SMALL, SUB_CAP, SUB_CAP_GATHER, SUB_CPU, SUB_CUDA, grid_kernels
 from warpsph.kernels.grid_fine import grid_fine_kernels
 from warpsph.kernels.grid_half import grid_half_kernels
+from warpsph.kernels.grid_reuse import reuse_kernels
 from warpsph.launches import forget, launch
 
 
 H_RANGE_RUN = 64  # h values each thread of the h-range pass reduces before its atomic
+# list reuse: a build is due once any h comes within this factor of the largest h its list still holds (its reach,
+# kernels/grid_reuse.py): room for h to grow inside the next evaluation (a time step moves h by 1e-4 to 1e-2 of itself)
+REUSE_ROOM = 1.05
 
 
 def _table(dim, period, extent, R0, size, budget):
@@ -45,10 +49,13 @@ class NeighborSearch:
     search radius while h spreads over at most a factor 2, beyond it cells narrowed down to R / cap
     (kernels/grid_fine.py; cap: SUB_CAP_GATHER[dim] unless given). Else (the CPU's default) each pair is found once
     (kernels/grid_half.py).
+    reuse: keep a list while it holds every pair (kernels/grid_reuse.py): `update(..., reuse=True)` decides
+    on the device and builds only where due; `reach` then bounds each h (kernels/density.py). Every other update
+    builds. `builds` counts (builds, evaluations) of the reusing updates.
     """
 
     def __init__(self, dim, dtype, capacity, period, origin, extent, h_hint, skin=1.15, kmax=None,
-                 device=None, sub=None, gather=None, cap=None):
+                 device=None, sub=None, gather=None, cap=None, reuse=False):
         self.dim, self.dtype = dim, dtype
         self.device = wp.get_device(device)
         self.gather = self.device.is_cuda if gather is None else bool(gather)
@@ -95,6 +102,12 @@ class NeighborSearch:
         self.end = wp.zeros(self.table, dtype=wp.int32, device=dev)
         self.hcell = wp.zeros(self.table if self.sub_cap > 1 else 1, dtype=wp.float32, device=dev)
         self.maxcount = wp.zeros(1, dtype=wp.int32, device=dev)
+        self.reuse = bool(reuse)
+        self.kr = reuse_kernels(dim, dtype) if self.reuse else None
+        self.stale = wp.ones(1, dtype=wp.int32, device=dev)  # 1: the next update builds (always, without reuse)
+        self.dmax = wp.zeros(1, dtype=dtype, device=dev)
+        self.builds = wp.zeros(2, dtype=wp.int32, device=dev)
+        self.fold = wp.zeros(1, dtype=wp.int32, device=dev)
         self._alloc(self.capacity)
 
     def _alloc(self, capacity):
@@ -113,6 +126,17 @@ class NeighborSearch:
             self.nbr_rows = wp.zeros((capacity, self.kmax), dtype=wp.int32, device=dev)
             self.nbr = self.nbr_rows.transpose()
         self.count = wp.zeros(capacity, dtype=wp.int32, device=dev)
+        if self.reuse:
+            # the positions and h of the last build, the moves since and the largest h each list holds
+            self.x0 = wp.zeros(capacity, dtype=self.vec, device=dev)
+            self.h0 = wp.zeros(capacity, dtype=self.dtype, device=dev)
+            self.delta = wp.zeros(capacity, dtype=self.vec, device=dev)
+            self.moved = wp.zeros(capacity, dtype=self.dtype, device=dev)
+            self.reach = wp.zeros(capacity, dtype=self.dtype, device=dev)
+            # each bucket's box of the moves (kernels/grid_reuse.py)
+            self.box_lo = wp.zeros(self.table, dtype=self.vec, device=dev)
+            self.box_hi = wp.zeros(self.table, dtype=self.vec, device=dev)
+            self.stale.fill_(1)
         if dev.is_cuda:
             # the radix sort's scratch grown here, for every count up to the capacity: a sort inside a captured step
             # must not grow it there (NVIDIA/warp issue 1373; docs/decisions/step-capture.md)
@@ -149,6 +173,10 @@ class NeighborSearch:
         """After the particle data was permuted into sorted order, the sorted order is the identity."""
         launch(self.k.identity_index, dim=n, inputs=[self.idx], device=self.device)
 
+    def force(self):
+        """The next update builds (the particle set or order changed, or a chunk starts: see warpsph.driver)."""
+        self.stale.fill_(1)
+
     def build(self, x, h, n, halo=0):
         """Fill nbr/count for the first n particles (call sort first; the halo particles after them, sorted too, are
         listed as neighbours). On the CPU each pair is found once (kernels/grid_half.py); the gather lists from
@@ -158,30 +186,54 @@ class NeighborSearch:
             launch(self.k.build_plain, dim=n,
                    inputs=[x, h, self.dtype(self.skin), self.period, self.origin, self.width, self.dims,
                            self.start, self.end, self.idx, self.kmax, self.nbr, self.count, self.maxcount,
-                           self.subs],
+                           self.subs, self.stale],
                    device=self.device)
             if self.sub_cap > 1:
                 launch(self.kf.build_fine, dim=n,
                        inputs=[x, h, self.dtype(self.skin), self.period, self.origin, self.width, self.dims,
                                self.start, self.end, self.idx, self.kmax, self.rmax, self.subs, self.hcell,
-                               self.nbr, self.count, self.maxcount], device=self.device)
+                               self.nbr, self.count, self.maxcount, self.stale], device=self.device)
         else:
-            self.count.zero_()
+            if self.reuse:
+                launch(self.kh.zero_count, dim=n, inputs=[self.stale, self.count], device=self.device)
+            else:
+                self.count.zero_()
             launch(self.kh.build_half, dim=n + halo,
                    inputs=[x, h, self.dtype(self.skin), self.period, self.origin, self.width, self.dims,
                            self.start, self.end, self.idx, n, self.kmax, self.rmax, self.subs, self.hcell, self.nbr,
-                           self.count], device=self.device)
-            launch(self.kh.finish, dim=n, inputs=[self.kmax, self.count, self.maxcount], device=self.device)
+                           self.count, self.stale], device=self.device)
+            launch(self.kh.finish, dim=n, inputs=[self.kmax, self.count, self.maxcount, self.stale],
+                   device=self.device)
 
     def prune(self, x, h, n):
         """Drop the listed pairs outside the kernel support at the current x and h."""
         launch(self.k.prune, dim=n, inputs=[x, h, self.period, self.nbr, self.count], device=self.device)
 
-    def update(self, x, h, n, halo=0):
+    def update(self, x, h, n, halo=0, reuse=False):
         """Lists for the first n particles among the first n + halo (a rank's halo follows its own particles:
-        warpsph.domains)."""
+        warpsph.domains). reuse (with the search's reuse on, and no halo): keep the lists where they still hold
+        every pair, decided on the device."""
+        kr, dev = self.kr, self.device
         self.sort(x, h, n + halo)
+        if self.reuse:
+            if reuse and not halo:
+                self.fold.zero_()
+                launch(kr.moves, dim=n, inputs=[x, self.x0, self.period, self.origin, self.width, self.dims, self.delta,
+                                                self.moved, self.dmax, self.fold], device=dev)
+                launch(kr.boxes, dim=n, inputs=[self.keys, self.idx, n, self.delta, self.box_lo, self.box_hi],
+                       device=dev)
+                launch(kr.reach, dim=n,
+                       inputs=[x, self.origin, self.width, self.dims, self.subs, h, self.h0, self.delta, self.moved,
+                               self.dmax, self.start, self.end, self.box_lo, self.box_hi, self.hrange, self.period,
+                               self.fold, self.dtype(self.skin), self.dtype(REUSE_ROOM), self.reach, self.stale],
+                       device=dev)
+            else:
+                self.stale.fill_(1)
         self.build(x, h, n, halo)
+        if self.reuse:
+            launch(kr.commit, dim=n + halo, inputs=[x, h, self.dtype(self.skin), self.stale, self.x0, self.h0,
+                                                     self.reach], device=dev)
+            launch(kr.close, dim=1, inputs=[self.stale, self.dmax, self.builds], device=dev)
 
     def check(self):
         """Host-side check (a synchronisation): raises if a list overflowed or a period is too short."""

@@ -51,6 +51,8 @@ class SolverOptions:
     kmax: int = 0                  # neighbours per particle stored (0: chosen from dim)
     reorder_every: int = 10        # steps between reordering particle data by cell
     prune: bool = False            # after the density pass, cut the lists to the kernel support
+    list_reuse: bool = False       # keep a neighbour list for later evaluations while it holds every pair (one
+    #                                process; docs/decisions/list-reuse.md)
     # the options of the features live with them (warpsph.features): walls.WallOptions (shield,
     # ghost_volume_count) and adaptivity.AdaptOptions (ds_min, ds_max, c_r, ...); SolverOptions takes and gives
     # them by their flat names as well (opts.ds_min, SolverOptions(ds_min=...), -o ds_min=...)
@@ -148,9 +150,12 @@ class SolverOptions:
             raise WarpsphError(f"h_envelope_passes={self.h_envelope_passes!r} must be at least 1")
         if self.h_iterations < 1:
             raise WarpsphError(f"h_iterations={self.h_iterations!r} must be at least 1")
-        for name in ("prune", "fast_math", "capture", "adapt"):
+        for name in ("prune", "fast_math", "capture", "adapt", "list_reuse"):
             if not isinstance(getattr(self, name), (bool, int)) or getattr(self, name) not in (0, 1):
                 raise WarpsphError(f"solver option {name}={getattr(self, name)!r} must be true or false")
+        if self.list_reuse and self.prune:
+            raise WarpsphError("solver options list_reuse=true and prune=true exclude each other: a pruned list "
+                               "holds only the pairs of one evaluation")
         if not (0 <= self.alpha_min <= self.alpha_max):
             raise WarpsphError(f"need 0 <= alpha_min ({self.alpha_min}) <= alpha_max ({self.alpha_max})")
 

@@ -11,6 +11,8 @@
 """
 import math
 
+import sys
+
 import numpy as np
 import warp as wp
 
@@ -100,8 +102,14 @@ class Solver:
         self.lo = self.vec(*[lo for lo, _ in scene.domain])
         extent = [hi - lo for lo, hi in scene.domain]
         h0 = float(np.median(np.asarray(fields["h"], dtype=np.float64)))
+        # list reuse on one process (several ranks plan their halo with every list: rebuilt every evaluation)
+        self.reuse_lists = bool(opts.list_reuse) and self.comm is None
+        if opts.list_reuse and self.comm is not None and self.comm.rank == 0:
+            print(f"warpsph: note: list_reuse is for one process; on {self.comm.size} ranks the neighbour lists are "
+                  f"rebuilt every evaluation", file=sys.stderr, flush=True)
         self.nb = NeighborSearch(dim, self.dtype, cap, scene.period, [lo for lo, _ in scene.domain], extent,
-                                 h0, skin=opts.skin, kmax=opts.kmax or None, device=self.device)
+                                 h0, skin=opts.skin, kmax=opts.kmax or None, device=self.device,
+                                 reuse=self.reuse_lists)
         fm = bool(opts.fast_math) and self.dtype == wp.float32 and self.device.is_cuda
         self.kd = density_kernels(dim, self.dtype, opts.kernel, fm)
         self.kg = gradient_kernels(dim, self.dtype, opts.kernel, opts.reconstruction, fm)
@@ -299,7 +307,8 @@ class Solver:
             return True
         return False
 
-    def update_lists(self):
-        """Sort into cells and list the neighbours of this rank's particles (its halo among them)."""
+    def update_lists(self, reuse=False):
+        """Sort into cells and list the neighbours of this rank's particles (its halo among them). reuse (the
+        evaluation's own update, with the list_reuse option): keep the lists where they still hold every pair."""
         p = self.particles
-        self.nb.update(p.x, p.h, p.n, halo=self.n_halo)
+        self.nb.update(p.x, p.h, p.n, halo=self.n_halo, reuse=reuse)

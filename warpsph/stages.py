@@ -32,7 +32,7 @@ Eval = namedtuple("Eval", "want_dt switch rebuild init_switch")
 
 def neighbours(s, ev):
     if ev.rebuild:
-        s.update_lists()
+        s.update_lists(reuse=s.reuse_lists)
 
 
 def halo_state(s, ev):
@@ -74,6 +74,12 @@ def halo_gradients(s, ev):
     s.halo.exchange(arrays, p.n)
 
 
+def reach(s):
+    """The density kernels' last two inputs: the largest h each kept list holds and 1 with list reuse; else h at
+    the evaluation's start times the skin (an unused array and 0)."""
+    return (s.nb.reach, 1) if s.nb.reuse else (s.hlim, 0)
+
+
 def density(s, ev=None):
     """Newton iterations for h on the number density (Hopkins), then the summation density at that h."""
     p, o, dev = s.particles, s.opts, s.device
@@ -85,7 +91,7 @@ def density(s, ev=None):
         launch(s.kd.newton, dim=p.n,
                inputs=[p.x, p.m, s.nb.nbr, s.nb.count, s.period, s.dtype(o.eta), s.hlim, s.dtype(o.skin),
                        s.dtype(o.h_tol), final, s.clock, s.dtype(s.h_cap), s.ncap, count_ghost_volume, p.tag, p.vol,
-                       p.h, p.rho, s.numden, s.conv, s.nfail], device=dev)
+                       p.h, p.rho, s.numden, s.conv, s.nfail, *reach(s)], device=dev)
 
 
 def h_envelope(s, ev=None):
@@ -99,7 +105,8 @@ def h_envelope(s, ev=None):
         if k and s.comm is not None:
             s.halo.exchange([src], p.n)  # the halo's envelope of the pass before, as its owners found it
         launch(s.kd.envelope, dim=p.n, inputs=[p.x, src, s.nb.nbr, s.nb.count, s.period, s.dtype(o.h_envelope),
-                                               s.hlim, s.dtype(o.skin), s.dtype(s.h_cap), p.tag, dst], device=dev)
+                                               s.hlim, s.dtype(o.skin), s.dtype(s.h_cap), p.tag, dst, *reach(s)],
+               device=dev)
         src, dst = dst, src
     if src is not p.h:
         wp.copy(p.h, src, count=p.n)
