@@ -3,7 +3,8 @@
 Each pass evaluates, for every particle not yet converged, the number density
 n_a = sum_b W(x_ab, h_a) (self included), its first and second h-derivatives and rho_a = sum_b m_b W(x_ab, h_a)
 with its two, at the current h_a, then takes one Newton step s = -F / F' on F(h) = n(h) (h / eta)^d - 1 = 0,
-limited to a factor [0.8, 1.25] per step and to the range covered by the neighbour list. A particle is converged
+limited to a factor [0.8, 1.25] per step and to the range covered by the neighbour list (skin times h at the start
+of the evaluation, or a kept list's reach: kernels/grid_reuse.py). A particle is converged
 when the step is below tol * h, or when the step is at most STEP2 h and its own error, F'' s^2 / (2 F') (the
 distance from h + s to the root, to O(s^3)), is below tol * h: it then takes that step less its error, and rho and
 n are carried to the new h by their h-derivatives to second order (error O(dh^3)), so h never lags the flow by the
@@ -18,7 +19,7 @@ fluid layer's h to about 0.76 of the interior's.
 
 `envelope` (solver option h_envelope = s > 0) then raises h to an upper Lipschitz envelope over the fluid
 neighbours, h_a = max(h_a, max_b (h_b - s |x_ab|)), one neighbour ring per pass, never past the list's reach
-(skin times h at the start of the evaluation), and `rho_at_h` sums the density again at that h. Across a jump in
+(skin times h at the start of the evaluation; a kept list's own, kernels/grid_reuse.py), and `rho_at_h` sums the density again at that h. Across a jump in
 particle mass (a split front, a refined band's edge) h from the number density halves within a kernel width; the
 fine side's kernels then sample the coarse particles too sparsely, and the interface pulls on the fine side with
 a net force of 5 % of p (1D 2:1 jump at rest). With s = 0.1 the coarse h reaches some ten fine spacings into the

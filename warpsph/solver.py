@@ -10,7 +10,6 @@
 `describe()` (what `warpsph run --dry-run` prints) lists the stages from the same lists the steps run.
 """
 import math
-
 import sys
 
 import numpy as np
