@@ -139,10 +139,9 @@ def density_kernels(dim, dtype, kernel, fast_math=False):
                     wp.atomic_add(ncap, 0, 1)
             hn = hcap
         hn = wp.clamp(hn, dtype(0.8) * ha, dtype(1.25) * ha)
+        hn = wp.min(hn, hlim[a] * skin)
         if reuse != 0:
-            hn = wp.min(hn, reach[a])  # the largest h a kept list holds (kernels/grid.py reuse_reach)
-        else:
-            hn = wp.min(hn, hlim[a] * skin)
+            hn = wp.min(hn, reach[a])  # and the largest h a kept list holds (kernels/grid_reuse.py)
         if done:
             # take the last (small) step too, so h never lags the flow by up to tol * h, and carry rho and n to the
             # new h to second order (the residual is O(dh^3))
@@ -181,7 +180,7 @@ def density_kernels(dim, dtype, kernel, fast_math=False):
             # within the neighbour list's reach, and the periodic box's cap
             reach_a = hlim[a] * skin
             if reuse != 0:
-                reach_a = reach[a]
+                reach_a = wp.min(reach_a, reach[a])
             ha = wp.min(wp.min(ha, reach_a), wp.max(hcap, h_in[a]))
         h_out[a] = ha
 

@@ -11,7 +11,7 @@ held to skin hmax). Two bounds, the smaller taken:
 - the farthest corner, from delta_a, of the box that holds the moves of each such cell's particles (`boxes`):
   gas that streams moves its neighbours along with it, so in a supersonic stream this one is the tighter.
 b's side is alike (the cells are neighbours both ways), so the lists stay complete for both kernels of a pair and
-symmetric. The Newton pass for h stops at the reach (kernels/density.py). A build is due (the flag `stale`) once
+symmetric. The Newton pass for h stops at the reach as well as at skin h (kernels/density.py). A build is due (the flag `stale`) once
 any particle's h comes within the factor `room` of its reach; the list kernels return at once while it is clear.
 """
 import functools
