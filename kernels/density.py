@@ -19,11 +19,12 @@ fluid layer's h to about 0.76 of the interior's.
 
 `envelope` (solver option h_envelope = s > 0) then raises h to an upper Lipschitz envelope over the fluid
 neighbours, h_a = max(h_a, max_b (h_b - s |x_ab|)), one neighbour ring per pass, never past the list's reach
-(skin times h at the start of the evaluation; a kept list's own, kernels/grid_reuse.py), and `rho_at_h` sums the density again at that h. Across a jump in
-particle mass (a split front, a refined band's edge) h from the number density halves within a kernel width; the
-fine side's kernels then sample the coarse particles too sparsely, and the interface pulls on the fine side with
-a net force of 5 % of p (1D 2:1 jump at rest). With s = 0.1 the coarse h reaches some ten fine spacings into the
-fine side, and that force falls below 0.1 % of p (docs/decisions/h-envelope.md).
+(skin times h at the start of the evaluation; a kept list's own, kernels/grid_reuse.py), and `rho_at_h` sums the
+density again at that h. Across a jump in particle mass (a split front, a refined band's edge) h from the number
+density halves within a kernel width; the fine side's kernels then sample the coarse particles too sparsely, and
+the interface pulls on the fine side with a net force of 5 % of p (1D 2:1 jump at rest). With s = 0.1 the coarse h
+reaches some ten fine spacings into the fine side, and that force falls below 0.1 % of p
+(docs/decisions/h-envelope.md).
 """
 import functools
 from types import SimpleNamespace

@@ -175,5 +175,5 @@ def grid_half_kernels(dim, dtype):
         if stale[0] != 0:
             count[wp.tid()] = 0
 
-    return SimpleNamespace(build_half=build_half, finish=finish, zero_count=zero_count, stencil_cell=stencil_cell, stencil_gap=stencil_gap,
-                           pad3=pad3, unwrapped_cell=unwrapped_cell)
+    return SimpleNamespace(build_half=build_half, finish=finish, zero_count=zero_count, stencil_cell=stencil_cell,
+                           stencil_gap=stencil_gap, pad3=pad3, unwrapped_cell=unwrapped_cell)

@@ -11,8 +11,9 @@ held to skin hmax). Two bounds, the smaller taken:
 - the farthest corner, from delta_a, of the box that holds the moves of each such cell's particles (`boxes`):
   gas that streams moves its neighbours along with it, so in a supersonic stream this one is the tighter.
 b's side is alike (the cells are neighbours both ways), so the lists stay complete for both kernels of a pair and
-symmetric. The Newton pass for h stops at the reach as well as at skin h (kernels/density.py). A build is due (the flag `stale`) once
-any particle's h comes within the factor `room` of its reach; the list kernels return at once while it is clear.
+symmetric. The Newton pass for h stops at the reach as well as at skin h (kernels/density.py). A build is due (the
+flag `stale`) once any particle's h comes within the factor `room` of its reach; the list kernels return at once
+while it is clear.
 """
 import functools
 from types import SimpleNamespace
@@ -21,6 +22,7 @@ import warp as wp
 
 from .common import SUPPORT, geometry, module_name, vec_t
 from .grid import grid_kernels
+
 
 @functools.lru_cache(maxsize=None)
 def reuse_kernels(dim, dtype):

@@ -343,8 +343,8 @@ def test_kept_lists_hold_every_pair_within_their_reach(dim, periodic, gather):
     assert sum(len(s) for s in needed) > sum(len(s) for s in brute_pairs(x1, h1, period, 1.0))
     assert all(needed[a] <= first[a] for a in range(n))
     # a stream with a shear, from the build's positions: every particle moves 0.6 h along x, and the moves differ by
-    # 0.01 per unit of y across the stream: the moves' cell boxes (kernels/grid_reuse.py) keep the lists, where the bound
-    # d_a + D would not, and they still hold every pair in reach
+    # 0.01 per unit of y across the stream: the moves' cell boxes (kernels/grid_reuse.py) keep the lists, where the
+    # bound d_a + D would not, and they still hold every pair in reach
     y = x[:, 1] - x[:, 1].mean()
     shear = np.zeros_like(x)
     shear[:, 0] = 0.6 * h0 + 0.01 * y
