@@ -477,3 +477,19 @@ def test_a_dry_run_on_ranks_prints_the_halo_stages_a_rank_runs(tmp_path):
     pos = [stages[0].find(name) for name in order]
     assert all(p >= 0 for p in pos) and pos == sorted(pos), stages[0]
     assert "ranks      2" in r.stdout
+
+
+@needs_mpi
+def test_list_reuse_on_ranks_builds_the_lists_every_evaluation(tmp_path):
+    """list_reuse keeps lists on one process only: several ranks plan their halo with every list, so there the lists
+    are built every evaluation (the run is the one without the option, bit for bit), and rank 0 says so once."""
+    args = ["wall_shock", "-p", "dim=2", "-p", "nx=30", "--t-end", "0.05", "--output-dt", "0.05"]
+    plain = run(args, 2, tmp_path / "plain")
+    kept = run(args + ["-o", "list_reuse=true"], 2, tmp_path / "kept")
+    note = "list_reuse is for one process; on 2 ranks the neighbour lists are rebuilt every evaluation"
+    assert kept.stderr.count(note) == 1 and note not in plain.stderr, kept.stderr
+    last = snaps(tmp_path / "plain", "wall_shock")[-1]
+    a, b = by_id(tmp_path / "plain" / last), by_id(tmp_path / "kept" / last)
+    assert a["attrs"]["step"] == b["attrs"]["step"] > 10
+    for k in STATE:
+        assert np.array_equal(a[k], b[k]), k
