@@ -304,7 +304,7 @@ def test_host_copies_hold_the_live_particles_only_and_are_copies():
 def test_kept_lists_hold_every_pair_within_their_reach(dim, periodic, gather):
     """List reuse (NeighborSearch(reuse=True), update(reuse=True)): after small moves the lists are kept, and they
     hold every pair (a, b) closer than SUPPORT max(reach_a, reach_b) at the new positions, reach being the largest h
-    the density pass may then give (kernels/grid.py reuse_reach); after large moves they are built afresh, equal to
+    the density pass may then give (kernels/grid_reuse.py); after large moves they are built afresh, equal to
     the brute-force lists, with reach = skin h. Both list builds: the CPU's half build and CUDA's gather."""
     from warpsph.neighbors import REUSE_ROOM
     rng = np.random.default_rng(70 + dim)
