@@ -6,12 +6,12 @@
 Each case (`benchmarks.run_costs`' cases at its sizes, and a Sedov blast in a periodic box) runs to its t_end from
 the Python API (`Solver.advance_to`: the scene's options, the default integrator, no snapshots), first with the
 lists built every evaluation (skin 1.15, the default), then with `list_reuse` at each skin of `--skins`, in
-`--rounds` alternated rounds (the table gives each variant's shortest wall time). A kept list is rebuilt once any
-particle's h comes within 5 % of the largest h it still holds (kernels/grid_reuse.py), and at every
-chunk's start (warpsph.driver). The table gives the wall time after `initialise`, the steps, the lists built per
-evaluation (the search's own counters) and how far the answer moved: the largest difference in rho over the
-particles both runs hold at the end (by id), relative to the largest rho. Every kernel module is loaded before
-the timed runs.
+`--rounds` alternated rounds after one untimed run (the table gives each variant's shortest wall time). A kept
+list is rebuilt once any particle's h comes within 5 % of the largest h it still holds (kernels/grid_reuse.py),
+and at every chunk's start (warpsph.driver). The table gives the wall time after `initialise`, the steps, the
+lists built per evaluation (the search's own counters) and how far the answer moved: the largest difference in
+rho over the particles both runs hold at the end (by id), relative to the largest rho. Every kernel module is
+loaded before the timed runs.
 """
 import argparse
 import os
@@ -84,6 +84,7 @@ def main(argv=None):
              "lists | rho's largest difference (particles only in one run) |",
              "|---|---|---|---|---|---|---|---|---|"]
     for case in a.cases.split(","):
+        run_case(case, a.device, a.size, *variants[0])  # untimed: the device's warm-up (allocations, first loads)
         best = {}
         for _ in range(a.rounds):
             for v in variants:
