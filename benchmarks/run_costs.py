@@ -61,7 +61,7 @@ def load_modules(sc, dev):
     o = sc.options
     dtype = wp.float32 if o.precision == "float32" else wp.float64
     for mod in all_modules(dims=(sc.dim,), dtypes=(dtype,), kernels=(o.kernel,), orders=(o.reconstruction,),
-                           fast_math=bool(getattr(o, "fast_math", False))).values():
+                           fast_math=bool(getattr(o, "fast_math", False)), packed=o.force_pass == "packed").values():
         mod.load(dev)
 
 

@@ -2,7 +2,8 @@
 
   python -m benchmarks.throughput [--device cuda] [--dims 2,3] [--sizes 1e5,1e6,4e6] [--precisions float32,float64]
                                   [--steps 20] [--repeats 3] [--graph] [--fast-math 0,1] [--integrators auto,rk2] [--adapt 0,1]
-                                  [--kernels K] [--record]
+                                  [--list-reuse 0,1] [--force-passes auto,packed] [--kernels K]
+                                  [--record]
 
 A periodic box of gas at rest plus a weak random velocity field (every stage does its full work;
 nothing is skipped for a quiet state). For each case: particle-steps per second (one particle
@@ -30,7 +31,8 @@ from warpsph.scene import Scene, SolverOptions
 from warpsph.solver import Solver
 
 
-def box_scene(dim, N, precision, prune=False, fast_math=False, integrator="auto", adapt=False, reuse=False):
+def box_scene(dim, N, precision, prune=False, fast_math=False, integrator="auto", adapt=False, reuse=False,
+              force_pass="auto"):
     n = int(round(N ** (1.0 / dim)))
     dx = 1.0 / n
     axes = [(np.arange(n, dtype=np.float64) + 0.5) * dx for _ in range(dim)]
@@ -43,7 +45,7 @@ def box_scene(dim, N, precision, prune=False, fast_math=False, integrator="auto"
     # adapt: the arrays and headroom of an adaptive run (volume adaptivity at the box's spacing: nothing
     # splits or merges, and the timed steps are the plain steps between adaptivity passes)
     opts = SolverOptions(precision=precision, prune=prune, fast_math=fast_math, integrator=integrator, adapt=adapt,
-                         adapt_shock=False, list_reuse=reuse)
+                         adapt_shock=False, list_reuse=reuse, force_pass=force_pass)
     return Scene(name="box", dim=dim, domain=tuple((0.0, 1.0) for _ in range(dim)), periodic=(True,) * dim,
                  gamma=1.4, t_end=1e9, particles={"x": x, "v": v, "m": np.full(M, dx ** dim), "e": np.full(M, 2.5),
                                                   "rho": np.ones(M)}, options=opts)
@@ -104,8 +106,8 @@ def stage_times(s, reps=3):
 
 
 def run(dim, N, precision, device, steps, graph, prune=False, fast_math=False, integrator="auto", adapt=False,
-        repeats=1, kernels=0, reuse=False):
-    sc = box_scene(dim, N, precision, prune, fast_math, integrator, adapt, reuse)
+        repeats=1, kernels=0, reuse=False, force_pass="auto"):
+    sc = box_scene(dim, N, precision, prune, fast_math, integrator, adapt, reuse, force_pass)
     s = Solver(sc, device=device)
     s.initialise()
     c = s.clock.numpy()
@@ -154,7 +156,7 @@ def run(dim, N, precision, device, steps, graph, prune=False, fast_math=False, i
     rate = n * steps / wall
     st = stage_times(s)
     return {"N": n, "rate": rate, "wall": wall, "spread": (n * steps / max(walls), n * steps / min(walls)), "stages": st, "bytes_pp": device_bytes(s) / n,
-            "floor_pp": floor_bytes(s), "graph": captured is not None, "built": built, "K": float(np.mean(s.nb.count.numpy()[:n]))}
+            "floor_pp": floor_bytes(s), "force_pass": s.force_pass, "graph": captured is not None, "built": built, "K": float(np.mean(s.nb.count.numpy()[:n]))}
 
 
 def main(argv=None):
@@ -176,6 +178,9 @@ def main(argv=None):
     ap.add_argument("--adapt", default="0", help="0, 1 or 0,1: with an adaptive run's arrays and headroom")
     ap.add_argument("--list-reuse", default="0", help="0, 1 or 0,1: the solver option list_reuse (lists kept while "
                                                       "they hold every pair)")
+    ap.add_argument("--force-passes", default="auto",
+                    help="the solver option force_pass, or a list: auto (the backend's default: half on the CPU, "
+                         "gather on CUDA), half, gather, packed (the gather from packed neighbour records)")
     ap.add_argument("--kernels", type=int, default=0, metavar="K",
                     help="CUDA: print the K kernels with the most device time over one more block of steps")
     a = ap.parse_args(argv)
@@ -186,25 +191,26 @@ def main(argv=None):
     print(f"{header(a.device)}; measured copy bandwidth {bw / 1e9:.0f} GB/s")
     lines = [f"### Throughput ({a.device})", "", f"{header(a.device)}; measured device copy bandwidth "
              f"{bw / 1e9:.0f} GB/s", "",
-             "| dim | precision | N | integrator | adaptive arrays | prune | fast math | kept lists (built / "
-             "evaluations) | mean neighbours | particle-steps/s | "
+             "| dim | precision | N | integrator | force pass | adaptive arrays | prune | fast math | kept lists "
+             "(built / evaluations) | mean neighbours | particle-steps/s | "
              "slowest-fastest block | step [ms] | graph | "
              "device bytes/particle | floor bytes/particle-step | achieved fraction of floor | "
              "neighbours (sort + lists) / sort alone / density / [prune] / gradients / forces [ms] |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for dim in [int(d) for d in a.dims.split(",")]:
         for prec in a.precisions.split(","):
-            variants = [(int(float(x)), int(q), int(fm), ig, int(ad), int(ru)) for x in a.sizes.split(",")
+            variants = [(int(float(x)), int(q), int(fm), ig, int(ad), int(ru), fp) for x in a.sizes.split(",")
                         for q in a.prune.split(",") for fm in a.fast_math.split(",") for ig in a.integrators.split(",")
-                        for ad in a.adapt.split(",") for ru in a.list_reuse.split(",")]
-            for N, pr, fm, ig, ad, ru in variants:
+                        for ad in a.adapt.split(",") for ru in a.list_reuse.split(",")
+                        for fp in a.force_passes.split(",")]
+            for N, pr, fm, ig, ad, ru, fp in variants:
                 if ru and pr:
                     continue
                 if fm and prec != "float32":
                     continue
                 try:
                     r = run(dim, N, prec, a.device, a.steps, a.graph, bool(pr), bool(fm), ig, bool(ad), a.repeats,
-                            a.kernels, bool(ru))
+                            a.kernels, bool(ru), fp)
                 except Exception as exc:
                     print(f"dim {dim} {prec} N {N}: failed: {type(exc).__name__}: {exc}")
                     continue
@@ -212,11 +218,11 @@ def main(argv=None):
                 floor_t = r["floor_pp"] * r["N"] / bw
                 frac = floor_t / (step_ms / 1e3)
                 st = " / ".join(f"{v * 1e3:.2f}" for v in r["stages"].values())
-                print(f"dim {dim} {prec} N {r['N']} {ig} adapt {ad} prune {pr} fast_math {fm}: {r['rate']:.3e} particle-steps/s, {step_ms:.2f} ms/step, "
+                print(f"dim {dim} {prec} N {r['N']} {ig} {fp} adapt {ad} prune {pr} fast_math {fm}: {r['rate']:.3e} particle-steps/s, {step_ms:.2f} ms/step, "
                       f"graph {r['graph']}, {r['bytes_pp']:.0f} B/particle, K {r['K']:.1f}, floor fraction "
                       f"{frac:.3f}, stages [ms] {st}")
                 kept = f"{r['built'][0]} / {r['built'][1]}" if ru else "no"
-                lines.append(f"| {dim} | {prec} | {r['N']} | {ig} | {'yes' if ad else 'no'} | {'yes' if pr else 'no'} | {'yes' if fm else 'no'} | {kept} | {r['K']:.1f} | {r['rate']:.3e} | "
+                lines.append(f"| {dim} | {prec} | {r['N']} | {ig} | {r['force_pass']} | {'yes' if ad else 'no'} | {'yes' if pr else 'no'} | {'yes' if fm else 'no'} | {kept} | {r['K']:.1f} | {r['rate']:.3e} | "
                              f"{r['spread'][0]:.2e}-{r['spread'][1]:.2e} | {step_ms:.2f} | "
                              f"{'yes' if r['graph'] else 'no'} | {r['bytes_pp']:.0f} | {r['floor_pp']:.0f} | "
                              f"{frac:.3f} | {st} |")

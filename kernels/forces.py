@@ -29,10 +29,14 @@ import warp as wp
 
 from .common import SUPPORT, gas, geometry, mat_t, module_name, register_cap, sph_kernel, sym_funcs, vec_t
 from .layout import DT, FLUID, T, T_TARGET
+from .records import record_kernels
 
 
 @functools.lru_cache(maxsize=None)
-def force_kernels(dim, dtype, kernel, order, fast_math=False):
+def force_kernels(dim, dtype, kernel, order, fast_math=False, packed=False):
+    """The gather pass `mi1` (and `probe`, its limiter and reconstruction on chosen pairs). With `packed`, mi1 reads
+    every neighbour's fields from its packed record (kernels/records.py) instead of their own arrays: the same
+    numbers in the same order, the same rates bit for bit."""
     K = sph_kernel(kernel, dim, dtype)
     sep = geometry(dim, dtype).separation
     G = gas(dtype)
@@ -40,7 +44,11 @@ def force_kernels(dim, dtype, kernel, order, fast_math=False):
     mat = mat_t(dim, dtype)
     SY = sym_funcs(dim, dtype)
     sym = SY.sym
-    mod = module_name(f"warpsph_forces_{dim}d_{dtype.__name__}_{kernel}_o{order}", fast_math)
+    mod = module_name(f"warpsph_forces_{dim}d_{dtype.__name__}_{kernel}_o{order}{'_packed' if packed else ''}",
+                      fast_math)
+    RK = record_kernels(dim, dtype, order)
+    NB = RK.packed if packed else RK.plain  # b's fields: NB.h(h, rec, b) is h[b], or its record's slot
+    v4 = RK.v4
 
     @wp.func
     def quad(M: mat, d: vec):
@@ -151,7 +159,7 @@ def force_kernels(dim, dtype, kernel, order, fast_math=False):
             nbr: wp.array2d(dtype=wp.int32), count: wp.array(dtype=wp.int32), period: vec,
             beta: dtype, alpha_u: dtype, eps: dtype, eta_crit: dtype, eta_fold: dtype,
             cfl: dtype, dv_cfl: dtype, want_dt: int, total: int, clock: wp.array(dtype=wp.float64),
-            tag: wp.array(dtype=wp.int32),
+            tag: wp.array(dtype=wp.int32), rec: wp.array2d(dtype=v4),
             acc: wp.array(dtype=vec), dedt: wp.array(dtype=dtype), dt_min: wp.array(dtype=dtype)):
         a = wp.tid()
         if want_dt == 2 and clock[DT] == wp.float64(0.0):
@@ -191,10 +199,10 @@ def force_kernels(dim, dtype, kernel, order, fast_math=False):
         vsmax = ca
         for k in range(count[a]):
             b = nbr[k, a]
-            hb = h[b]
+            hb = NB.h(h, rec, b)
             Rb = dtype(SUPPORT) * hb
             R = wp.max(Ra, Rb)
-            dx = sep(xa, x[b], period)
+            dx = sep(xa, NB.x(x, rec, b), period)
             r2 = wp.dot(dx, dx)
             if r2 >= R * R or r2 == dtype(0.0):
                 continue
@@ -203,23 +211,23 @@ def force_kernels(dim, dtype, kernel, order, fast_math=False):
             wa = K.Wi(r, ia)
             wb = K.Wi(r, ib)
             Ga = -SY.mul(Ca, dx) * wa
-            Gb = -SY.mul(C[b], dx) * wb
-            vab = va - v[b]
+            Gb = -SY.mul(NB.C(C, rec, b), dx) * wb
+            vab = va - NB.v(v, rec, b)
             vdx = wp.dot(vab, dx)
-            rb = rho[b]
-            pb = p[b]
-            cb = cs[b]
+            rb = NB.rho(rho, rec, b)
+            pb = NB.p(p, rec, b)
+            cb = NB.cs(cs, rec, b)
             # limiter and reconstruction of e to the midpoint (the conductivity acts on every pair)
             vh = vab
-            eh = ea - e[b]
+            eh = ea - NB.e(e, rec, b)
             if wp.static(order > 0):
-                geb = de[b]
+                geb = NB.de(de, rec, b)
                 fd = noise_factor(r, ia, ib, eta_crit, eta_fold)
                 half = dtype(0.5) * dx
                 qh = SY.monomials(half)  # d^T H d = dot(packed H, q(d)); unused (and dropped) below order 2
                 dq = dtype(0.0)
                 if wp.static(order > 1):
-                    dq = wp.dot(Hea - dde[b], qh)
+                    dq = wp.dot(Hea - NB.dde(dde, rec, b), qh)
                 eh = jump_e(eh, gea, geb, half, dq, limiter_e(gea, geb, dx, fd))
             # artificial viscosity (MAGMA2), on approaching pairs only: the heating it does,
             # (Q_a / rho_a^2) v_ab . G_a, is then never negative. Only these pairs need v reconstructed, so
@@ -244,8 +252,8 @@ def force_kernels(dim, dtype, kernel, order, fast_math=False):
                 mua = wp.min(dtype(0.0), vhdx * ia / (r2 * ia2 + eps2))
                 mub = wp.min(dtype(0.0), vhdx * ib / (r2 * ib * ib + eps2))
             Qa = ra * mua * (-ala * ca + beta * mua)
-            Qb = rb * mub * (-alpha[b] * cb + beta * mub)
-            mb = m[b]
+            Qb = rb * mub * (-NB.alpha(alpha, rec, b) * cb + beta * mub)
+            mb = NB.m(m, rec, b)
             Pa = (pa + Qa) * ira2
             Pb = (pb + Qb) / (rb * rb)
             av -= mb * (Pa * Ga + Pb * Gb)

@@ -37,6 +37,7 @@ BAD = [
     (["run", BOX, "--t-end", "-1"], "--t-end must be positive", None),
     (["run", BOX, "-o", "integrator=euler", "--dry-run"], "integrator='euler' must be 'rk2', 'kdk' or 'auto'", None),
     (["run", BOX, "-o", "cfll=0.2", "--dry-run"], "unknown solver option 'cfll'", None),
+    (["run", BOX, "-o", "force_pass=fast", "--dry-run"], "force_pass='fast' must be one of 'auto', 'half'", None),
     (["run", BOX, "-o", "capture=maybe", "--dry-run"], "solver option capture='maybe' must be true or false", None),
     (["run", BOX, "-o", "list_reuse=true", "-o", "prune=true", "--dry-run"],
      "list_reuse=true and prune=true exclude each other", None),

@@ -25,12 +25,17 @@ def random_scene(dim, n, kernel, seed, order=2):
                  options=opts)
 
 
-@pytest.mark.parametrize("dim,n,kernel,order", [
-    (1, 40, "cubic", 2), (2, 100, "cubic", 2), (2, 100, "wendland4", 1), (2, 144, "wendland2", 2), (3, 512, "cubic", 2),
+@pytest.mark.parametrize("dim,n,kernel,order,force_pass", [
+    (1, 40, "cubic", 2, "half"), (2, 100, "cubic", 2, "half"), (2, 100, "wendland4", 1, "half"),
+    (2, 144, "wendland2", 2, "half"), (3, 512, "cubic", 2, "half"),
+    # the packed gather (CUDA's force pass with force_pass "packed", launched here on the CPU)
+    (1, 40, "cubic", 2, "packed"), (2, 100, "wendland4", 1, "packed"), (3, 512, "cubic", 2, "packed"),
 ])
-def test_passes_match_reference(dim, n, kernel, order):
+def test_passes_match_reference(dim, n, kernel, order, force_pass):
     sc = random_scene(dim, n, kernel, seed=dim + n, order=order)
+    sc.options.update(force_pass=force_pass)
     s = Solver(sc, device="cpu")
+    assert s.force_pass == force_pass
     s.initialise()
     P = s.particles.to_numpy()
     x, v, e, m, h = P["x"], P["v"], P["e"], P["m"], P["h"]
@@ -129,3 +134,58 @@ def test_half_pair_force_pass_is_the_gather_pass(dim, n, order):
         assert np.allclose(half[0], a_g, rtol=1e-11, atol=1e-12 * np.abs(a_g).max())
         assert np.allclose(half[1], e_g, rtol=1e-11, atol=1e-12 * np.abs(e_g).max())
         assert half[2] == pytest.approx(float(s.dt_min.numpy()[0]), rel=1e-12)
+
+
+@pytest.mark.parametrize("dim,n,order", [(1, 40, 0), (2, 100, 2), (2, 100, 1), (3, 512, 0), (3, 512, 2)])
+def test_packed_records_give_the_gather_pass_bit_for_bit(dim, n, order):
+    """The gather pass reading every neighbour from its packed record (force_pass "packed", kernels/records.py)
+    against the same pass reading the fields' own arrays, on one state with a fifth of the particles frozen
+    buffers or ghosts: the same numbers summed in the same order, so the same rates, dE/dt and time-step limit bit
+    for bit. A record slot read from the wrong place (two fields swapped, a row off by one) changes them."""
+    import warp as wp
+    from warpsph import stages
+    from warpsph.kernels.layout import BUFFER, GHOST
+
+    out = {}
+    for fp in ("gather", "packed"):
+        sc = random_scene(dim, n, "cubic", seed=5 * dim + n, order=order)
+        sc.options.update(force_pass=fp)
+        s = Solver(sc, device="cpu")
+        s.initialise()
+        p = s.particles
+        tag = p.tag.numpy()
+        pick = np.random.default_rng(dim).choice(p.n, p.n // 5, replace=False)
+        tag[pick[::2]], tag[pick[1::2]] = BUFFER, GHOST
+        p.tag.assign(tag)
+        for total in (0, 1):
+            s._total = total
+            acc, dedt = wp.zeros_like(s.acc), wp.zeros_like(s.dedt)
+            wp.launch(s.ki.reset_dt, dim=1, inputs=[s.dt_min, s.clock], device=s.device)
+            stages.gather_forces(s, True, acc, dedt)
+            out[fp, total] = (acc.numpy()[: p.n], dedt.numpy()[: p.n], float(s.dt_min.numpy()[0]))
+    for total in (0, 1):
+        g, k = out["gather", total], out["packed", total]
+        assert np.abs(g[0]).max() > 0 and np.abs(g[1]).max() > 0
+        assert np.array_equal(g[0], k[0]) and np.array_equal(g[1], k[1]) and g[2] == k[2]
+
+
+def test_packed_force_pass_runs_a_scene_as_the_gather_does():
+    """A whole run with walls (ghosts), an inlet and outlet, and merges (the adaptive cylinder at Mach 3, 200 steps):
+    force_pass "packed" steps as "gather" does, bit for bit, through the passes that make, move and remove
+    particles (the records are packed afresh every evaluation, over every particle a list may name)."""
+    from warpsph.run import build_scene
+
+    runs = {}
+    for fp in ("gather", "packed"):
+        sc = build_scene("cylinder", {"dx": 0.05, "adapt": True})
+        sc.options.update(force_pass=fp)
+        s = Solver(sc, device="cpu")
+        s.initialise()
+        s.advance_to(0.08)
+        d = s.particles.to_numpy()
+        o = np.argsort(d["id"])
+        runs[fp] = ({k: d[k][o] for k in ("id", "x", "v", "rho", "e", "h")}, s.step_count, dict(s.stats))
+    (a, na, sa), (b, nb, sb) = runs["gather"], runs["packed"]
+    assert na == nb > 20 and sa["merges"] > 0 and sa["inflow"] > 0 and sa == sb
+    for k in a:
+        assert np.array_equal(a[k], b[k]), k

@@ -58,6 +58,27 @@ def test_cuda_sod_fast_math_matches_cpu():
 
 
 @needs_cuda
+@pytest.mark.parametrize("dim,n,precision", [(2, 400, "float64"), (3, 512, "float64"), (3, 512, "float32")])
+def test_cuda_packed_force_pass_is_the_gather(dim, n, precision):
+    """CUDA's gather pass reading packed neighbour records (force_pass "packed", kernels/records.py) against the
+    plain gather on one state: the same numbers summed in the same order (the compiler may still contract other
+    products into fused multiply-adds, so to a few units of round-off), and the same time-step limit."""
+    from tests.test_crosscheck import random_scene
+    out = {}
+    for fp in ("gather", "packed"):
+        sc = random_scene(dim, n, "cubic", seed=dim + n)
+        sc.options.update(force_pass=fp, precision=precision)
+        s = Solver(sc, device="cuda")
+        s.initialise()
+        out[fp] = (s.acc.numpy()[: s.particles.n], s.dedt.numpy()[: s.particles.n], float(s.dt_min.numpy()[0]))
+    tol = 1e-12 if precision == "float64" else 1e-5
+    for g, k in zip(out["gather"][:2], out["packed"][:2]):
+        assert np.abs(g).max() > 0
+        assert np.max(np.abs(g - k)) <= tol * np.abs(g).max()
+    assert out["gather"][2] == pytest.approx(out["packed"][2], rel=tol)
+
+
+@needs_cuda
 def test_cuda_sedov_small_runs_and_conserves():
     sc = build_scene(os.path.join(SCENES, "sedov.py"), {"n": 50, "t_end": 0.05})
     s = Solver(sc, device="cuda")

@@ -493,3 +493,17 @@ def test_list_reuse_on_ranks_builds_the_lists_every_evaluation(tmp_path):
     assert a["attrs"]["step"] == b["attrs"]["step"] > 10
     for k in STATE:
         assert np.array_equal(a[k], b[k]), k
+
+
+@needs_mpi
+def test_packed_force_pass_on_ranks_is_the_gather_bit_for_bit(tmp_path):
+    """On 2 ranks the packed records are packed over the halo too (its rows are the neighbours a rank's lists name
+    across the cut): force_pass "packed" gives the run of "gather", bit for bit, ghosts and walls included."""
+    args = ["wall_shock", "-p", "dim=2", "-p", "nx=30", "--t-end", "0.05", "--output-dt", "0.05"]
+    run(args + ["-o", "force_pass=gather"], 2, tmp_path / "gather")
+    run(args + ["-o", "force_pass=packed"], 2, tmp_path / "packed")
+    last = snaps(tmp_path / "gather", "wall_shock")[-1]
+    a, b = by_id(tmp_path / "gather" / last), by_id(tmp_path / "packed" / last)
+    assert a["attrs"]["step"] == b["attrs"]["step"] > 10
+    for k in STATE:
+        assert np.array_equal(a[k], b[k]), k

@@ -7,7 +7,8 @@ from warpsph.kernels.common import KERNEL_NAMES
 
 
 def all_modules(dims=(1, 2, 3), dtypes=(wp.float32, wp.float64), kernels=KERNEL_NAMES, orders=(0, 1, 2),
-                fast_math=False):
+                fast_math=False, packed=True):
+    """{name: module}; `packed` adds the force pass on packed neighbour records and their pack kernel."""
     from warpsph.kernels.adapt import adapt_kernels
     from warpsph.kernels.density import density_kernels
     from warpsph.kernels.open import open_kernels
@@ -21,6 +22,7 @@ def all_modules(dims=(1, 2, 3), dtypes=(wp.float32, wp.float64), kernels=KERNEL_
     from warpsph.kernels.grid_half import grid_half_kernels
     from warpsph.kernels.grid_reuse import reuse_kernels
     from warpsph.kernels.integrate import integrate_kernels
+    from warpsph.kernels.records import record_kernels
 
     mods = {}
 
@@ -45,6 +47,8 @@ def all_modules(dims=(1, 2, 3), dtypes=(wp.float32, wp.float64), kernels=KERNEL_
                 add(gradient_kernels(dim, dt, kern, order))
                 add(force_kernels(dim, dt, kern, order))
                 add(half_force_kernels(dim, dt, kern, order))
+                if packed:
+                    add(force_kernels(dim, dt, kern, order, False, True))
             if dt == wp.float32 and fast_math:
                 add(density_kernels(dim, dt, kern, True))
                 add(gradient_kernels(dim, dt, kern, 2, True))
@@ -56,6 +60,8 @@ def all_modules(dims=(1, 2, 3), dtypes=(wp.float32, wp.float64), kernels=KERNEL_
     k = status_kernel()
     mods[k.module.name] = k.module
     for dim, dt in itertools.product(dims, dtypes):
+        for order in orders if packed else ():
+            add(record_kernels(dim, dt, order))
         for kind in set(FIELDS.values()):
             k = permute_kernel(field_type(kind, dim, dt))  # defines its module's three kernels
             mods[k.module.name] = k.module

@@ -9,6 +9,8 @@ from warpsph.features.adaptivity import AdaptOptions
 from warpsph.features.walls import WallOptions
 from warpsph.kernels.common import KERNEL_NAMES
 
+FORCE_PASSES = ("auto", "half", "gather", "packed")
+
 # eta that keeps the summation-density bias on lattices below 0.5 % in 1D-3D (tests/test_density.py)
 DEFAULT_ETA = {"cubic": 1.2, "wendland2": 1.6, "wendland4": 1.5}
 
@@ -53,6 +55,9 @@ class SolverOptions:
     prune: bool = False            # after the density pass, cut the lists to the kernel support
     list_reuse: bool = False       # keep a neighbour list for later evaluations while it holds every pair (one
     #                                process; docs/decisions/list-reuse.md)
+    force_pass: str = "auto"       # "half" (each pair once, the CPU's), "gather" (one thread a particle, CUDA's),
+    #                                "packed" (the gather reading packed neighbour records, kernels/records.py) or
+    #                                "auto" (half on the CPU, gather on CUDA); the same rates to round-off
     # the options of the features live with them (warpsph.features): walls.WallOptions (shield,
     # ghost_volume_count) and adaptivity.AdaptOptions (ds_min, ds_max, c_r, ...); SolverOptions takes and gives
     # them by their flat names as well (opts.ds_min, SolverOptions(ds_min=...), -o ds_min=...)
@@ -136,6 +141,9 @@ class SolverOptions:
             raise WarpsphError(f"integrator={self.integrator!r} must be 'rk2', 'kdk' or 'auto'")
         if self.energy not in ("total", "internal"):
             raise WarpsphError(f"energy={self.energy!r} must be 'total' or 'internal'")
+        if self.force_pass not in FORCE_PASSES:
+            raise WarpsphError(f"solver option force_pass={self.force_pass!r} must be one of "
+                               f"{', '.join(repr(f) for f in FORCE_PASSES)}")
         if self.reconstruction not in (0, 1, 2):
             raise WarpsphError(f"reconstruction={self.reconstruction!r} must be 0, 1 or 2")
         self.walls.validate()

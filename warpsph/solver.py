@@ -30,6 +30,8 @@ from warpsph.neighbors import NeighborSearch
 from warpsph.particles import Particles
 
 progress_printer = driver.progress_printer
+FORCE_TEXT = {"half": "each pair once, added to both sides", "gather": "a thread a particle, gathering its pairs",
+              "packed": "a thread a particle, gathering packed neighbour records"}
 LIST_FIT = 1.25  # neighbour lists hold this factor over the largest count seen (overflow: rollback, regrow)
 
 
@@ -112,9 +114,16 @@ class Solver:
         fm = bool(opts.fast_math) and self.dtype == wp.float32 and self.device.is_cuda
         self.kd = density_kernels(dim, self.dtype, opts.kernel, fm)
         self.kg = gradient_kernels(dim, self.dtype, opts.kernel, opts.reconstruction, fm)
-        self.kf = force_kernels(dim, self.dtype, opts.kernel, opts.reconstruction, fm)
-        # the CPU's force pass takes each pair once (kernels/forces_half.py); CUDA gathers (kf.mi1)
-        self.kh = None if self.device.is_cuda else half_force_kernels(dim, self.dtype, opts.kernel, opts.reconstruction)
+        # the force pass: by default the CPU takes each pair once (kernels/forces_half.py), CUDA gathers (kf.mi1);
+        # "packed" gathers from packed neighbour records (kernels/records.py)
+        fp = opts.force_pass
+        self.force_pass = fp if fp != "auto" else ("gather" if self.device.is_cuda else "half")
+        if self.force_pass == "half" and self.device.is_cuda:
+            raise WarpsphError("solver option force_pass='half' is the CPU's pass (it adds each pair to both sides, "
+                               "which CUDA's threads would race on): use 'gather' or 'packed' on CUDA")
+        self.kf = force_kernels(dim, self.dtype, opts.kernel, opts.reconstruction, fm, self.force_pass == "packed")
+        self.kh = (half_force_kernels(dim, self.dtype, opts.kernel, opts.reconstruction)
+                   if self.force_pass == "half" else None)
         self.ki = integrate_kernels(dim, self.dtype)
         if self.walls is not None:
             self.features["walls"].attach(self)
@@ -224,6 +233,7 @@ class Solver:
                  f"kernel     {self.opts.kernel} (eta = {self.opts.eta})",
                  f"gamma      {s.gamma}", f"t_end      {s.t_end}",
                  f"integrator {integrators.integrator_text(self)}",
+                 f"forces     {self.force_pass} ({FORCE_TEXT[self.force_pass]})",
                  f"outputs    {len(s.output_times())} ({', '.join(f'{t:g}' for t in s.output_times()[:6])}"
                  f"{', ...' if len(s.output_times()) > 6 else ''})",
                  "stages     " + " -> ".join(self.stage_names())]

@@ -15,6 +15,7 @@ from collections import namedtuple
 
 import warp as wp
 
+from warpsph.kernels.records import record_kernels
 from warpsph.launches import launch
 
 Stage = namedtuple("Stage", "name run")
@@ -140,7 +141,7 @@ def forces(s, ev):
     want_dt = ev.want_dt
     if want_dt:
         launch(s.ki.reset_dt, dim=1, inputs=[s.dt_min, s.clock], device=s.device)
-    if s.device.is_cuda:
+    if s.force_pass != "half":
         gather_forces(s, want_dt, s.acc, s.dedt)
         return
     # the CPU runs a kernel on one thread: each pair once, added to both sides (kernels/forces_half.py)
@@ -156,14 +157,19 @@ def forces(s, ev):
 
 
 def gather_forces(s, want_dt, acc, dedt):
-    """CUDA's force pass (one thread per particle, gathering every pair it lists) into acc and dedt."""
+    """CUDA's force pass (one thread per particle, gathering every pair it lists) into acc and dedt; with
+    force_pass "packed" from the neighbour records, packed first for the particles and the halo."""
     p, o = s.particles, s.opts
+    if s.force_pass == "packed":
+        rk = record_kernels(s.dim, s.dtype, o.reconstruction)
+        launch(rk.pack, dim=p.n + s.n_halo, inputs=[p.x, p.h, s.C, p.v, p.rho, p.p, p.cs, p.e, s.de, s.dde,
+                                                    p.alpha, p.m, s.rec], device=s.device)
     launch(s.kf.mi1, dim=p.n,
            inputs=[p.x, p.v, p.e, p.m, p.rho, p.h, p.p, p.cs, p.alpha, s.C, s.dv, s.de,
                    s.ddv, s.dde, s.nb.nbr, s.nb.count, s.period,
                    s.dtype(o.beta), s.dtype(o.alpha_u), s.dtype(o.eps), s.dtype(o.eta_crit),
                    s.dtype(o.eta_fold), s.dtype(o.cfl), s.dtype(o.dv_cfl), int(want_dt), s._total, s.clock,
-                   p.tag, acc, dedt, s.dt_min], device=s.device)
+                   p.tag, s.rec, acc, dedt, s.dt_min], device=s.device)
 
 
 def evaluation_stages(s):

@@ -12,6 +12,7 @@ import warp as wp
 from warpsph.errors import WarpsphError
 from warpsph.kernels.common import sym_t, unpack_sym_numpy
 from warpsph.kernels.layout import DT_PREV, T
+from warpsph.kernels.records import record_kernels
 from warpsph.particles import host_copy
 
 
@@ -50,7 +51,9 @@ def alloc_work(s, cap):
     s.dde = wp.zeros(cap if order2 else 1, dtype=sym, device=dev)
     s.acc = wp.zeros(cap, dtype=s.vec, device=dev)
     s.dedt = wp.zeros(cap, dtype=dt, device=dev)
-    s.vsig = wp.zeros(cap if not dev.is_cuda else 1, dtype=dt, device=dev)  # the CPU's half-pair force pass
+    s.vsig = wp.zeros(cap if s.force_pass == "half" else 1, dtype=dt, device=dev)  # the half-pair force pass
+    rk = record_kernels(d, dt, s.opts.reconstruction)  # the packed force pass's neighbour records
+    s.rec = wp.zeros((cap if s.force_pass == "packed" else 1, rk.rows), dtype=rk.v4, device=dev)
     s.v0 = wp.zeros(cap, dtype=s.vec, device=dev)
     s.e0 = wp.zeros(cap, dtype=dt, device=dev)
     alloc_stage_copies(s, cap)
