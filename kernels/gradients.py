@@ -27,6 +27,7 @@ import warp as wp
 from .common import (SUPPORT, gas, geometry, mat_t, module_name, register_cap, sph_kernel, sym_funcs, sym_pairs,
                      sym_size, vec_t)
 from .layout import DT_SWITCH
+from .records import record_kernels
 
 SINGULAR_DET = 1.0e-6  # det(tau) / (tr(tau)/d)^d below this counts as near-singular
 
@@ -75,7 +76,9 @@ def fit_moments(dim):
 
 
 @functools.lru_cache(maxsize=None)
-def gradient_kernels(dim, dtype, kernel, order=2, fast_math=False):
+def gradient_kernels(dim, dtype, kernel, order=2, fast_math=False, packed=False):
+    """The gradient pass `first`; with `packed` it reads every neighbour's x, v, e, m and rho from the head of its
+    packed record (kernels/records.py): the same numbers in the same order, the same results bit for bit."""
     K = sph_kernel(kernel, dim, dtype)
     sep = geometry(dim, dtype).separation
     ideal_gas = gas(dtype).ideal_gas
@@ -96,7 +99,11 @@ def gradient_kernels(dim, dtype, kernel, order=2, fast_math=False):
     MON = fit_moments(dim)
     NM = len(MON.mono)
     vecV = wp.types.vector(dim + NM, dtype)
-    mod = module_name(f"warpsph_gradients_{dim}d_{dtype.__name__}_{kernel}_o{order}", fast_math)
+    mod = module_name(f"warpsph_gradients_{dim}d_{dtype.__name__}_{kernel}_o{order}{'_packed' if packed else ''}",
+                      fast_math)
+    RK = record_kernels(dim, dtype, order)
+    NB = RK.packed if packed else RK.plain  # b's fields: NB.x(x, rec, b) is x[b], or its record's slots
+    v4 = RK.v4
 
     @wp.func
     def cholesky(T: vecT):
@@ -205,7 +212,7 @@ def gradient_kernels(dim, dtype, kernel, order=2, fast_math=False):
               # entropy-based dissipation switch (Rosswog 2020a), applied once per step
               do_switch: int, clock: wp.array(dtype=wp.float64), s_prev: wp.array(dtype=dtype),
               alpha: wp.array(dtype=dtype), alpha_min: dtype, alpha_max: dtype, l0: dtype, l1: dtype,
-              decay: dtype):
+              decay: dtype, rec: wp.array2d(dtype=v4)):
         a = wp.tid()
         xa = x[a]
         va = v[a]
@@ -220,12 +227,12 @@ def gradient_kernels(dim, dtype, kernel, order=2, fast_math=False):
         inv_h = dtype(1.0) / ha
         for k in range(count[a]):
             b = nbr[k, a]
-            dx = sep(xa, x[b], period)
+            dx = sep(xa, NB.x(x, rec, b), period)
             r2 = wp.dot(dx, dx)
             if r2 < R * R:
-                w = K.Wi(wp.sqrt(r2), inv_h) * m[b] / rho[b]
-                vb = v[b]
-                eb = e[b]
+                w = K.Wi(wp.sqrt(r2), inv_h) * NB.m(m, rec, b) / NB.rho(rho, rec, b)
+                vb = NB.v(v, rec, b)
+                eb = NB.e(e, rec, b)
                 if wp.static(order > 1):
                     # the fit's moments sum_b w d^n (n = 2, 3, 4; d = (x_b - x_a) / h_a) and right-hand sides
                     # sum_b w P(d) (f_b - f_a); tau, the velocity and the energy brackets are among them

@@ -48,11 +48,15 @@ def all_modules(dims=(1, 2, 3), dtypes=(wp.float32, wp.float64), kernels=KERNEL_
                 add(force_kernels(dim, dt, kern, order))
                 add(half_force_kernels(dim, dt, kern, order))
                 if packed:
+                    add(gradient_kernels(dim, dt, kern, order, False, True))
                     add(force_kernels(dim, dt, kern, order, False, True))
             if dt == wp.float32 and fast_math:
                 add(density_kernels(dim, dt, kern, True))
                 add(gradient_kernels(dim, dt, kern, 2, True))
                 add(force_kernels(dim, dt, kern, 2, True))
+                if packed:
+                    add(gradient_kernels(dim, dt, kern, 2, True, True))
+                    add(force_kernels(dim, dt, kern, 2, True, True))
     # the driver's status block, and the reorder's gather, put-back and copy of every field type
     from warpsph.kernels.grid import permute_kernel
     from warpsph.kernels.integrate import status_kernel

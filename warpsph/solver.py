@@ -113,7 +113,6 @@ class Solver:
                                  reuse=self.reuse_lists)
         fm = bool(opts.fast_math) and self.dtype == wp.float32 and self.device.is_cuda
         self.kd = density_kernels(dim, self.dtype, opts.kernel, fm)
-        self.kg = gradient_kernels(dim, self.dtype, opts.kernel, opts.reconstruction, fm)
         # the force pass: by default the CPU takes each pair once (kernels/forces_half.py), CUDA gathers (kf.mi1);
         # "packed" gathers from packed neighbour records (kernels/records.py)
         fp = opts.force_pass
@@ -121,7 +120,9 @@ class Solver:
         if self.force_pass == "half" and self.device.is_cuda:
             raise WarpsphError("solver option force_pass='half' is the CPU's pass (it adds each pair to both sides, "
                                "which CUDA's threads would race on): use 'gather' or 'packed' on CUDA")
-        self.kf = force_kernels(dim, self.dtype, opts.kernel, opts.reconstruction, fm, self.force_pass == "packed")
+        packed = self.force_pass == "packed"
+        self.kg = gradient_kernels(dim, self.dtype, opts.kernel, opts.reconstruction, fm, packed)
+        self.kf = force_kernels(dim, self.dtype, opts.kernel, opts.reconstruction, fm, packed)
         self.kh = (half_force_kernels(dim, self.dtype, opts.kernel, opts.reconstruction)
                    if self.force_pass == "half" else None)
         self.ki = integrate_kernels(dim, self.dtype)

@@ -127,11 +127,14 @@ def gradients(s, ev):
     the quadratic reconstruction) the Hessian fit."""
     p, o = s.particles, s.opts
     do_sw = 2 if ev.init_switch else (1 if (ev.switch and o.switch) else 0)
+    if s.force_pass == "packed":  # the records' heads, which the pass reads of every neighbour
+        rk = record_kernels(s.dim, s.dtype, o.reconstruction)
+        launch(rk.pack_head, dim=p.n + s.n_halo, inputs=[p.x, p.h, p.v, p.rho, p.m, p.e, s.rec], device=s.device)
     launch(s.kg.first, dim=p.n,
            inputs=[p.x, p.v, p.e, p.m, p.rho, p.h, s.nb.nbr, s.nb.count, s.period, s.dtype(s.scene.gamma),
                    s.C, s.dv, s.de, p.div_v, p.p, p.cs, s.ddv, s.dde, s.nsing,
                    do_sw, s.clock, s.s_prev, p.alpha, s.dtype(o.alpha_min), s.dtype(o.alpha_max), s.dtype(o.l0),
-                   s.dtype(o.l1), s.dtype(o.decay)],
+                   s.dtype(o.l1), s.dtype(o.decay), s.rec],
            device=s.device)
 
 
@@ -162,8 +165,8 @@ def gather_forces(s, want_dt, acc, dedt):
     p, o = s.particles, s.opts
     if s.force_pass == "packed":
         rk = record_kernels(s.dim, s.dtype, o.reconstruction)
-        launch(rk.pack, dim=p.n + s.n_halo, inputs=[p.x, p.h, s.C, p.v, p.rho, p.p, p.cs, p.e, s.de, s.dde,
-                                                    p.alpha, p.m, s.rec], device=s.device)
+        launch(rk.pack, dim=p.n + s.n_halo, inputs=[p.x, p.h, p.v, p.rho, p.m, p.e, p.p, p.cs, s.C, s.de, s.dde,
+                                                    p.alpha, s.rec], device=s.device)
     launch(s.kf.mi1, dim=p.n,
            inputs=[p.x, p.v, p.e, p.m, p.rho, p.h, p.p, p.cs, p.alpha, s.C, s.dv, s.de,
                    s.ddv, s.dde, s.nb.nbr, s.nb.count, s.period,
