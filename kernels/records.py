@@ -7,7 +7,9 @@ bytes it uses, so a neighbour costs a dozen sectors or more; the force pass is b
 Compute on the 3D pass: L2 at 77 % of its peak, DRAM at 4 %). A record holds the same values of one particle in
 `rows` consecutive vec4s (112 bytes in 3D float32: four sectors), in the particles' (cell) order, over the particles
 and the halo: its head (x, h, v, rho, m, e: what the gradient pass reads) is written just before the gradient pass
-(`pack_head`), and the whole record, with the pass's C, p, cs, de, Hessian of e and alpha, just after it (`pack`).
+(`pack_head`), and the whole record, with the pass's p, cs and alpha, just after it (`pack`). C, de and the Hessian
+of e have no arrays of their own there: the gradient pass writes them into the records' slots through strided views
+(`field_view`).
 
 The values are copies: the passes compute with the same numbers in the same order, so they give the same results
 bit for bit (tests/test_crosscheck.py). Layout (`record_layout`): x and h first (the one row the force pass reads
@@ -34,6 +36,17 @@ def record_layout(dim, order):
         out[name] = (at, w)
         at += w
     return out, (at + 3) // 4
+
+
+def field_view(rec, layout, name, dtype):
+    """One field of every record as an array of its own (strided over the records, no memory of its own): a
+    kernel writes the field into the records' slots through it. It keeps the records alive (`view.record`), and
+    warpsph.estimate.device_bytes counts the records' bytes once."""
+    off = layout[name][0] * (wp.types.type_size_in_bytes(rec.dtype) // 4)  # slots of one scalar each
+    view = wp.array(ptr=rec.ptr + off, dtype=dtype, shape=(rec.shape[0],), strides=(rec.strides[0],),
+                    device=rec.device, copy=False)
+    view.record = rec
+    return view
 
 
 @functools.lru_cache(maxsize=None)

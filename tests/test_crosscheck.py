@@ -144,14 +144,16 @@ def test_packed_records_give_the_gather_pass_bit_for_bit(dim, n, order):
     for bit. A record slot read from the wrong place (two fields swapped, a row off by one) changes them."""
     import warp as wp
     from warpsph import stages
+    from warpsph.estimate import device_bytes
     from warpsph.kernels.layout import BUFFER, GHOST
 
-    out = {}
+    out, held = {}, {}
     for fp in ("gather", "packed"):
         sc = random_scene(dim, n, "cubic", seed=5 * dim + n, order=order)
         sc.options.update(force_pass=fp)
         s = Solver(sc, device="cpu")
         s.initialise()
+        held[fp] = s
         p = s.particles
         tag = p.tag.numpy()
         pick = np.random.default_rng(dim).choice(p.n, p.n // 5, replace=False)
@@ -167,6 +169,11 @@ def test_packed_records_give_the_gather_pass_bit_for_bit(dim, n, order):
         g, k = out["gather", total], out["packed", total]
         assert np.abs(g[0]).max() > 0 and np.abs(g[1]).max() > 0
         assert np.array_equal(g[0], k[0]) and np.array_equal(g[1], k[1]) and g[2] == k[2]
+    # C, de and the Hessian of e live in the records' slots: the records cost their own bytes less those arrays'
+    g, k = held["gather"], held["packed"]
+    own = g.C.capacity + g.de.capacity + (g.dde.capacity if order > 1 else 0)
+    assert device_bytes(k) - device_bytes(g) == k.rec.capacity - g.rec.capacity - own
+    assert k.rec.capacity > own
 
 
 def test_packed_force_pass_runs_a_scene_as_the_gather_does():

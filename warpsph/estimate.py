@@ -48,7 +48,8 @@ def device_bytes(solver):
         for v in vars(obj).values():
             # lists too: the device checkpoint every chunk starts from
             for arr in (v if isinstance(v, (list, tuple)) else [v]):
-                if isinstance(arr, wp.array) and id(arr) not in seen:
+                # (a view of a packed record's field holds no memory of its own: kernels/records.py)
+                if isinstance(arr, wp.array) and id(arr) not in seen and not hasattr(arr, "record"):
                     seen.add(id(arr))
                     total += arr.capacity
     return total

@@ -12,7 +12,7 @@ import warp as wp
 from warpsph.errors import WarpsphError
 from warpsph.kernels.common import sym_t, unpack_sym_numpy
 from warpsph.kernels.layout import DT_PREV, T
-from warpsph.kernels.records import record_kernels
+from warpsph.kernels.records import field_view, record_kernels
 from warpsph.particles import host_copy
 
 
@@ -43,17 +43,24 @@ def alloc_work(s, cap):
     forget()  # the commands recorded with the old work arrays can match no launch again
     dev, d, dt = s.device, s.dim, s.dtype
     sym = sym_t(d, dt)  # symmetric matrices are kept packed (kernels/common.py sym_funcs)
-    s.C = wp.zeros(cap, dtype=sym, device=dev)
-    s.dv = wp.zeros(cap, dtype=s.mat, device=dev)
-    s.de = wp.zeros(cap, dtype=s.vec, device=dev)
     order2 = s.opts.reconstruction > 1
+    packed = s.force_pass == "packed"
+    rk = record_kernels(d, dt, s.opts.reconstruction)  # the packed passes' neighbour records
+    s.rec = wp.zeros((cap if packed else 1, rk.rows), dtype=rk.v4, device=dev)
+    if packed:
+        # C, de and the Hessian of e live in the records' slots (kernels/records.py field_view): the gradient
+        # pass writes them there, for the force pass to read with the rest of a neighbour's record
+        s.C, s.de = field_view(s.rec, rk.layout, "C", sym), field_view(s.rec, rk.layout, "de", s.vec)
+    else:
+        s.C = wp.zeros(cap, dtype=sym, device=dev)
+        s.de = wp.zeros(cap, dtype=s.vec, device=dev)
+    s.dde = (field_view(s.rec, rk.layout, "dde", sym) if packed and order2 else
+             wp.zeros(cap if order2 else 1, dtype=sym, device=dev))
+    s.dv = wp.zeros(cap, dtype=s.mat, device=dev)
     s.ddv = wp.zeros((cap, d) if order2 else (1, d), dtype=sym, device=dev)
-    s.dde = wp.zeros(cap if order2 else 1, dtype=sym, device=dev)
     s.acc = wp.zeros(cap, dtype=s.vec, device=dev)
     s.dedt = wp.zeros(cap, dtype=dt, device=dev)
     s.vsig = wp.zeros(cap if s.force_pass == "half" else 1, dtype=dt, device=dev)  # the half-pair force pass
-    rk = record_kernels(d, dt, s.opts.reconstruction)  # the packed force pass's neighbour records
-    s.rec = wp.zeros((cap if s.force_pass == "packed" else 1, rk.rows), dtype=rk.v4, device=dev)
     s.v0 = wp.zeros(cap, dtype=s.vec, device=dev)
     s.e0 = wp.zeros(cap, dtype=dt, device=dev)
     alloc_stage_copies(s, cap)
