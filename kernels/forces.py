@@ -159,8 +159,9 @@ def force_kernels(dim, dtype, kernel, order, fast_math=False, packed=False):
             nbr: wp.array2d(dtype=wp.int32), count: wp.array(dtype=wp.int32), period: vec,
             beta: dtype, alpha_u: dtype, eps: dtype, eta_crit: dtype, eta_fold: dtype,
             cfl: dtype, dv_cfl: dtype, want_dt: int, total: int, clock: wp.array(dtype=wp.float64),
-            tag: wp.array(dtype=wp.int32), rec: wp.array2d(dtype=v4),
-            acc: wp.array(dtype=vec), dedt: wp.array(dtype=dtype), dt_min: wp.array(dtype=dtype)):
+            tag: wp.array(dtype=wp.int32),
+            acc: wp.array(dtype=vec), dedt: wp.array(dtype=dtype), dt_min: wp.array(dtype=dtype),
+            rec: wp.array2d(dtype=v4)):
         a = wp.tid()
         if want_dt == 2 and clock[DT] == wp.float64(0.0):
             return  # leapfrog, a no-op step past the output time: keep the rates of the last real step

@@ -172,7 +172,7 @@ def gather_forces(s, want_dt, acc, dedt):
                    s.ddv, s.dde, s.nb.nbr, s.nb.count, s.period,
                    s.dtype(o.beta), s.dtype(o.alpha_u), s.dtype(o.eps), s.dtype(o.eta_crit),
                    s.dtype(o.eta_fold), s.dtype(o.cfl), s.dtype(o.dv_cfl), int(want_dt), s._total, s.clock,
-                   p.tag, s.rec, acc, dedt, s.dt_min], device=s.device)
+                   p.tag, acc, dedt, s.dt_min, s.rec], device=s.device)
 
 
 def evaluation_stages(s):
