@@ -22,6 +22,7 @@ import warp as wp
 
 from .common import SUPPORT, geometry, module_name, vec_t
 from .grid import grid_kernels
+from .grid_half import grid_half_kernels
 
 
 @functools.lru_cache(maxsize=None)
@@ -30,6 +31,7 @@ def reuse_kernels(dim, dtype):
     sep = geometry(dim, dtype).separation
     gk = grid_kernels(dim, dtype)
     cell_coords, flat = gk.cell_coords, gk.flat
+    stencil_cell = grid_half_kernels(dim, dtype).stencil_cell
     mod = module_name(f"warpsph_grid_reuse_{dim}d_{dtype.__name__}")
 
     @wp.kernel(module=mod)
@@ -105,22 +107,15 @@ def reuse_kernels(dim, dtype):
         for o2 in range(wp.min(NS, dd[2])):
             if o2 < edge[2] or o2 >= top[2]:
                 continue
-            c2 = o2
-            if dd[2] >= NS:
-                c2 = (ca[2] + o2 - S + dd[2]) % dd[2]
+            c2 = stencil_cell(ca[2], o2, S, dd[2])
             for o1 in range(wp.min(NS, dd[1])):
                 if o1 < edge[1] or o1 >= top[1]:
                     continue
-                c1 = o1
-                if dd[1] >= NS:
-                    c1 = (ca[1] + o1 - S + dd[1]) % dd[1]
+                c1 = stencil_cell(ca[1], o1, S, dd[1])
                 for o0 in range(wp.min(NS, dd[0])):
                     if o0 < edge[0] or o0 >= top[0]:
                         continue
-                    c0 = o0
-                    if dd[0] >= NS:
-                        c0 = (ca[0] + o0 - S + dd[0]) % dd[0]
-                    cell = flat(wp.vec3i(c0, c1, c2), dd)
+                    cell = flat(wp.vec3i(stencil_cell(ca[0], o0, S, dd[0]), c1, c2), dd)
                     if start[cell] < end[cell]:  # a bucket with particles
                         bl = lo[cell]
                         bh = hi[cell]
