@@ -113,6 +113,7 @@ def test_half_pair_force_pass_is_the_gather_pass(dim, n, order):
 
     sc = random_scene(dim, n, "cubic", seed=3 * dim + n, order=order)
     s = Solver(sc, device="cpu")
+    assert s.force_pass == "half"  # force_pass "auto": the CPU's pass
     s.initialise()
     p = s.particles
     tag = p.tag.numpy()

@@ -70,6 +70,8 @@ def test_cuda_packed_force_pass_is_the_gather(dim, n, precision):
         sc.options.update(force_pass=fp, precision=precision)
         s = Solver(sc, device="cuda")
         s.initialise()
+        if fp == "gather":
+            assert Solver(random_scene(dim, n, "cubic", seed=dim + n), device="cuda").force_pass == "gather"  # auto
         out[fp] = (s.acc.numpy()[: s.particles.n], s.dedt.numpy()[: s.particles.n], float(s.dt_min.numpy()[0]))
     tol = 1e-12 if precision == "float64" else 1e-5
     for g, k in zip(out["gather"][:2], out["packed"][:2]):

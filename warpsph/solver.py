@@ -26,6 +26,7 @@ from warpsph.kernels.gradients import gradient_kernels
 from warpsph.kernels.integrate import STATUS_SIZE, integrate_kernels
 from warpsph.kernels.layout import DT_FLOOR, DT_MAX, T, T_TARGET
 from warpsph.kernels.open import open_kernels
+from warpsph.kernels.records import record_kernels
 from warpsph.neighbors import NeighborSearch
 from warpsph.particles import Particles
 
@@ -121,6 +122,7 @@ class Solver:
             raise WarpsphError("solver option force_pass='half' is the CPU's pass (it adds each pair to both sides, "
                                "which CUDA's threads would race on): use 'gather' or 'packed' on CUDA")
         packed = self.force_pass == "packed"
+        self.krec = record_kernels(dim, self.dtype, opts.reconstruction)  # the packed passes' neighbour records
         self.kg = gradient_kernels(dim, self.dtype, opts.kernel, opts.reconstruction, fm, packed)
         self.kf = force_kernels(dim, self.dtype, opts.kernel, opts.reconstruction, fm, packed)
         self.kh = (half_force_kernels(dim, self.dtype, opts.kernel, opts.reconstruction)

@@ -15,7 +15,6 @@ from collections import namedtuple
 
 import warp as wp
 
-from warpsph.kernels.records import record_kernels
 from warpsph.launches import launch
 
 Stage = namedtuple("Stage", "name run")
@@ -128,8 +127,7 @@ def gradients(s, ev):
     p, o = s.particles, s.opts
     do_sw = 2 if ev.init_switch else (1 if (ev.switch and o.switch) else 0)
     if s.force_pass == "packed":  # the records' heads, which the pass reads of every neighbour
-        rk = record_kernels(s.dim, s.dtype, o.reconstruction)
-        launch(rk.pack_head, dim=p.n + s.n_halo, inputs=[p.x, p.h, p.v, p.rho, p.m, p.e, s.rec], device=s.device)
+        launch(s.krec.pack_head, dim=p.n + s.n_halo, inputs=[p.x, p.h, p.v, p.rho, p.m, p.e, s.rec], device=s.device)
     launch(s.kg.first, dim=p.n,
            inputs=[p.x, p.v, p.e, p.m, p.rho, p.h, s.nb.nbr, s.nb.count, s.period, s.dtype(s.scene.gamma),
                    s.C, s.dv, s.de, p.div_v, p.p, p.cs, s.ddv, s.dde, s.nsing,
@@ -164,9 +162,8 @@ def gather_forces(s, want_dt, acc, dedt):
     force_pass "packed" from the neighbour records, packed first for the particles and the halo."""
     p, o = s.particles, s.opts
     if s.force_pass == "packed":
-        rk = record_kernels(s.dim, s.dtype, o.reconstruction)
-        launch(rk.pack, dim=p.n + s.n_halo, inputs=[p.x, p.h, p.v, p.rho, p.m, p.e, p.p, p.cs, s.C, s.de, s.dde,
-                                                    p.alpha, s.rec], device=s.device)
+        launch(s.krec.pack, dim=p.n + s.n_halo,
+               inputs=[p.x, p.h, p.v, p.rho, p.m, p.e, p.p, p.cs, s.C, s.de, s.dde, p.alpha, s.rec], device=s.device)
     launch(s.kf.mi1, dim=p.n,
            inputs=[p.x, p.v, p.e, p.m, p.rho, p.h, p.p, p.cs, p.alpha, s.C, s.dv, s.de,
                    s.ddv, s.dde, s.nb.nbr, s.nb.count, s.period,

@@ -12,7 +12,7 @@ import warp as wp
 from warpsph.errors import WarpsphError
 from warpsph.kernels.common import sym_t, unpack_sym_numpy
 from warpsph.kernels.layout import DT_PREV, T
-from warpsph.kernels.records import field_view, record_kernels
+from warpsph.kernels.records import field_view
 from warpsph.particles import host_copy
 
 
@@ -45,7 +45,7 @@ def alloc_work(s, cap):
     sym = sym_t(d, dt)  # symmetric matrices are kept packed (kernels/common.py sym_funcs)
     order2 = s.opts.reconstruction > 1
     packed = s.force_pass == "packed"
-    rk = record_kernels(d, dt, s.opts.reconstruction)  # the packed passes' neighbour records
+    rk = s.krec
     s.rec = wp.zeros((cap if packed else 1, rk.rows), dtype=rk.v4, device=dev)
     if packed:
         # C, de and the Hessian of e live in the records' slots (kernels/records.py field_view): the gradient
